@@ -1,0 +1,191 @@
+"""Single-contact laboratory: two particles (or a particle and a flat wall) meet once.
+
+The collision runs on the real engine, so what it measures is what a scene gets. Peaks of
+overlap and force are refined by a parabola through the three samples around the maximum, and
+the end of contact by linear interpolation of the overlap, so the figures are second-order in dt.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import materials as mat
+from .engine.simulation import ContactModel, Engine, ParameterError, Walls, check_range, particle_mass_inertia
+
+
+@dataclass
+class Collision:
+    restitution: float
+    contact_time: float
+    max_overlap: float
+    max_force: float
+    dt: float
+    steps: int
+    tangential_restitution: float | None
+    angular_velocity: float | None
+    angular_velocity2: float | None
+    damping: float
+    yield_force: float
+
+    def as_dict(self):
+        return asdict(self)
+
+
+def _peak(t, y):
+    """Maximum of samples y(t), refined by the parabola through the top three."""
+    k = int(np.argmax(y))
+    if 0 < k < len(y) - 1:
+        y0, y1, y2 = y[k - 1], y[k], y[k + 1]
+        den = y0 - 2 * y1 + y2
+        if den < 0:
+            return y1 - 0.125 * (y2 - y0) ** 2 / den
+    return y[k]
+
+
+def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, angle=0.0,
+            wall=False, dt=None, shape="sphere", thickness=None, steps_per_contact=None):
+    """Run one impact at relative speed ``speed`` (m/s), ``angle`` degrees from the normal."""
+    check_range("speed", speed, 0.0, None)
+    check_range("angle", angle, 0.0, 90.0, lo_open=False, hi_open=True)
+    check_range("diameter", diameter, 0.0, None)
+    diameter2 = diameter if diameter2 is None else check_range("diameter2", diameter2, 0.0, None)
+    contact.validate()
+    r1, r2 = diameter / 2, diameter2 / 2
+    vn, vt = speed * math.cos(math.radians(angle)), speed * math.sin(math.radians(angle))
+    if wall:
+        walls = Walls()
+        span = 1000 * r1 + 10 * vt * 1.0
+        walls.add("plate", (-span, 0.0), (span, 0.0), corner0=False, corner1=False)
+        pos, radii, vel = [[0.0, r1]], [r1], [[vt, -vn]]
+    else:
+        walls = None
+        pos, radii = [[0.0, 0.0], [r1 + r2, 0.0]], [r1, r2]
+        # Centre-of-mass frame; particle 1 moves +x (toward 2) and +y (tangential).
+        m1, _ = particle_mass_inertia(r1, contact.density, shape, thickness)
+        m2, _ = particle_mass_inertia(r2, contact.density, shape, thickness)
+        f1, f2 = m2 / (m1 + m2), m1 / (m1 + m2)
+        vel = [[f1 * vn, f1 * vt], [-f2 * vn, -f2 * vt]]
+    if dt is None and steps_per_contact is not None:
+        m1, _ = particle_mass_inertia(r1, contact.density, shape, thickness)
+        if wall:
+            m_star, r_star, e_star = float(m1), r1, contact.e_star_pw
+        else:
+            m2, _ = particle_mass_inertia(r2, contact.density, shape, thickness)
+            m_star, r_star, e_star = float(mat.effective_mass(m1, m2)), mat.effective_radius(r1, r2), contact.e_star_pp
+        dt = mat.hertz_contact_time(m_star, r_star, e_star, vn) / steps_per_contact
+    eng = Engine(pos, radii, contact, walls=walls, vel=vel, shape=shape, thickness=thickness,
+                 gravity=(0.0, 0.0), dt=dt, impact_speed=max(vn, 1e-6), threads=1,
+                 speed_limit=10 * speed + 1.0, skin=0.5 * min(r1, r2))
+
+    def normal_state():
+        if wall:
+            return r1 - eng.pos[0, 1], -eng.vel[0, 1]
+        d = eng.pos[1] - eng.pos[0]
+        dist = math.hypot(*d)
+        n = d / dist
+        return r1 + r2 - dist, float((eng.vel[0] - eng.vel[1]) @ n)
+
+    def tangential_slip():
+        """Relative tangential velocity of the contact points, along z x n (n from 1 to 2)."""
+        if wall:
+            n = np.array([0.0, -1.0])
+            dv = eng.vel[0]
+            rot = eng.omega[0] * r1
+        else:
+            d = eng.pos[1] - eng.pos[0]
+            n = d / math.hypot(*d)
+            dv = eng.vel[0] - eng.vel[1]
+            rot = eng.omega[0] * r1 + eng.omega[1] * r2
+        t = np.array([-n[1], n[0]])
+        return float(dv @ t + rot)
+
+    vt0 = tangential_slip()
+    t_est = mat.hertz_contact_time(float(eng.mass[0]), r1, contact.e_star_pp, max(vn, 1e-9))
+    max_steps = int(200 * t_est / eng.dt) + 1000
+    ts, alphas, forces = [0.0], [0.0], [0.0]
+    prev_alpha = 0.0
+    t_end = None
+    for _ in range(max_steps):
+        eng.run(1)
+        alpha, _ = normal_state()
+        ts.append(eng.t)
+        alphas.append(alpha)
+        forces.append(float(np.hypot(*eng.force[0])) if alpha > 0 else 0.0)
+        if alpha <= 0.0 and len(ts) > 2:
+            # Linear interpolation of the overlap's zero crossing.
+            t_end = ts[-2] + (ts[-1] - ts[-2]) * prev_alpha / (prev_alpha - alpha)
+            break
+        prev_alpha = alpha
+    if t_end is None:
+        raise RuntimeError(f"the contact did not end within {max_steps} steps "
+                           f"(dt = {eng.dt:.3g} s): the particles stick or the dt is far too small")
+    _, vn_after = normal_state()
+    e_n = -vn_after / vn
+    e_t = -tangential_slip() / vt0 if abs(vt0) > 0 else None
+    omega1 = float(eng.omega[0]) if angle > 0 else None
+    omega2 = float(eng.omega[1]) if angle > 0 and not wall else None
+    return Collision(
+        restitution=e_n, contact_time=t_end, max_overlap=float(_peak(ts, np.array(alphas))),
+        max_force=float(_peak(ts, np.array(forces))), dt=eng.dt, steps=eng.step,
+        tangential_restitution=e_t, angular_velocity=omega1, angular_velocity2=omega2,
+        damping=contact.damping if contact.model == "elastic" else 0.0,
+        yield_force=contact.yield_force if contact.model == "plastic" else math.inf)
+
+
+def _reference_pair(contact, diameter, diameter2, wall, shape, thickness):
+    r1 = diameter / 2
+    r2 = (diameter if diameter2 is None else diameter2) / 2
+    m1, _ = particle_mass_inertia(r1, contact.density, shape, thickness)
+    if wall:
+        return float(m1), r1, contact.e_star_pw
+    m2, _ = particle_mass_inertia(r2, contact.density, shape, thickness)
+    return float(mat.effective_mass(m1, m2)), mat.effective_radius(r1, r2), contact.e_star_pp
+
+
+def yield_force_for_restitution(contact, target, speed, diameter=0.00602, diameter2=None,
+                                wall=False, shape="sphere", thickness=None):
+    """F_y giving restitution ``target`` at ``speed``: inverts Thornton & Ning's closed form,
+    which this engine's plastic law reproduces (tests/test_contact_laws.py)."""
+    check_range("target restitution", target, 0.0, 1.0, hi_open=True)
+    check_range("at-speed", speed, 0.0, None)
+    m_star, r_star, e_star = _reference_pair(contact, diameter, diameter2, wall, shape, thickness)
+    kn = mat.hertz_stiffness(e_star, r_star)
+    # e(V_i/V_y) falls monotonically from 1 at V_i = V_y.
+    ratio = brentq(lambda x: mat.thornton_ning_restitution(x, 1.0) - target, 1.0 + 1e-12, 1e12,
+                   xtol=1e-14, rtol=1e-14)
+    v_y = speed / ratio
+    return (5.0 * m_star * v_y**2 * kn ** (2.0 / 3.0) / 4.0) ** 0.6
+
+
+def damping_for_restitution(contact, target, speed, diameter=0.00602, diameter2=None,
+                            wall=False, shape="sphere", thickness=None):
+    """β giving restitution ``target`` at ``speed``, found by simulating the collision
+    (finely resolved) and root-finding on β."""
+    check_range("target restitution", target, 0.0, 1.0, hi_open=True)
+    check_range("at-speed", speed, 0.0, None)
+    m_star, r_star, e_star = _reference_pair(contact, diameter, diameter2, wall, shape, thickness)
+    a_max = mat.hertz_max_overlap(m_star, r_star, e_star, speed)
+    scale = mat.hertz_stiffness(e_star, r_star) * math.sqrt(a_max) / speed
+
+    def e_of(beta):
+        c = replace(contact, model="elastic", damping=beta, friction=0.0, wall_friction=0.0)
+        return collide(c, diameter, diameter2, speed, 0.0, wall, shape=shape, thickness=thickness,
+                       steps_per_contact=400).restitution - target
+
+    hi = scale
+    while e_of(hi) > 0:
+        hi *= 2.0
+        if hi > 1e6 * scale:
+            raise ParameterError(f"no damping reaches restitution {target} at {speed} m/s")
+    return brentq(e_of, 0.0, hi, xtol=1e-10 * scale, rtol=1e-10)
+
+
+def calibrated(contact: ContactModel, target, speed, **pair) -> ContactModel:
+    """A copy of ``contact`` whose β (elastic) or F_y (plastic) gives ``target`` at ``speed``."""
+    if contact.model == "elastic":
+        return replace(contact, damping=damping_for_restitution(contact, target, speed, **pair))
+    return replace(contact, yield_force=yield_force_for_restitution(contact, target, speed, **pair))

@@ -1,0 +1,249 @@
+"""The compiled step: velocity Verlet (or symplectic Euler), forces from the contact laws.
+
+One call advances up to ``nsteps`` steps and returns early when the neighbour list must be
+rebuilt (resume mid-step after the rebuild) or when the run blows up. Work is split into
+``nchunk`` fixed slices of the alive particles, each with its own force buffer, reduced in a
+fixed order: the result is bit-identical for a given chunk count, whatever the threads do.
+Laws a scene does not use cost a predictable branch and no memory (SPEC 2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..contact.laws import (
+    PLASTIC,
+    cundall_strack_force,
+    hertz_dashpot_force,
+    tangential_stiffness,
+    thornton_ning_force,
+)
+from .neighbors import segment_contact
+
+# Float parameters, prm[...]
+DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
+    MAX_OVERLAP, V_LIMIT = range(14)
+N_FLOAT_PARAMS = 14
+# Integer parameters, iprm[...]
+NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR = range(3)
+N_INT_PARAMS = 3
+VERLET, SYMPLECTIC_EULER = 0, 1
+
+# Status codes
+OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY = range(5)
+
+
+@njit(cache=True, inline="always")
+def _chunk(c, nchunk, n):
+    return c * n // nchunk, (c + 1) * n // nchunk
+
+
+@njit(cache=True, parallel=True)
+def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
+                   walls, corners, wn_idx, wn_xi, wn_pl, fbuf, force, torque, prm, iprm,
+                   worst):
+    """Contact forces and torques of all alive particles; worst[c] = (overlap ratio, particle)."""
+    nchunk = fbuf.shape[0]
+    n = alive.size
+    dt = prm[DT]
+    plastic = iprm[NORMAL_MODEL] == PLASTIC
+    tmodel = iprm[TANGENTIAL_MODEL]
+    beta, fy = prm[BETA], prm[FYIELD]
+    mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
+    kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
+    kn_pp0 = 4.0 / 3.0 * prm[ESTAR_PP]
+    kn_pw0 = 4.0 / 3.0 * prm[ESTAR_PW]
+    has_walls = walls.shape[0] > 0
+    for c in prange(nchunk):
+        buf = fbuf[c]
+        for k in range(n):
+            i = alive[k]
+            buf[i, 0] = 0.0
+            buf[i, 1] = 0.0
+            buf[i, 2] = 0.0
+        lo, hi = _chunk(c, nchunk, n)
+        w_ratio, w_part = 0.0, -1.0
+        for k in range(lo, hi):
+            i = alive[k]
+            xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
+            vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
+            fxi = fyi = ti = 0.0
+            for e in range(nb_start[i], nb_start[i + 1]):
+                j = nb_j[e]
+                rj = radius[j]
+                dx = pos[j, 0] - xi_
+                dy = pos[j, 1] - yi_
+                rsum = ri + rj
+                d2 = dx * dx + dy * dy
+                if d2 >= rsum * rsum:
+                    # Contact open (or never formed): its history is forgotten.
+                    nb_xi[e] = 0.0
+                    if plastic:
+                        nb_pl[e, 0] = 0.0
+                        nb_pl[e, 1] = 0.0
+                        nb_pl[e, 2] = 0.0
+                    continue
+                d = math.sqrt(d2)
+                alpha = rsum - d
+                nx, ny = dx / d, dy / d
+                dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
+                r_star = ri * rj / rsum
+                kn = kn_pp0 * math.sqrt(r_star)
+                if plastic:
+                    fn = thornton_ning_force(alpha, kn, fy, nb_pl, e)
+                else:
+                    fn = hertz_dashpot_force(alpha, dvx * nx + dvy * ny, kn, beta)
+                ratio = alpha / min(ri, rj)
+                if ratio > w_ratio:
+                    w_ratio, w_part = ratio, float(i)
+                fx, fy_ = -fn * nx, -fn * ny
+                if mu_pp > 0.0:
+                    # t = z x n; surface velocities from rotation included.
+                    vt = -dvx * ny + dvy * nx + wi * ri + omega[j] * rj
+                    kt = tangential_stiffness(tmodel, kn, alpha, kt_ratio, kt_ref * r_star)
+                    ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
+                    fx -= ft * ny
+                    fy_ += ft * nx
+                    ti += ri * ft
+                    buf[j, 2] += rj * ft
+                fxi += fx
+                fyi += fy_
+                buf[j, 0] -= fx
+                buf[j, 1] -= fy_
+            if has_walls:
+                for s in range(wn_idx.shape[1]):
+                    w = wn_idx[i, s]
+                    if w < 0:
+                        break
+                    d, qx, qy = segment_contact(xi_, yi_, walls[w], corners[w])
+                    if d >= ri or d <= 0.0:
+                        wn_xi[i, s] = 0.0
+                        if plastic:
+                            wn_pl[i, s, 0] = 0.0
+                            wn_pl[i, s, 1] = 0.0
+                            wn_pl[i, s, 2] = 0.0
+                        continue
+                    alpha = ri - d
+                    nx, ny = (qx - xi_) / d, (qy - yi_) / d
+                    kn = kn_pw0 * math.sqrt(ri)
+                    if plastic:
+                        fn = thornton_ning_force(alpha, kn, fy, wn_pl[i], s)
+                    else:
+                        fn = hertz_dashpot_force(alpha, vxi * nx + vyi * ny, kn, beta)
+                    ratio = alpha / ri
+                    if ratio > w_ratio:
+                        w_ratio, w_part = ratio, float(i)
+                    fxi -= fn * nx
+                    fyi -= fn * ny
+                    if mu_pw > 0.0:
+                        vt = -vxi * ny + vyi * nx + wi * ri
+                        kt = tangential_stiffness(tmodel, kn, alpha, kt_ratio, kt_ref * ri)
+                        ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
+                        fxi -= ft * ny
+                        fyi += ft * nx
+                        ti += ri * ft
+            buf[i, 0] += fxi
+            buf[i, 1] += fyi
+            buf[i, 2] += ti
+        worst[c, 0] = w_ratio
+        worst[c, 1] = w_part
+    for c in prange(nchunk):
+        lo, hi = _chunk(c, nchunk, n)
+        for k in range(lo, hi):
+            i = alive[k]
+            fx = fy_ = tq = 0.0
+            for b in range(nchunk):
+                fx += fbuf[b, i, 0]
+                fy_ += fbuf[b, i, 1]
+                tq += fbuf[b, i, 2]
+            force[i, 0] = fx
+            force[i, 1] = fy_
+            torque[i] = tq
+
+
+@njit(cache=True, parallel=True)
+def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate):
+    gx, gy = prm[GX], prm[GY]
+    n = alive.size
+    for c in prange(nchunk):
+        lo, hi = _chunk(c, nchunk, n)
+        for k in range(lo, hi):
+            i = alive[k]
+            vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx)
+            vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy)
+            if rotate:
+                omega[i] += h * torque[i] * inv_inertia[i]
+
+
+@njit(cache=True, parallel=True)
+def _drift(pos, vel, pos_ref, alive, dt, nchunk, disp):
+    n = alive.size
+    for c in prange(nchunk):
+        lo, hi = _chunk(c, nchunk, n)
+        m = 0.0
+        for k in range(lo, hi):
+            i = alive[k]
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+            ddx = pos[i, 0] - pos_ref[i, 0]
+            ddy = pos[i, 1] - pos_ref[i, 1]
+            m = max(m, ddx * ddx + ddy * ddy)
+        disp[c] = m
+
+
+@njit(cache=True)
+def _health(vel, alive, v_limit):
+    """First alive particle with a non-finite or runaway velocity: (status, particle)."""
+    v2lim = v_limit * v_limit
+    for k in range(alive.size):
+        i = alive[k]
+        v2 = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]
+        if not math.isfinite(v2):
+            return NON_FINITE, i
+        if v2 > v2lim:
+            return RUNAWAY, i
+    return OK, -1
+
+
+@njit(cache=True)
+def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive, pos_ref,
+            nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
+            fbuf, prm, iprm, nsteps, resume_mid_step, worst):
+    """Advance up to nsteps; returns (steps completed, status, particle, overlap ratio).
+
+    The first half of a step is kick + drift; a drift past half the skin returns NEED_REBUILD
+    with the step half done, and the caller resumes it (resume_mid_step) after the rebuild.
+    On entry ``force``/``torque`` hold the forces at the current positions.
+    """
+    nchunk = fbuf.shape[0]
+    dt = prm[DT]
+    half_skin2 = 0.25 * prm[SKIN] * prm[SKIN]
+    verlet = iprm[INTEGRATOR] == VERLET
+    rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0
+    disp = np.zeros(nchunk)
+    worst_ratio = 0.0
+    for s in range(nsteps):
+        if not (resume_mid_step and s == 0):
+            _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm,
+                  0.5 * dt if verlet else dt, nchunk, rotate)
+            _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
+            if disp.max() > half_skin2:
+                return s, NEED_REBUILD, -1, worst_ratio
+        compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
+                       walls, corners, wn_idx, wn_xi, wn_pl, fbuf, force, torque, prm, iprm,
+                       worst)
+        for c in range(nchunk):
+            if worst[c, 0] > worst_ratio:
+                worst_ratio = worst[c, 0]
+                if worst_ratio > prm[MAX_OVERLAP]:
+                    return s, OVERLAP, int(worst[c, 1]), worst_ratio
+        if verlet:
+            _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
+                  nchunk, rotate)
+        status, bad = _health(vel, alive, prm[V_LIMIT])
+        if status != OK:
+            return s, status, bad, worst_ratio
+    return nsteps, OK, -1, worst_ratio

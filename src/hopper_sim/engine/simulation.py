@@ -1,0 +1,294 @@
+"""The engine in Python: particle state, walls, contact model, and the loop around the kernel."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from .. import materials as mat
+from ..contact.laws import ELASTIC, PLASTIC, PLASTIC_HISTORY, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN
+from . import kernel as K
+from .neighbors import build_pair_list, build_wall_list
+from .timestep import DEFAULT_SAFETY, auto_time_step
+
+WALL_SLOTS = 6
+
+
+class SimulationError(RuntimeError):
+    """A run that blew up: names the step, the particle and a safe time step."""
+
+
+class ParameterError(ValueError):
+    """A bad parameter: names it, its value and the allowed range."""
+
+
+def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
+    """Raise ParameterError unless lo < value <= hi (openness per flag); None means unbounded."""
+    ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
+    ok = ok and math.isfinite(value) if ok and hi is not None else ok
+    if ok and lo is not None:
+        ok = value > lo if lo_open else value >= lo
+    if ok and hi is not None:
+        ok = value < hi if hi_open else value <= hi
+    if not ok:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        lo_s = "-inf" if lo is None else f"{lo:g}"
+        hi_s = "inf" if hi is None else f"{hi:g}"
+        raise ParameterError(f"{name} = {value!r} is out of range: allowed {left}{lo_s}, {hi_s}{right}")
+    return value
+
+
+@dataclass
+class ContactModel:
+    """Material and contact law parameters (SI). β and F_y are given directly here; see
+    ``hopper_sim.calibrate`` for deriving them from a target restitution."""
+
+    model: str = "plastic"           # "elastic" (Hertz + dashpot) | "plastic" (Thornton & Ning)
+    youngs: float = 4.8e6
+    poisson: float = 0.5
+    density: float = 1035.0
+    wall_youngs: float = math.inf    # rigid wall by default
+    wall_poisson: float = 0.0
+    damping: float = 0.0             # β of the elastic law, kg m^-1 s^-1 (F = ... + β α α̇)
+    yield_force: float = math.inf    # F_y of the plastic law, N
+    friction: float = 0.5            # μ particle-particle
+    wall_friction: float = 0.5       # μ particle-wall
+    tangential: str = "mindlin"      # "mindlin" | "constant"
+    tangential_reference_overlap: float = 0.01  # α_ref / R* for the constant k_t0
+
+    def validate(self):
+        if self.model not in ("elastic", "plastic"):
+            raise ParameterError(f"model = {self.model!r}: allowed 'elastic' or 'plastic'")
+        if self.tangential not in ("mindlin", "constant"):
+            raise ParameterError(f"tangential = {self.tangential!r}: allowed 'mindlin' or 'constant'")
+        check_range("youngs", self.youngs, 0.0, None)
+        check_range("poisson", self.poisson, -1.0, 0.5)
+        check_range("density", self.density, 0.0, None)
+        if self.wall_youngs != math.inf:
+            check_range("wall_youngs", self.wall_youngs, 0.0, None)
+        check_range("wall_poisson", self.wall_poisson, -1.0, 0.5)
+        check_range("damping", self.damping, 0.0, None, lo_open=False)
+        if self.yield_force != math.inf:
+            check_range("yield_force", self.yield_force, 0.0, None)
+        check_range("friction", self.friction, 0.0, None, lo_open=False)
+        check_range("wall_friction", self.wall_friction, 0.0, None, lo_open=False)
+        check_range("tangential_reference_overlap", self.tangential_reference_overlap, 0.0, 1.0)
+        return self
+
+    @property
+    def e_star_pp(self):
+        return mat.effective_modulus(self.youngs, self.poisson, self.youngs, self.poisson)
+
+    @property
+    def e_star_pw(self):
+        return mat.effective_modulus(self.youngs, self.poisson, self.wall_youngs, self.wall_poisson)
+
+
+def particle_mass_inertia(radius, density, shape="sphere", thickness=None):
+    """Mass and moment of inertia about z: a sphere (thesis) or a disk of given thickness."""
+    radius = np.asarray(radius, float)
+    if shape == "sphere":
+        m = 4.0 / 3.0 * math.pi * radius**3 * density
+        return m, 0.4 * m * radius**2
+    if shape == "disk":
+        check_range("thickness", thickness, 0.0, None)
+        m = math.pi * radius**2 * thickness * density
+        return m, 0.5 * m * radius**2
+    raise ParameterError(f"shape = {shape!r}: allowed 'sphere' or 'disk'")
+
+
+@dataclass
+class Walls:
+    """Line segments (x0, y0, x1, y1); an end flagged as a corner acts as a point contact."""
+
+    segments: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.bool_))
+    active: np.ndarray = field(default_factory=lambda: np.zeros(0, np.bool_))
+    names: list = field(default_factory=list)
+
+    def add(self, name, p0, p1, corner0=True, corner1=True):
+        if np.hypot(p1[0] - p0[0], p1[1] - p0[1]) <= 0:
+            raise ParameterError(f"wall {name!r} has zero length")
+        self.segments = np.vstack([self.segments, [[p0[0], p0[1], p1[0], p1[1]]]])
+        self.corners = np.vstack([self.corners, [[corner0, corner1]]]).astype(np.bool_)
+        self.active = np.append(self.active, True)
+        self.names.append(name)
+        return len(self.names) - 1
+
+
+class Engine:
+    """A 2D soft-sphere DEM system: positions in the x-y plane, rotation about z."""
+
+    def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
+                 vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -9.81),
+                 dt=None, safety=DEFAULT_SAFETY, impact_speed=1.0, skin=None,
+                 integrator="verlet", threads=None, max_overlap=0.3, speed_limit=None):
+        contact.validate()
+        self.contact = contact
+        self.pos = np.ascontiguousarray(pos, float).reshape(-1, 2).copy()
+        n = self.pos.shape[0]
+        self.radius = np.ascontiguousarray(radius, float).reshape(n).copy()
+        if n and self.radius.min() <= 0:
+            raise ParameterError(f"diameter = {2 * self.radius.min()!r} is out of range: allowed (0, inf)")
+        self.mass, self.inertia = particle_mass_inertia(self.radius, contact.density, shape, thickness)
+        self.vel = np.zeros((n, 2)) if vel is None else np.array(vel, float).reshape(n, 2)
+        self.omega = np.zeros(n) if omega is None else np.array(omega, float).reshape(n)
+        self.force = np.zeros((n, 2))
+        self.torque = np.zeros(n)
+        self.walls = walls if walls is not None else Walls()
+        self.alive = np.arange(n, dtype=np.int64)
+        self.gravity = gravity
+        if integrator not in ("verlet", "euler"):
+            raise ParameterError(f"integrator = {integrator!r}: allowed 'verlet' or 'euler'")
+        self.integrator = integrator
+        sizes = np.unique(self.radius)
+        m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
+        check_range("impact_speed", impact_speed, 0.0, None)
+        self.dt_report = auto_time_step(sizes, m_sizes, contact.youngs, contact.poisson,
+                                        contact.density, impact_speed, safety, contact.wall_youngs,
+                                        contact.wall_poisson, with_walls=len(self.walls.names) > 0)
+        if dt is None:
+            self.dt = self.dt_report.dt
+        else:
+            self.dt = check_range("dt", dt, 0.0, None)
+        self.skin = 0.15 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
+        self.threads = numba.get_num_threads() if threads is None else int(threads)
+        numba.set_num_threads(self.threads)
+        self.fbuf = np.zeros((self.threads, n, 3))
+        self.worst = np.zeros((self.threads, 2))
+        self.plastic = contact.model == "plastic"
+        self.max_overlap = max_overlap
+        self.speed_limit = speed_limit if speed_limit is not None else 100.0
+        self._set_params()
+        hist = PLASTIC_HISTORY
+        self.nb = (np.zeros(n + 1, np.int64), np.zeros(0, np.int64), np.zeros(0),
+                   np.zeros((0, hist)))
+        self.wn = (-np.ones((n, WALL_SLOTS), np.int64), np.zeros((n, WALL_SLOTS)),
+                   np.zeros((n if self.plastic else 0, WALL_SLOTS, hist)))
+        self.pos_ref = self.pos.copy()
+        self.t = 0.0
+        self.step = 0
+        self.rebuilds = 0
+        self.max_overlap_seen = 0.0
+        self._resume = False
+        self.rebuild()
+        self._forces_valid = False
+
+    def _set_params(self):
+        c = self.contact
+        prm = np.zeros(K.N_FLOAT_PARAMS)
+        prm[K.DT] = self.dt
+        prm[K.GX], prm[K.GY] = self.gravity
+        prm[K.ESTAR_PP], prm[K.ESTAR_PW] = c.e_star_pp, c.e_star_pw
+        prm[K.BETA] = c.damping if c.model == "elastic" else 0.0
+        prm[K.FYIELD] = c.yield_force if c.model == "plastic" else math.inf
+        prm[K.MU_PP], prm[K.MU_PW] = c.friction, c.wall_friction
+        prm[K.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
+        prm[K.KT_REF] = c.tangential_reference_overlap
+        prm[K.SKIN] = self.skin
+        prm[K.MAX_OVERLAP] = self.max_overlap
+        prm[K.V_LIMIT] = self.speed_limit
+        iprm = np.zeros(K.N_INT_PARAMS, np.int64)
+        iprm[K.NORMAL_MODEL] = PLASTIC if c.model == "plastic" else ELASTIC
+        iprm[K.TANGENTIAL_MODEL] = TANGENTIAL_MINDLIN if c.tangential == "mindlin" else TANGENTIAL_CONSTANT
+        iprm[K.INTEGRATOR] = K.VERLET if self.integrator == "verlet" else K.SYMPLECTIC_EULER
+        self.prm, self.iprm = prm, iprm
+
+    @property
+    def n(self):
+        return self.pos.shape[0]
+
+    def rebuild(self):
+        """Rebuild the pair and wall lists at the current positions, carrying contact history."""
+        self.nb = build_pair_list(self.pos, self.radius, self.alive, self.skin, *self.nb,
+                                  self.plastic)
+        idx, xi, pl, bad = build_wall_list(self.pos, self.radius, self.alive, self.skin,
+                                           self.walls.segments, self.walls.corners,
+                                           self.walls.active, *self.wn, self.plastic)
+        if bad >= 0:
+            raise SimulationError(f"particle {bad} touches more than {WALL_SLOTS} walls at once")
+        self.wn = (idx, xi, pl)
+        self.pos_ref[:] = self.pos
+        self.rebuilds += 1
+
+    def invalidate(self):
+        """Call after changing state by hand (velocities, walls, removals)."""
+        if self._resume:
+            raise RuntimeError("cannot change the state in the middle of a step")
+        self.rebuild()
+        self._forces_valid = False
+
+    def compute_forces(self):
+        """Forces at the current state without advancing the tangential springs (dt = 0), so
+        re-evaluating after a change by hand does not count a step twice."""
+        prm = self.prm.copy()
+        prm[K.DT] = 0.0
+        K.compute_forces(self.pos, self.vel, self.omega, self.radius, self.alive, *self.nb,
+                         self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
+                         self.force, self.torque, prm, self.iprm, self.worst)
+        self._forces_valid = True
+
+    def run(self, nsteps):
+        """Advance nsteps steps; raises SimulationError on blow-up."""
+        if not self._forces_valid:
+            self.compute_forces()
+        inv_m = 1.0 / self.mass
+        inv_i = 1.0 / self.inertia
+        left = nsteps
+        while left > 0:
+            done, status, bad, ratio = K.advance(
+                self.pos, self.vel, self.omega, self.force, self.torque, self.radius, inv_m,
+                inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
+                self.walls.corners, *self.wn, self.fbuf, self.prm, self.iprm, left,
+                self._resume, self.worst)
+            self.max_overlap_seen = max(self.max_overlap_seen, ratio)
+            self.step += done
+            self.t = self.step * self.dt
+            left -= done
+            if status == K.NEED_REBUILD:
+                self.rebuild()
+                self._resume = True
+                continue
+            self._resume = False
+            if status != K.OK:
+                self._blow_up(status, bad, ratio)
+        return self
+
+    def _blow_up(self, status, particle, ratio):
+        what = {K.NON_FINITE: "non-finite velocity",
+                K.OVERLAP: f"runaway overlap ({ratio:.3g} of the smaller radius, limit {self.max_overlap:g})",
+                K.RUNAWAY: f"runaway speed (above {self.speed_limit:g} m/s)"}[status]
+        safe = min(0.5 * self.dt, self.dt_report.dt)
+        raise SimulationError(
+            f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle} has a {what} "
+            f"with dt = {self.dt:.3g} s; a safe dt is {safe:.3g} s or less "
+            f"(Hertz contact time {self.dt_report.hertz_time:.3g} s, Rayleigh time "
+            f"{self.dt_report.rayleigh_time:.3g} s)")
+
+    def remove(self, indices):
+        """Particles that leave the simulation: no work is done for them from now on."""
+        keep = np.ones(self.n, bool)
+        keep[np.asarray(indices, np.int64)] = False
+        self.alive = self.alive[keep[self.alive]]
+        self.invalidate()
+
+    # Observables -----------------------------------------------------------------------
+    def kinetic_energy(self, idx=None):
+        a = self.alive if idx is None else idx
+        return float(0.5 * np.sum(self.mass[a] * np.sum(self.vel[a] ** 2, axis=1))
+                     + 0.5 * np.sum(self.inertia[a] * self.omega[a] ** 2))
+
+    def momentum(self):
+        a = self.alive
+        return (self.mass[a, None] * self.vel[a]).sum(axis=0)
+
+    def angular_momentum(self):
+        """About the origin: orbital plus spin (z component)."""
+        a = self.alive
+        p = self.mass[a, None] * self.vel[a]
+        return float(np.sum(self.pos[a, 0] * p[:, 1] - self.pos[a, 1] * p[:, 0])
+                     + np.sum(self.inertia[a] * self.omega[a]))
