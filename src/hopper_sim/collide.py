@@ -94,7 +94,7 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
         if wall:
             n = np.array([0.0, -1.0])
             dv = eng.vel[0]
-            rot = eng.omega[0] * r1
+            rot = eng.omega[0] * r1  # called out of contact only, where the arm is r
         else:
             d = eng.pos[1] - eng.pos[0]
             n = d / math.hypot(*d)

@@ -101,14 +101,17 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                     w_ratio, w_part = ratio, float(i)
                 fx, fy_ = -fn * nx, -fn * ny
                 if mu_pp > 0.0:
-                    # t = z x n; surface velocities from rotation included.
-                    vt = -dvx * ny + dvy * nx + wi * ri + omega[j] * rj
+                    # t = z x n. Lever arms to the contact point split the centre distance in
+                    # the ratio of the radii, so that they add up to d: angular momentum is
+                    # then conserved exactly.
+                    li, lj = d * ri / rsum, d * rj / rsum
+                    vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
                     kt = tangential_stiffness(tmodel, kn, alpha, kt_ratio, kt_ref * r_star)
                     ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
                     fx -= ft * ny
                     fy_ += ft * nx
-                    ti += ri * ft
-                    buf[j, 2] += rj * ft
+                    ti += li * ft
+                    buf[j, 2] += lj * ft
                 fxi += fx
                 fyi += fy_
                 buf[j, 0] -= fx
@@ -139,12 +142,12 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if mu_pw > 0.0:
-                        vt = -vxi * ny + vyi * nx + wi * ri
+                        vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
                         kt = tangential_stiffness(tmodel, kn, alpha, kt_ratio, kt_ref * ri)
                         ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
                         fxi -= ft * ny
                         fyi += ft * nx
-                        ti += ri * ft
+                        ti += d * ft
             buf[i, 0] += fxi
             buf[i, 1] += fyi
             buf[i, 2] += ti

@@ -1,0 +1,203 @@
+"""Engine-level physics: conservation, Coulomb thresholds, lists, validation, blow-up."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hopper_sim.engine.simulation import ContactModel, Engine, ParameterError, SimulationError, Walls
+
+
+def random_gas(n=60, seed=1, box=0.08, speed=0.3):
+    rng = np.random.default_rng(seed)
+    side = int(math.ceil(math.sqrt(n)))
+    g = (np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:n] + 0.5)
+    pos = g * box / side + rng.uniform(-1e-4, 1e-4, (n, 2))
+    radius = rng.choice([0.00385, 0.00301], n) * 0.95
+    vel = rng.normal(0.0, speed, (n, 2))
+    return pos, radius, vel
+
+
+def hertz_energy(eng):
+    """Kinetic + elastic Hertz energy (2/5) k_n alpha^(5/2), brute force over all pairs."""
+    e = eng.kinetic_energy()
+    x, r = eng.pos, eng.radius
+    for i in range(eng.n):
+        d = np.hypot(*(x[i + 1:] - x[i]).T)
+        alpha = r[i + 1:] + r[i] - d
+        rs = r[i] * r[i + 1:] / (r[i] + r[i + 1:])
+        kn = 4 / 3 * eng.contact.e_star_pp * np.sqrt(rs)
+        e += np.sum(np.where(alpha > 0, 0.4 * kn * np.clip(alpha, 0, None) ** 2.5, 0.0))
+    return e
+
+
+def test_energy_conserved_without_dissipation_and_momentum_always():
+    pos, radius, vel = random_gas()
+    c = ContactModel(model="elastic", damping=0.0, friction=0.0, wall_friction=0.0)
+    eng = Engine(pos, radius, c, vel=vel, gravity=(0, 0), threads=1, impact_speed=1.0)
+    e0, p0 = hertz_energy(eng), eng.momentum()
+    eng.run(4000)
+    assert eng.rebuilds > 2  # lists were rebuilt along the way
+    assert hertz_energy(eng) == pytest.approx(e0, rel=2e-3)
+    np.testing.assert_allclose(eng.momentum(), p0, atol=1e-15)
+
+
+@pytest.mark.parametrize("model", ["elastic", "plastic"])
+def test_momentum_and_angular_momentum_conserved_with_friction(model):
+    pos, radius, vel = random_gas(seed=2)
+    c = ContactModel(model=model, damping=800.0, yield_force=0.02, friction=0.5)
+    eng = Engine(pos, radius, c, vel=vel, omega=np.random.default_rng(3).normal(0, 50, len(radius)),
+                 gravity=(0, 0), threads=1)
+    p0, l0, k0 = eng.momentum(), eng.angular_momentum(), eng.kinetic_energy()
+    eng.run(4000)
+    np.testing.assert_allclose(eng.momentum(), p0, atol=1e-14)
+    assert eng.angular_momentum() == pytest.approx(l0, abs=1e-12 + 1e-9 * abs(l0))
+    assert eng.kinetic_energy() < k0  # dissipative
+
+
+def incline_engine(theta_deg, mu, lock_rotation):
+    """A particle resting on a flat wall with gravity tilted by theta (an incline)."""
+    r = 0.003
+    g = 9.81
+    th = math.radians(theta_deg)
+    walls = Walls()
+    walls.add("incline", (-1.0, 0.0), (1.0, 0.0), False, False)
+    c = ContactModel(model="elastic", damping=200.0, friction=mu, wall_friction=mu)
+    m = 4 / 3 * math.pi * r**3 * c.density
+    kn = 4 / 3 * c.e_star_pw * math.sqrt(r)
+    rest = (m * g * math.cos(th) / kn) ** (2 / 3)
+    eng = Engine([[0.0, r - rest]], [r], c, walls=walls, gravity=(g * math.sin(th), -g * math.cos(th)),
+                 threads=1)
+    if lock_rotation:
+        eng.inertia[:] = np.inf
+    return eng
+
+
+@pytest.mark.parametrize("theta", [20.0, 25.0, 30.0])
+def test_block_sticks_below_atan_mu_and_slides_above(theta):
+    # A particle that cannot rotate is a block: the Coulomb threshold is tan(theta) = mu.
+    mu = 0.5  # atan(0.5) = 26.57 deg
+    eng = incline_engine(theta, mu, lock_rotation=True)
+    eng.run(int(0.05 / eng.dt))
+    x0, t0 = eng.pos[0, 0], eng.t
+    eng.run(int(0.1 / eng.dt))
+    x1, t1 = eng.pos[0, 0], eng.t
+    eng.run(int(0.1 / eng.dt))
+    x2 = eng.pos[0, 0]
+    g, th = 9.81, math.radians(theta)
+    if math.tan(th) < mu:
+        assert abs(x2 - x0) < 1e-6
+    else:
+        accel = ((x2 - x1) - (x1 - x0)) / (t1 - t0) ** 2
+        assert accel == pytest.approx(g * (math.sin(th) - mu * math.cos(th)), rel=0.02)
+
+
+@pytest.mark.parametrize("theta", [40.0, 70.0])
+def test_free_sphere_rolls_below_atan_three_and_half_mu_and_slips_above(theta):
+    # A sphere (I = 2/5 m r^2) rolls without slip while tan(theta) <= (7/2) mu, at (5/7) g sin;
+    # above it slides at g (sin - mu cos). With mu = 0.3 the threshold is 46.4 deg.
+    mu = 0.3
+    eng = incline_engine(theta, mu, lock_rotation=False)
+    g, th = 9.81, math.radians(theta)
+    eng.run(int(0.02 / eng.dt))
+    x0, v0, t0 = eng.pos[0, 0], eng.vel[0, 0], eng.t
+    eng.run(int(0.05 / eng.dt))
+    accel = (eng.vel[0, 0] - v0) / (eng.t - t0)
+    slip = eng.vel[0, 0] + eng.omega[0] * eng.pos[0, 1]  # arm: centre to contact point
+    if math.tan(th) <= 3.5 * mu:
+        assert accel == pytest.approx(5 / 7 * g * math.sin(th), rel=0.02)
+        assert abs(slip) < 1e-3 * abs(eng.vel[0, 0])
+    else:
+        assert accel == pytest.approx(g * (math.sin(th) - mu * math.cos(th)), rel=0.02)
+        assert slip > 0.1 * eng.vel[0, 0]
+
+
+def test_history_survives_rebuilds_exactly_once():
+    # One particle resting on another on a floor, shoved sideways so that the pair's and the
+    # wall's tangential springs load: forcing a rebuild every step must give bit-identical
+    # results to never rebuilding (history dropped or duplicated would change them).
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.8, wall_friction=0.8)
+    r = 0.003
+    walls = Walls()
+    walls.add("floor", (-1.0, 0.0), (1.0, 0.0), False, False)
+    pos = [[0.0, r - 1e-6], [0.0, 3 * r - 3e-6]]
+    vel = [[0.0, 0.0], [0.01, 0.0]]
+
+    def make():
+        return Engine(pos, [r, r], c, walls=walls, vel=vel, threads=1, skin=0.5 * r)
+
+    a, b = make(), make()
+    for _ in range(300):
+        a.run(1)
+        b.run(1)
+        b.rebuild()
+    assert b.rebuilds > 300 > a.rebuilds
+    np.testing.assert_array_equal(a.pos, b.pos)
+    np.testing.assert_array_equal(a.omega, b.omega)
+    assert a.nb[2][0] != 0.0 and a.nb[2][0] == b.nb[2][0]
+    assert a.wn[1][0, 0] != 0.0 and a.wn[1][0, 0] == b.wn[1][0, 0]
+    # A list with the pair twice would double the force: count the entries.
+    assert b.nb[1].size == 1 and np.count_nonzero(b.wn[0] >= 0) == 1
+
+
+def test_neighbour_list_forces_equal_brute_force():
+    pos, radius, _ = random_gas(n=200, seed=5, box=0.1)
+    pos *= 0.93  # compress so that many pairs overlap
+    c = ContactModel(model="elastic", friction=0.0, wall_friction=0.0)
+    eng = Engine(pos, radius, c, gravity=(0, 0), threads=1)
+    eng.compute_forces()
+    brute = np.zeros_like(pos)
+    for i in range(len(radius)):
+        d = pos - pos[i]
+        dist = np.hypot(*d.T)
+        alpha = radius + radius[i] - dist
+        alpha[i] = -1
+        rs = radius * radius[i] / (radius + radius[i])
+        fn = np.where(alpha > 0, 4 / 3 * c.e_star_pp * np.sqrt(rs) * np.clip(alpha, 0, None) ** 1.5, 0)
+        brute[i] = -np.sum((fn / np.where(dist > 0, dist, 1))[:, None] * d, axis=0)
+    assert np.count_nonzero(np.hypot(*brute.T)) > 50
+    np.testing.assert_allclose(eng.force, brute, rtol=1e-9, atol=1e-12)
+
+
+def test_threads_do_not_change_the_result_for_a_fixed_chunk_count():
+    pos, radius, vel = random_gas(seed=7)
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5)
+    runs = []
+    for _ in range(2):
+        eng = Engine(pos, radius, c, vel=vel, gravity=(0, -9.81), threads=2)
+        eng.run(500)
+        runs.append(eng.pos.copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_disk_shape_mass_and_inertia():
+    c = ContactModel()
+    eng = Engine([[0, 0]], [0.004], c, shape="disk", thickness=0.0032, gravity=(0, 0))
+    m = math.pi * 0.004**2 * 0.0032 * c.density
+    assert eng.mass[0] == pytest.approx(m)
+    assert eng.inertia[0] == pytest.approx(0.5 * m * 0.004**2)
+
+
+@pytest.mark.parametrize("field,value", [
+    ("youngs", 0.0), ("youngs", -1.0), ("poisson", 0.6), ("poisson", -1.0), ("friction", -0.1),
+    ("wall_friction", -0.1), ("damping", -1.0), ("yield_force", 0.0), ("model", "viscous"),
+    ("density", 0.0),
+])
+def test_bad_contact_parameters_name_the_field(field, value):
+    with pytest.raises(ParameterError, match=field):
+        Engine([[0, 0]], [0.003], ContactModel(**{field: value}))
+
+
+def test_bad_engine_parameters_name_the_field():
+    with pytest.raises(ParameterError, match="dt"):
+        Engine([[0, 0]], [0.003], ContactModel(), dt=0.0)
+    with pytest.raises(ParameterError, match="diameter"):
+        Engine([[0, 0]], [0.0], ContactModel())
+
+
+def test_blow_up_names_step_particle_and_safe_dt():
+    pos, radius, vel = random_gas(seed=4, speed=2.0)
+    c = ContactModel(model="elastic", friction=0.0, wall_friction=0.0)
+    eng = Engine(pos, radius, c, vel=vel, gravity=(0, 0), threads=1, dt=2e-3)
+    with pytest.raises(SimulationError, match=r"step \d+.*particle \d+.*safe dt is"):
+        eng.run(2000)
