@@ -25,8 +25,8 @@ from .neighbors import segment_contact
 
 # Float parameters, prm[...]
 DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
-    MAX_OVERLAP, V_LIMIT = range(14)
-N_FLOAT_PARAMS = 14
+    MAX_OVERLAP, V_LIMIT, DRAG = range(15)
+N_FLOAT_PARAMS = 15
 # Integer parameters, iprm[...]
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR = range(3)
 N_INT_PARAMS = 3
@@ -169,14 +169,15 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
 
 @njit(cache=True, parallel=True)
 def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate):
-    gx, gy = prm[GX], prm[GY]
+    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
             i = alive[k]
-            vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx)
-            vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy)
+            # drag: background viscosity used only to settle a fill (0 during measurements)
+            vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
+            vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
             if rotate:
                 omega[i] += h * torque[i] * inv_inertia[i]
 

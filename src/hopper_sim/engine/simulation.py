@@ -198,6 +198,18 @@ class Engine:
         iprm[K.INTEGRATOR] = K.VERLET if self.integrator == "verlet" else K.SYMPLECTIC_EULER
         self.prm, self.iprm = prm, iprm
 
+    def set_drag(self, drag):
+        """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
+        self.prm[K.DRAG] = check_range("drag", drag, 0.0, None, lo_open=False)
+
+    @property
+    def drag(self):
+        return float(self.prm[K.DRAG])
+
+    def set_gravity(self, gravity):
+        self.gravity = tuple(gravity)
+        self.prm[K.GX], self.prm[K.GY] = self.gravity
+
     @property
     def n(self):
         return self.pos.shape[0]

@@ -1,0 +1,63 @@
+"""Discharge rates: the thesis' flux (1024.65 g / empty time) and the measured steady rate.
+
+The steady rate counts what left between 20 % and 80 % of the discharged amount, over the time
+the hopper was actually flowing in that window (the stops between a jam and the kick that
+released it are taken out), so jams do not bias it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+THESIS_TOTAL_MASS_G = 1024.65
+WINDOW = (0.2, 0.8)
+
+
+def downtime_intervals(jam_time, restart_time):
+    """[jam, next restart] for each jam that flow recovered from."""
+    jam_time = np.asarray(jam_time, float)
+    restarts = np.asarray(restart_time, float)[1:]
+    k = min(jam_time.size, restarts.size)
+    return np.stack([jam_time[:k], restarts[:k]], axis=1) if k else np.zeros((0, 2))
+
+
+def flowing_time(t, downtime):
+    """Flowing time elapsed up to each t: t minus the downtime before it."""
+    t = np.asarray(t, float)
+    lost = np.zeros_like(t)
+    for a, b in downtime:
+        lost += np.clip(t - a, 0.0, b - a)
+    return t - lost
+
+
+def steady_rate(times, amounts, jam_time=(), restart_time=(0.0,), window=WINDOW, min_exits=20):
+    """Amount per flowing second between the window's fractions of the total (NaN if too few)."""
+    times = np.asarray(times, float)
+    amounts = np.asarray(amounts, float)
+    if times.size < min_exits:
+        return float("nan")
+    order = np.argsort(times, kind="stable")
+    t, cum = times[order], np.cumsum(amounts[order])
+    lo = int(np.searchsorted(cum, window[0] * cum[-1]))
+    hi = int(np.searchsorted(cum, window[1] * cum[-1]))
+    tau = flowing_time(t[[lo, hi]], downtime_intervals(jam_time, restart_time))
+    if tau[1] <= tau[0]:
+        return float("nan")
+    return float((cum[hi] - cum[lo]) / (tau[1] - tau[0]))
+
+
+def steady_mass_rate(ds):
+    """kg/s from a run's dataset."""
+    return steady_rate(ds.exit_time.values, ds.exit_mass.values, ds.jam_time.values,
+                       ds.restart_time.values)
+
+
+def steady_area_rate(ds):
+    """m^2/s of particle cross-section: the 2D volumetric rate V of Beverloo's law."""
+    return steady_rate(ds.exit_time.values, np.pi * ds.exit_radius.values ** 2,
+                       ds.jam_time.values, ds.restart_time.values)
+
+
+def thesis_flux(empty_time_s):
+    """The thesis' flux in g/s: 1024.65 g over the empty time."""
+    return THESIS_TOTAL_MASS_G / np.asarray(empty_time_s, float)

@@ -1,0 +1,56 @@
+"""Throughput benchmark: a settled dense bed of the thesis' binary mixture in a closed box."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+
+from .collide import calibrated
+from .engine.simulation import ContactModel, Engine, Walls
+from .scene.fill import draw_radii, place_in_rows, settle
+
+THESIS_DIAMETERS = (0.00770, 0.00602)
+THESIS_FRACTIONS = (0.38, 0.62)
+
+
+def bed(n, model="plastic", friction=0.5, dt=2e-5, threads=None, seed=0, settle_time=3.0):
+    """A box of the thesis' aspect (43 cm wide for 8750 particles), filled and settled."""
+    rng = np.random.default_rng(seed)
+    radii = draw_radii(n, THESIS_DIAMETERS, THESIS_FRACTIONS, rng)
+    width = 0.43 * math.sqrt(n / 8750)
+    contact = calibrated(ContactModel(model=model, friction=friction, wall_friction=friction), 0.7, 0.5)
+    pos, top = place_in_rows(radii, 0.0, width, 0.0, 0.0005, rng)
+    walls = Walls()
+    walls.add("floor", (0.0, 0.0), (width, 0.0), False, False)
+    walls.add("left", (0.0, 0.0), (0.0, top + 0.1), False, True)
+    walls.add("right", (width, 0.0), (width, top + 0.1), False, True)
+    eng = Engine(pos, radii, contact, walls=walls, dt=dt, threads=threads, skin=0.001)
+    if settle_time:
+        settle(eng, settle_time, ke_per_particle=1e-9, check_every=0.01)
+    return eng
+
+
+def run_bench(particles=8750, steps=2000, threads=None, dt=2e-5, model="plastic", friction=0.5,
+              settle_time=3.0):
+    threads = threads or numba.get_num_threads()
+    eng = bed(particles, model, friction, dt, threads, settle_time=settle_time)
+    eng.run(10)  # compiled and warm
+    t0 = time.perf_counter()
+    eng.run(steps)
+    wall = time.perf_counter() - t0
+    return {
+        "particle_steps_per_s": particles * steps / wall,
+        "particles": particles,
+        "steps": steps,
+        "threads": threads,
+        "dt": eng.dt,
+        "model": model,
+        "friction": friction,
+        "wall_time_s": wall,
+        "wall_time_per_simulated_s": wall / (steps * eng.dt),
+        "rebuilds": eng.rebuilds,
+        "max_overlap_ratio": eng.max_overlap_seen,
+    }

@@ -1,0 +1,80 @@
+"""Contact forces of the current state, for force-chain pictures (read-only on history)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..contact.laws import PLASTIC, hertz_dashpot_force, tangential_stiffness, thornton_ning_force
+from . import kernel as K
+from .neighbors import segment_contact
+
+
+@njit(cache=True)
+def _pair_forces(pos, vel, radius, alive, nb_start, nb_j, nb_xi, nb_pl, walls, corners,
+                 wn_idx, wn_xi, wn_pl, prm, iprm):
+    plastic = iprm[K.NORMAL_MODEL] == PLASTIC
+    hist = np.zeros((1, 3))
+    n_max = nb_j.size + wn_idx.size
+    out_i = np.empty(n_max, np.int64)
+    out_j = np.empty(n_max, np.int64)
+    out = np.empty((n_max, 4))  # fn, ft, contact x, contact y
+    m = 0
+    for k in range(alive.size):
+        i = alive[k]
+        for e in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[e]
+            dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            rsum = radius[i] + radius[j]
+            if d >= rsum:
+                continue
+            alpha = rsum - d
+            nx, ny = dx / d, dy / d
+            r_star = radius[i] * radius[j] / rsum
+            kn = 4.0 / 3.0 * prm[K.ESTAR_PP] * math.sqrt(r_star)
+            if plastic:
+                hist[0, :] = nb_pl[e, :]
+                fn = thornton_ning_force(alpha, kn, prm[K.FYIELD], hist, 0)
+            else:
+                adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
+                fn = hertz_dashpot_force(alpha, adot, kn, prm[K.BETA])
+            kt = tangential_stiffness(iprm[K.TANGENTIAL_MODEL], kn, alpha, prm[K.KT_RATIO],
+                                      prm[K.KT_REF] * r_star)
+            li = d * radius[i] / rsum
+            out_i[m], out_j[m] = i, j
+            out[m, 0], out[m, 1] = fn, -kt * nb_xi[e]
+            out[m, 2], out[m, 3] = pos[i, 0] + li * nx, pos[i, 1] + li * ny
+            m += 1
+        for s in range(wn_idx.shape[1]):
+            w = wn_idx[i, s]
+            if w < 0:
+                break
+            d, qx, qy = segment_contact(pos[i, 0], pos[i, 1], walls[w], corners[w])
+            if d >= radius[i] or d <= 0.0:
+                continue
+            alpha = radius[i] - d
+            kn = 4.0 / 3.0 * prm[K.ESTAR_PW] * math.sqrt(radius[i])
+            if plastic:
+                hist[0, :] = wn_pl[i, s, :]
+                fn = thornton_ning_force(alpha, kn, prm[K.FYIELD], hist, 0)
+            else:
+                adot = (vel[i, 0] * (qx - pos[i, 0]) + vel[i, 1] * (qy - pos[i, 1])) / d
+                fn = hertz_dashpot_force(alpha, adot, kn, prm[K.BETA])
+            kt = tangential_stiffness(iprm[K.TANGENTIAL_MODEL], kn, alpha, prm[K.KT_RATIO],
+                                      prm[K.KT_REF] * radius[i])
+            out_i[m], out_j[m] = i, -1 - w
+            out[m, 0], out[m, 1] = fn, -kt * wn_xi[i, s]
+            out[m, 2], out[m, 3] = qx, qy
+            m += 1
+    return out_i[:m], out_j[:m], out[:m]
+
+
+def contact_forces(engine):
+    """Every contact of the current state: i, j (-1 - wall index for a wall), F_n, F_t, point."""
+    i, j, f = _pair_forces(engine.pos, engine.vel, engine.radius, engine.alive, *engine.nb,
+                           engine.walls.segments, engine.walls.corners, *engine.wn, engine.prm,
+                           engine.iprm)
+    return {"i": i, "j": j, "fn": f[:, 0], "ft": f[:, 1], "x": f[:, 2], "y": f[:, 3]}

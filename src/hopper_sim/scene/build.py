@@ -1,0 +1,104 @@
+"""From a resolved scene config to a filled engine: population, material, walls, placement."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..collide import calibrated
+from ..engine.simulation import ContactModel, Engine, particle_mass_inertia
+from .fill import draw_radii
+from .geometry import hopper_walls, inner_half_width
+
+G = 9.81
+
+
+@dataclass
+class Scene:
+    cfg: dict
+    engine: Engine
+    wall_ids: dict
+    contact: ContactModel
+    placement_top: float
+
+
+def population(cfg, rng):
+    """Radii of the fill: the modes at their number fractions, with an optional uniform spread."""
+    p = cfg["particles"]
+    radii = draw_radii(p["count"], p["diameters"], p["fractions"], rng)
+    if p["spread"] > 0:
+        half = math.sqrt(3.0) * p["spread"]  # uniform with that relative standard deviation
+        radii = radii * rng.uniform(1 - half, 1 + half, radii.size)
+    return radii
+
+
+def density_of(cfg, radii):
+    p = cfg["particles"]
+    if p["density"] is not None:
+        return p["density"]
+    unit_mass, _ = particle_mass_inertia(radii, 1.0, p["shape"], p["thickness"])
+    return p["total_mass"] / float(unit_mass.sum())
+
+
+def contact_model(cfg, density):
+    """The material of the config; β or F_y from the restitution target where not given.
+
+    The target is met on the pair of the most numerous size (the thesis' 0.602 cm beads)."""
+    m, f, w, p = cfg["material"], cfg["friction"], cfg["walls"], cfg["particles"]
+    contact = ContactModel(
+        model=m["model"], youngs=m["youngs"], poisson=m["poisson"], density=density,
+        wall_youngs=math.inf if w["youngs"] is None else w["youngs"], wall_poisson=w["poisson"],
+        damping=m["damping"] or 0.0,
+        yield_force=math.inf if m["yield_force"] is None else m["yield_force"],
+        friction=f["particle"], wall_friction=f["wall"], tangential=m["tangential"],
+        tangential_reference_overlap=m["tangential_reference_overlap"]).validate()
+    given = m["damping"] if m["model"] == "elastic" else m["yield_force"]
+    if given is None:
+        d_ref = p["diameters"][int(np.argmax(p["fractions"]))]
+        contact = calibrated(contact, m["restitution"]["target"], m["restitution"]["at_speed"],
+                             diameter=d_ref, shape=p["shape"], thickness=p["thickness"])
+    return contact
+
+
+def place(cfg, radii, rng):
+    """Rows inside the hopper above the plate, narrowing with the inclined walls below their top."""
+    w, th, d = cfg["container"]["width"], cfg["hopper"]["angle"], cfg["hopper"]["opening"]
+    gap = cfg["fill"]["gap"]
+    d_max = 2 * radii.max()
+    row_h = d_max + gap
+    # Horizontal clearance a sphere needs from an inclined wall: r / sin(theta).
+    clear = 0.5 * d_max / math.sin(math.radians(th)) if th > 0 else 0.5 * d_max
+    pos = np.empty((radii.size, 2))
+    y, k = gap, 0
+    while k < radii.size:
+        half = min(inner_half_width(y, w, th, d) - clear + 0.5 * d_max, w / 2) - gap
+        x = -half
+        while k < radii.size and x + 2 * radii[k] + gap <= half:
+            r = radii[k]
+            jitter = rng.uniform(0.0, gap)
+            pos[k] = (x + gap + r + 0.5 * jitter, y + r + rng.uniform(0.0, d_max - 2 * r + 0.5 * gap))
+            x = pos[k, 0] + r + 0.5 * jitter
+            k += 1
+        y += row_h
+    return pos, y
+
+
+def build(cfg) -> Scene:
+    rng = np.random.default_rng(cfg["seed"])
+    radii = population(cfg, rng)
+    density = density_of(cfg, radii)
+    contact = contact_model(cfg, density)
+    pos, top = place(cfg, radii, rng)
+    # The side walls reach the top of the placement if it is above the container's height.
+    height = max(cfg["container"]["height"], top + 2 * radii.max())
+    walls, ids = hopper_walls(cfg["container"]["width"], height, cfg["hopper"]["angle"],
+                              cfg["hopper"]["opening"])
+    t = cfg["time"]
+    p = cfg["particles"]
+    eng = Engine(pos, radii, contact, walls=walls, shape=p["shape"], thickness=p["thickness"],
+                 gravity=(0.0, -G), dt=t["dt"], safety=t["safety"], impact_speed=t["impact_speed"],
+                 skin=cfg["neighbor"]["skin"] * 2 * radii.min(), integrator=t["integrator"],
+                 threads=cfg["threads"], speed_limit=10 * math.sqrt(2 * G * height) + 10 * cfg["jam"]["kick_speed"])
+    return Scene(cfg, eng, ids, contact, top)

@@ -1,0 +1,196 @@
+"""One discharge of the hopper: fill, release at t = 0, exits, jams and kicks, empty time.
+
+Rules (SPEC 4), with their parameters in the config:
+- a particle whose centre falls ``empty.exit_margin`` below the outlet leaves the simulation;
+- the flow has stopped when no particle has left for ``jam.window`` s and the rms speed of the
+  particles within ``jam.radius`` of the outlet is below ``jam.speed`` (far from the outlet a
+  lone sphere can roll on a flat bottom for ever: the model has no rolling resistance). If a particle left since the last restart, that is a jam, timed
+  at the last exit; either way the particles are kicked (random direction, ``jam.kick_speed``).
+  The first exit after a kick makes that kick the restart of a new flow interval;
+- empty time, theta > 0: the moment the top-most particle is below the outlet;
+- theta = 0 (particles rest on the flat bottom for ever): the flow has ended when
+  ``jam.max_failed_kicks`` kicks in a row release nothing; the empty time is the last exit and
+  the residual is reported; the run counts as emptied if the residual is at most
+  ``empty.flat_residual_fraction`` of the fill, else as jammed;
+- theta > 0 and ``max_failed_kicks`` failed kicks: a permanent jam, not emptied (censored);
+- ``time.max_time`` reached: not emptied (censored). None of these is an error.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..engine.contacts import contact_forces
+from .build import build
+from .events import END, KICK, FlowMonitor
+from .fill import settle
+
+
+@dataclass
+class RunRecord:
+    cfg: dict
+    radius: np.ndarray
+    mass: np.ndarray
+    dt: float
+    damping: float
+    yield_force: float
+    monitor: FlowMonitor
+    fill_time: float = 0.0
+    exit_time: list = field(default_factory=list)
+    exit_particle: list = field(default_factory=list)
+    frame_time: list = field(default_factory=list)
+    frames_pos: list = field(default_factory=list)
+    frames_vel: list = field(default_factory=list)
+    frames_omega: list = field(default_factory=list)
+    snapshots: list = field(default_factory=list)      # (time, kind, contact dict)
+    status: str = "running"
+    empty_time: float = math.nan
+    end_time: float = 0.0
+    steps: int = 0
+    wall_time: float = 0.0
+    particle_steps: float = 0.0
+    max_overlap: float = 0.0
+
+    def __getattr__(self, name):
+        # jam_time, restart_time, kick_time, ... live in the monitor
+        if name in ("jam_time", "jam_detected", "restart_time", "kick_time", "kick_released"):
+            return getattr(self.monitor, name)
+        raise AttributeError(name)
+
+    @property
+    def residual(self):
+        return int(self.radius.size - len(self.exit_time))
+
+    @property
+    def emptied(self):
+        return self.status == "emptied"
+
+
+class _Progress:
+    """A progress bar on a terminal (simulated time, particles left, jams, ETA); silent in a pipe."""
+
+    def __init__(self, total, enabled):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, unit="particle", desc="discharge", file=sys.stderr)
+
+    def update(self, exits, t, left, jams):
+        if self.bar is not None:
+            self.bar.update(exits)
+            self.bar.set_postfix(t=f"{t:.2f}s", left=left, jams=jams, refresh=False)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _frame(rec, eng, t):
+    pos = np.full((eng.n, 2), np.nan, np.float32)
+    vel = np.full((eng.n, 2), np.nan, np.float32)
+    om = np.full(eng.n, np.nan, np.float32)
+    a = eng.alive
+    pos[a], vel[a], om[a] = eng.pos[a], eng.vel[a], eng.omega[a]
+    rec.frame_time.append(t)
+    rec.frames_pos.append(pos)
+    rec.frames_vel.append(vel)
+    rec.frames_omega.append(om)
+
+
+def run_discharge(cfg, progress=None) -> RunRecord:
+    """Simulate one discharge of a resolved scene config."""
+    started = _time.perf_counter()
+    scene = build(cfg)
+    eng = scene.engine
+    jam, empty, out, tm = cfg["jam"], cfg["empty"], cfg["output"], cfg["time"]
+    monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
+    rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt, scene.contact.damping,
+                    scene.contact.yield_force, monitor)
+    f = cfg["fill"]
+    rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"])
+    fill_steps = eng.step
+
+    eng.walls.active[scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
+    eng.invalidate()
+    t_start = eng.t
+    flat = cfg["hopper"]["angle"] == 0.0
+    rng = np.random.default_rng([cfg["seed"], 1])  # kicks: a stream of their own
+    steps = max(1, int(round(tm["check_interval"] / eng.dt)))
+    y_exit = -empty["exit_margin"]
+    fps = out["frames_per_second"]
+    next_frame = 0.0
+    force_times = sorted(out["force_times"])
+    jam_snapshots = out["forces_at_jams"]
+    bar = _Progress(eng.n, sys.stderr.isatty() if progress is None else progress)
+    if fps > 0:
+        _frame(rec, eng, 0.0)
+        next_frame = 1.0 / fps
+    try:
+        while True:
+            eng.run(steps)
+            t = eng.t - t_start
+            a = eng.alive
+            gone = a[eng.pos[a, 1] < y_exit]
+            if gone.size:
+                rec.exit_time.extend([t] * gone.size)
+                rec.exit_particle.extend(gone.tolist())
+                eng.remove(gone)
+                monitor.exits(t)
+            a = eng.alive
+            bar.update(gone.size, t, a.size, len(monitor.jam_time))
+            if fps > 0 and t >= next_frame - 1e-12:
+                _frame(rec, eng, t)
+                next_frame += 1.0 / fps
+            while force_times and t >= force_times[0]:
+                force_times.pop(0)
+                if a.size:
+                    rec.snapshots.append((t, "flow", contact_forces(eng)))
+            if a.size == 0 or (not flat and eng.pos[a, 1].max() < 0.0):
+                if math.isnan(rec.empty_time):
+                    rec.empty_time = t  # the top-most particle is below the outlet
+                    rec.status = "emptied"
+                if a.size == 0 or t - rec.empty_time > 1.0:
+                    break
+                continue
+            if t >= tm["max_time"]:
+                rec.status = "max_time"
+                break
+            if gone.size:
+                continue
+            near = a[np.hypot(*eng.pos[a].T) < jam["radius"]]
+            rms = float(np.sqrt(np.mean(np.sum(eng.vel[near] ** 2, axis=1)))) if near.size else 0.0
+            action = monitor.check(t, rms)
+            if action == END:
+                if flat and rec.exit_time and a.size <= empty["flat_residual_fraction"] * eng.n:
+                    rec.empty_time = rec.exit_time[-1]
+                    rec.status = "emptied"
+                    monitor.drop_last_jam()
+                else:
+                    rec.status = "jammed"
+                break
+            if action == KICK:
+                if monitor.jam_is_new and jam_snapshots > 0:
+                    rec.snapshots.append((t, "jam", contact_forces(eng)))
+                    jam_snapshots -= 1
+                kicked = a if jam["kick"] == "all" else near
+                phi = rng.uniform(0.0, 2 * math.pi, kicked.size)
+                eng.vel[kicked, 0] += jam["kick_speed"] * np.cos(phi)
+                eng.vel[kicked, 1] += jam["kick_speed"] * np.sin(phi)
+                eng.invalidate()
+                monitor.kicked(t)
+    finally:
+        bar.close()
+    rec.end_time = eng.t - t_start
+    rec.steps = eng.step
+    rec.wall_time = _time.perf_counter() - started
+    # Particle-steps actually computed: every particle through the fill, then each until it left.
+    discharge_steps = eng.step - fill_steps
+    exit_steps = np.minimum(np.asarray(rec.exit_time) / eng.dt, discharge_steps)
+    rec.particle_steps = float(eng.n * eng.step - np.sum(discharge_steps - exit_steps))
+    rec.max_overlap = eng.max_overlap_seen
+    return rec

@@ -1,0 +1,70 @@
+"""Jam, kick and end-of-flow rules (SPEC 4) as a small state machine fed after every check.
+
+It sees only what an experimenter sees (when particles leave, how fast the rest moves) and says
+what to do: nothing, kick, or end. Its record gives the flow intervals: each runs from a restart
+(t = 0 or the kick after which particles left again) to the next jam, timed at its last exit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+CONTINUE, KICK, END = "continue", "kick", "end"
+
+
+@dataclass
+class FlowMonitor:
+    window: float            # s without an exit before the flow may count as stopped
+    speed: float             # m/s rms speed below which it has stopped
+    max_failed_kicks: int    # kicks in a row that release nothing before the run ends
+    jam_time: list = field(default_factory=list)
+    jam_detected: list = field(default_factory=list)
+    restart_time: list = field(default_factory=lambda: [0.0])
+    kick_time: list = field(default_factory=list)
+    kick_released: list = field(default_factory=list)
+    last_exit: float | None = None
+    failed_kicks: int = 0
+    _last_event: float = 0.0
+    _flowed: bool = False    # a particle left since the last restart
+
+    def exits(self, t):
+        """Particles left at time t."""
+        if not self._flowed and self.kick_time:
+            self.restart_time.append(self.kick_time[-1])
+            self.kick_released[-1] = True
+        self._flowed = True
+        self.last_exit = t
+        self._last_event = t
+        self.failed_kicks = 0
+
+    def check(self, t, rms_speed):
+        """After a check at time t with no exits: CONTINUE, KICK (a stopped flow), or END."""
+        if t - self._last_event < self.window or rms_speed > self.speed:
+            return CONTINUE
+        if self._flowed or not (self.jam_time or self.kick_time):
+            # A new jam (or an outlet blocked from the start): timed at the flow's last exit.
+            stop = self.last_exit if self.last_exit is not None else 0.0
+            self.jam_time.append(max(stop, self.restart_time[-1]))
+            self.jam_detected.append(t)
+            self._flowed = False
+        else:
+            self.failed_kicks += 1
+            if self.failed_kicks >= self.max_failed_kicks:
+                return END
+        return KICK
+
+    def kicked(self, t):
+        self.kick_time.append(t)
+        self.kick_released.append(False)
+        self._last_event = t
+
+    @property
+    def jam_is_new(self):
+        """True right after check() recorded a new jam (for a force snapshot)."""
+        return bool(self.jam_detected) and not self._flowed and self.failed_kicks == 0 and \
+            (not self.kick_time or self.kick_time[-1] < self.jam_detected[-1])
+
+    def drop_last_jam(self):
+        """The final stop of a flat-bottomed hopper is the end of flow, not a jam."""
+        self.jam_time.pop()
+        self.jam_detected.pop()

@@ -1,0 +1,72 @@
+"""Deterministic, overlap-free placement of a particle population, then settling under gravity."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def draw_radii(n, diameters, fractions, rng):
+    """n radii drawn with the given number fractions, shuffled deterministically by ``rng``.
+
+    Counts are rounded so that they sum to n exactly (largest remainders first)."""
+    fractions = np.asarray(fractions, float)
+    exact = fractions / fractions.sum() * n
+    counts = np.floor(exact).astype(int)
+    order = np.argsort(-(exact - counts), kind="stable")
+    counts[order[: n - counts.sum()]] += 1
+    radii = np.repeat(np.asarray(diameters, float) / 2, counts)
+    rng.shuffle(radii)
+    return radii
+
+
+def place_in_rows(radii, x_left, x_right, y_bottom, gap, rng):
+    """Fill rows left to right, bottom to top, with a random gap jitter; never overlapping.
+
+    Each row is as tall as the largest diameter, so rows cannot overlap; within a row particles
+    sit on the row's bottom line plus a jitter. Returns positions and the top of the last row.
+    """
+    n = radii.size
+    pos = np.empty((n, 2))
+    d_max = 2 * radii.max()
+    row_h = d_max + gap
+    x = x_left
+    y = y_bottom
+    for k in range(n):
+        r = radii[k]
+        if x + 2 * r + gap > x_right:
+            x = x_left
+            y += row_h
+        jitter = rng.uniform(0.0, gap)
+        pos[k, 0] = x + gap + r + 0.5 * jitter
+        pos[k, 1] = y + gap + r + rng.uniform(0.0, d_max - 2 * r + 0.5 * gap)
+        x = pos[k, 0] + r + 0.5 * jitter
+    return pos, y + row_h
+
+
+def settle(engine, max_time, ke_per_particle, check_every=0.01, drag=20.0, progress=None):
+    """Run until the mean kinetic energy per particle is below ``ke_per_particle`` (J).
+
+    The loose placement (area fraction ~0.6) compacts to ~0.82; left to free fall, its top
+    would hit the bed at metres per second. A background drag (terminal speed g/drag) keeps the
+    compaction gentle; it is switched off for the last stretch, and the criterion is checked
+    only without it. Returns the settling time; raises if not settled within ``max_time``.
+    """
+    steps = max(1, int(round(check_every / engine.dt)))
+    t0 = engine.t
+    ke = np.inf
+    try:
+        engine.set_drag(drag)
+        while engine.t - t0 < max_time:
+            engine.run(steps)
+            ke = engine.kinetic_energy() / max(engine.alive.size, 1)
+            if progress is not None:
+                progress(engine.t - t0, ke)
+            if engine.drag > 0 and ke < 100 * ke_per_particle:
+                engine.set_drag(0.0)  # settled under drag: finish without it
+                continue
+            if engine.drag == 0 and ke < ke_per_particle:
+                return engine.t - t0
+    finally:
+        engine.set_drag(0.0)
+    raise RuntimeError(f"the fill did not settle within {max_time} s "
+                       f"(mean kinetic energy {ke:.3g} J per particle, criterion {ke_per_particle:.3g} J)")

@@ -1,0 +1,139 @@
+# The scene config (SI units). Defaults are the thesis scene (SPEC.md section 1).
+$schema: "https://json-schema.org/draft/2020-12/schema"
+type: object
+additionalProperties: false
+properties:
+  container:
+    type: object
+    additionalProperties: false
+    properties:
+      width: {type: number, exclusiveMinimum: 0, default: 0.43, description: "m, between the side walls"}
+      height: {type: number, exclusiveMinimum: 0, default: 1.2,
+               description: "m, outlet to top; thesis: about 1 m, but its 8750-particle fill needs ~1.03 m at 60 deg"}
+    default: {}
+  hopper:
+    type: object
+    additionalProperties: false
+    properties:
+      angle: {type: number, minimum: 0, maximum: 80, default: 60.0,
+              description: "degrees between each inclined wall and the horizontal; 0 = flat bottom"}
+      opening: {type: number, exclusiveMinimum: 0, default: 0.045, description: "m, outlet width D"}
+    default: {}
+  particles:
+    type: object
+    additionalProperties: false
+    properties:
+      count: {type: integer, minimum: 1, default: 8750}
+      diameters: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1,
+                  default: [0.0077, 0.00602], description: "m, one per mode"}
+      fractions: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1,
+                  default: [0.38, 0.62], description: "number fractions, one per diameter"}
+      spread: {type: number, minimum: 0, maximum: 0.3, default: 0.0,
+               description: "relative standard deviation of the diameter inside each mode (uniform)"}
+      density: {type: [number, "null"], exclusiveMinimum: 0, default: 1035.0, description: "kg m-3"}
+      total_mass: {type: [number, "null"], exclusiveMinimum: 0, default: null,
+                   description: "kg; if set, the density is chosen to give it (density must be null)"}
+      shape: {enum: [sphere, disk], default: sphere, description: "mass and inertia of a sphere or a disk"}
+      thickness: {type: number, exclusiveMinimum: 0, default: 0.0032, description: "m, disks only"}
+    default: {}
+  material:
+    type: object
+    additionalProperties: false
+    properties:
+      model: {enum: [elastic, plastic], default: plastic}
+      youngs: {type: number, exclusiveMinimum: 0, default: 4.8e6, description: Pa}
+      poisson: {type: number, exclusiveMinimum: -1, maximum: 0.5, default: 0.5}
+      damping: {type: [number, "null"], minimum: 0, default: null,
+                description: "beta of the elastic law (kg m-1 s-1); null: from the restitution target"}
+      yield_force: {type: [number, "null"], exclusiveMinimum: 0, default: null,
+                    description: "F_y of the plastic law (N); null: from the restitution target"}
+      restitution:
+        type: object
+        additionalProperties: false
+        properties:
+          target: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.7}
+          at_speed: {type: number, exclusiveMinimum: 0, default: 0.5, description: "m s-1"}
+        default: {}
+      tangential: {enum: [mindlin, constant], default: mindlin}
+      tangential_reference_overlap: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01,
+                                     description: "alpha_ref / R* for the constant k_t0"}
+    default: {}
+  walls:
+    type: object
+    additionalProperties: false
+    properties:
+      youngs: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "Pa; null: rigid"}
+      poisson: {type: number, exclusiveMinimum: -1, maximum: 0.5, default: 0.0}
+    default: {}
+  friction:
+    type: object
+    additionalProperties: false
+    properties:
+      particle: {type: number, minimum: 0, default: 0.5}
+      wall: {type: number, minimum: 0, default: 0.5}
+    default: {}
+  time:
+    type: object
+    additionalProperties: false
+    properties:
+      dt: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "s; null: automatic"}
+      safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1,
+               description: "dt = safety * min(Hertz contact time, Rayleigh time)"}
+      impact_speed: {type: number, exclusiveMinimum: 0, default: 1.0,
+                     description: "m s-1, largest expected impact speed for the Hertz time"}
+      integrator: {enum: [verlet, euler], default: verlet}
+      max_time: {type: number, exclusiveMinimum: 0, default: 300.0,
+                 description: "s of discharge; a run not empty by then is censored"}
+      check_interval: {type: number, exclusiveMinimum: 0, default: 0.002,
+                       description: "s between exit/jam checks"}
+    default: {}
+  fill:
+    type: object
+    additionalProperties: false
+    properties:
+      gap: {type: number, minimum: 0, default: 0.0005, description: "m, clearance when placing"}
+      drag: {type: number, minimum: 0, default: 20.0, description: "s-1, background drag while settling"}
+      kinetic_energy: {type: number, exclusiveMinimum: 0, default: 1.0e-9,
+                       description: "J per particle: settled when the mean kinetic energy is below"}
+      max_time: {type: number, exclusiveMinimum: 0, default: 5.0, description: "s"}
+    default: {}
+  jam:
+    type: object
+    additionalProperties: false
+    properties:
+      window: {type: number, exclusiveMinimum: 0, default: 0.3, description: "s without an exit"}
+      speed: {type: number, exclusiveMinimum: 0, default: 0.01,
+              description: "m s-1: rms speed near the outlet below which the flow has stopped"}
+      kick_speed: {type: number, exclusiveMinimum: 0, default: 0.05, description: "m s-1"}
+      kick: {enum: [all, outlet], default: all, description: "which particles are kicked"}
+      radius: {type: number, exclusiveMinimum: 0, default: 0.1,
+               description: "m from the outlet centre: the region whose rms speed says the flow stopped, and that kick = outlet kicks"}
+      max_failed_kicks: {type: integer, minimum: 1, default: 10,
+                         description: "consecutive kicks that release nothing before the run ends"}
+    default: {}
+  empty:
+    type: object
+    additionalProperties: false
+    properties:
+      exit_margin: {type: number, exclusiveMinimum: 0, default: 0.02,
+                    description: "m below the outlet at which a particle leaves the simulation"}
+      flat_residual_fraction: {type: number, minimum: 0, maximum: 1, default: 0.2,
+                               description: "theta = 0: emptied if the residual is at most this fraction"}
+    default: {}
+  output:
+    type: object
+    additionalProperties: false
+    properties:
+      frames_per_second: {type: number, minimum: 0, default: 30, description: "0: no frames"}
+      forces_at_jams: {type: integer, minimum: 0, default: 5, description: "force snapshots at the first N jams"}
+      force_times: {type: array, items: {type: number, minimum: 0}, default: [1.0, 3.0],
+                    description: "s: force snapshots while flowing"}
+    default: {}
+  neighbor:
+    type: object
+    additionalProperties: false
+    properties:
+      skin: {type: number, exclusiveMinimum: 0, default: 0.15, description: "fraction of the smallest diameter"}
+    default: {}
+  seed: {type: integer, minimum: 0, default: 0}
+  threads: {type: integer, minimum: 1, default: 1}
