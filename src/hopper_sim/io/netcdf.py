@@ -109,6 +109,9 @@ def to_dataset(rec) -> xr.Dataset:
         v["snapshot_kind"] = _var(("snapshot",), np.array([FLAG_SNAPSHOT[s[1]] for s in rec.snapshots], np.int8),
                                   "1", "snapshot taken while flowing (0) or at a jam (1)",
                                   flag_values=[0, 1], flag_meanings="flow jam")
+        v["snapshot_coordinates"] = _var(("snapshot", "atom", "spatial"),
+                                         np.stack([s[3] for s in rec.snapshots]), "m",
+                                         "particle centres at the snapshot (NaN once left)")
         v["contact_snapshot"] = _var(("contact",), np.repeat(np.arange(len(sizes)), sizes), "1",
                                      "snapshot a contact belongs to")
         v["contact_i"] = _var(("contact",), cat["i"], "1", "first particle of the contact")

@@ -47,7 +47,7 @@ class RunRecord:
     frames_pos: list = field(default_factory=list)
     frames_vel: list = field(default_factory=list)
     frames_omega: list = field(default_factory=list)
-    snapshots: list = field(default_factory=list)      # (time, kind, contact dict)
+    snapshots: list = field(default_factory=list)      # (time, kind, contact dict, positions)
     status: str = "running"
     empty_time: float = math.nan
     end_time: float = 0.0
@@ -102,6 +102,12 @@ def _frame(rec, eng, t):
     rec.frames_omega.append(om)
 
 
+def _positions(eng):
+    pos = np.full((eng.n, 2), np.nan, np.float32)
+    pos[eng.alive] = eng.pos[eng.alive]
+    return pos
+
+
 def run_discharge(cfg, progress=None) -> RunRecord:
     """Simulate one discharge of a resolved scene config."""
     started = _time.perf_counter()
@@ -149,7 +155,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
             while force_times and t >= force_times[0]:
                 force_times.pop(0)
                 if a.size:
-                    rec.snapshots.append((t, "flow", contact_forces(eng)))
+                    rec.snapshots.append((t, "flow", contact_forces(eng), _positions(eng)))
             if a.size == 0 or (not flat and eng.pos[a, 1].max() < 0.0):
                 if math.isnan(rec.empty_time):
                     rec.empty_time = t  # the top-most particle is below the outlet
@@ -175,7 +181,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
                 break
             if action == KICK:
                 if monitor.jam_is_new and jam_snapshots > 0:
-                    rec.snapshots.append((t, "jam", contact_forces(eng)))
+                    rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
                     jam_snapshots -= 1
                 kicked = a if jam["kick"] == "all" else near
                 phi = rng.uniform(0.0, 2 * math.pi, kicked.size)

@@ -1,0 +1,89 @@
+"""One row per run, and the flow intervals of every run, from the netCDF files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..io.netcdf import read_run, scene_of
+from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate
+
+THESIS_PARTICLES = 8750
+# Thesis' colours for the number of jams in a run (figures 4-8).
+JAM_CLASSES = [(0, 4, "black"), (5, 14, "green"), (15, 34, "blue"), (35, 49, "orange"), (50, None, "red")]
+
+
+def jam_class(n):
+    for lo, hi, colour in JAM_CLASSES:
+        if n >= lo and (hi is None or n <= hi):
+            return colour
+    raise ValueError(n)
+
+
+def run_row(ds) -> dict:
+    cfg = scene_of(ds)
+    n = ds.sizes["atom"]
+    empty = float(ds.empty_time)
+    discharged = int(ds.discharged_particles)
+    return {
+        "angle": float(cfg["hopper"]["angle"]),
+        "opening": float(cfg["hopper"]["opening"]),
+        "model": cfg["material"]["model"],
+        "seed": int(cfg["seed"]),
+        "particles": n,
+        "status": ds.attrs["status"],
+        "emptied": bool(int(ds.emptied)),
+        "empty_time": empty,
+        "end_time": float(ds.end_time),
+        "n_jams": int(ds.n_jams),
+        "n_kicks": int(ds.n_kicks),
+        "jam_class": jam_class(int(ds.n_jams)),
+        "residual": int(ds.residual_particles),
+        "mass_discharged": float(ds.mass_discharged),
+        "steady_mass_rate": steady_mass_rate(ds),
+        "steady_area_rate": steady_area_rate(ds),
+        # The thesis' flux: its fill mass over the empty time, per particle discharged here.
+        "thesis_flux": discharged * THESIS_TOTAL_MASS_G / THESIS_PARTICLES / empty
+        if np.isfinite(empty) and empty > 0 else np.nan,
+        "fill_time": float(ds.fill_time),
+        "dt": float(ds.attrs["dt"]),
+        "steps": int(ds.attrs["steps"]),
+        "threads": int(ds.attrs["threads"]),
+        "wall_time": float(ds.wall_time),
+        "particle_steps_per_second": float(ds.particle_steps_per_second),
+        "max_overlap_ratio": float(ds.max_overlap_ratio),
+        "mean_diameter": float(2 * ds.radius.mean()),
+    }
+
+
+def flow_intervals(ds) -> pd.DataFrame:
+    """Each flow interval: from a restart to the next jam (observed), or to the end (censored).
+
+    A run that ends emptied, or at its maximum time, ends its last interval censored; one that
+    ends in a permanent jam has no censored interval after that jam.
+    """
+    jams = np.asarray(ds.jam_time.values, float)
+    restarts = np.asarray(ds.restart_time.values, float)
+    rows = [(restarts[k], jams[k], True) for k in range(min(jams.size, restarts.size))]
+    if ds.attrs["status"] in ("emptied", "max_time") and restarts.size > jams.size:
+        end = float(ds.empty_time) if ds.attrs["status"] == "emptied" else float(ds.end_time)
+        rows.append((restarts[-1], end, False))
+    df = pd.DataFrame(rows, columns=["start", "end", "observed"])
+    df["duration"] = df["end"] - df["start"]
+    return df
+
+
+def tables(paths):
+    """(runs, intervals) data frames for a set of run files."""
+    runs, intervals = [], []
+    for p in paths:
+        ds = read_run(p)
+        row = run_row(ds)
+        runs.append(row)
+        iv = flow_intervals(ds)
+        for k in ("angle", "opening", "model", "seed"):
+            iv[k] = row[k]
+        intervals.append(iv)
+    runs = pd.DataFrame(runs).sort_values(["model", "angle", "opening", "seed"], ignore_index=True)
+    intervals = pd.concat(intervals, ignore_index=True) if intervals else pd.DataFrame()
+    return runs, intervals

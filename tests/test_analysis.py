@@ -1,0 +1,107 @@
+"""Analyses on synthetic data with known answers."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from hopper_sim.analysis.beverloo import empty_time_from_line, fit_beverloo
+from hopper_sim.analysis.flux import flowing_time, steady_rate
+from hopper_sim.analysis.survival import exponential_tau, fit_tau_law, kaplan_meier
+
+
+def synthetic_beverloo(rng, kd=0.0095, slopes={15.0: 0.8, 60.0: 1.1}, noise=0.01):
+    angle, opening, rate = [], [], []
+    for a, s in slopes.items():
+        for d in np.arange(0.029, 0.0451, 0.002):
+            for _ in range(3):
+                y = s * (d - kd) * (1 + rng.normal(0, noise))
+                angle.append(a), opening.append(d), rate.append(y**1.5)
+    return angle, opening, rate
+
+
+def test_beverloo_recovers_a_shared_intercept_and_per_angle_slopes():
+    fit = fit_beverloo(*synthetic_beverloo(np.random.default_rng(0)))
+    assert fit.kd == pytest.approx(0.0095, abs=5e-4)  # kd is extrapolated ~2 cm below the data
+    assert fit.slopes[15.0] == pytest.approx(0.8, rel=0.02)
+    assert fit.slopes[60.0] == pytest.approx(1.1, rel=0.02)
+    assert fit.coefficient(60.0) == pytest.approx(1.1**1.5 / np.sqrt(9.81), rel=0.03)
+
+
+def test_beverloo_intervals_cover_the_truth_95_percent_of_the_time():
+    rng = np.random.default_rng(1)
+    hits = np.zeros(3)
+    for _ in range(300):
+        fit = fit_beverloo(*synthetic_beverloo(rng))
+        hits += [fit.kd_ci[0] <= 0.0095 <= fit.kd_ci[1],
+                 fit.slopes_ci[15.0][0] <= 0.8 <= fit.slopes_ci[15.0][1],
+                 fit.slopes_ci[60.0][0] <= 1.1 <= fit.slopes_ci[60.0][1]]
+    assert np.all((hits / 300 > 0.91) & (hits / 300 < 0.985)), hits / 300
+
+
+def test_beverloo_exact_data_and_the_thesis_experiment_line():
+    # SPEC 1: 4.4918 (4.5 - 0.95) ^ 1.5 g/s empties 1024.65 g in 16.1 s.
+    assert empty_time_from_line(0.95, 4.4918, 4.5) == pytest.approx(16.1, abs=0.05)
+    d = np.array([2.9, 3.3, 3.7, 4.1, 4.5] * 2)
+    a = np.array([15.0] * 5 + [60.0] * 5)
+    s = np.where(a == 15.0, 3.7238, 4.4918)
+    fit = fit_beverloo(a, d, (s * (d - 0.95)) ** 1.5)
+    assert fit.kd == pytest.approx(0.95, abs=1e-8)
+    assert fit.slopes[15.0] == pytest.approx(3.7238, rel=1e-8)
+
+
+def test_beverloo_needs_enough_points():
+    with pytest.raises(ValueError, match="needs more than 3 points"):
+        fit_beverloo([15, 60, 60], [0.03, 0.03, 0.04], [1, 2, 3])
+
+
+def test_kaplan_meier_matches_exponential_with_censoring():
+    rng = np.random.default_rng(1)
+    tau = 5.0
+    t = rng.exponential(tau, 4000)
+    c = rng.uniform(0, 15, t.size)
+    duration = np.minimum(t, c)
+    observed = t <= c
+    km = kaplan_meier(duration, observed)
+    for q in (1.0, 3.0, 6.0):
+        k = np.searchsorted(km.time, q, side="right") - 1
+        assert km.survival[k] == pytest.approx(np.exp(-q / tau), abs=0.02)
+        assert km.low[k] <= np.exp(-q / tau) <= km.high[k]
+    est = exponential_tau(duration, observed)
+    assert est.low < tau < est.high
+    assert est.tau == pytest.approx(tau, rel=0.05)
+
+
+def test_exponential_tau_interval_is_exact():
+    # Coverage of the chi-square interval over many synthetic campaigns (time-censored data).
+    rng = np.random.default_rng(2)
+    hits = 0
+    for _ in range(400):
+        t = rng.exponential(2.0, 15)
+        cut = 3.0
+        d, o = np.minimum(t, cut), t <= cut
+        e = exponential_tau(d, o)
+        hits += e.low <= 2.0 <= e.high
+    assert 0.92 <= hits / 400 <= 0.98
+    none = exponential_tau([1.0, 2.0], [False, False])
+    assert none.tau == np.inf and none.high == np.inf and none.low > 0
+
+
+def test_tau_law_recovers_alpha():
+    d, kd, alpha = 0.0067, 0.01, 2.5
+    D = np.linspace(0.025, 0.045, 6)
+    tau = np.sqrt(d / 9.81) * ((D - kd) / d) ** alpha
+    law = fit_tau_law(D, tau, kd, d)
+    assert law.alpha == pytest.approx(alpha, rel=1e-9)
+    assert law.prefactor == pytest.approx(1.0, rel=1e-9)
+
+
+def test_steady_rate_removes_jam_downtime():
+    # 1 unit per 0.01 s, but a stop from 2 s to 5 s: the steady rate is still 100 per second.
+    t1 = np.arange(0.0, 2.0, 0.01)
+    t2 = 5.0 + np.arange(0.0, 2.0, 0.01)
+    times = np.concatenate([t1, t2])
+    rate = steady_rate(times, np.ones(times.size), jam_time=[2.0], restart_time=[0.0, 5.0])
+    assert rate == pytest.approx(100.0, rel=0.01)
+    naive = steady_rate(times, np.ones(times.size))
+    assert naive < 70
+    assert flowing_time([1.0, 3.0, 6.0], np.array([[2.0, 5.0]])).tolist() == [1.0, 2.0, 3.0]
