@@ -5,7 +5,9 @@ Rules (SPEC 4), with their parameters in the config:
 - the flow has stopped when no particle has left for ``jam.window`` s and the rms speed of the
   particles within ``jam.radius`` of the outlet is below ``jam.speed`` (far from the outlet a
   lone sphere can roll on a flat bottom for ever: the model has no rolling resistance). If a particle left since the last restart, that is a jam, timed
-  at the last exit; either way the particles are kicked (random direction, ``jam.kick_speed``).
+  at the last exit; either way the particles are kicked (random direction, ``jam.kick_speed``,
+  times ``jam.kick_growth`` for each kick in a row that released nothing, at most
+  ``jam.kick_speed_max``).
   The first exit after a kick makes that kick the restart of a new flow interval;
 - empty time, theta > 0: the moment the top-most particle is below the outlet;
 - theta = 0 (particles rest on the flat bottom for ever): the flow has ended when
@@ -184,9 +186,12 @@ def run_discharge(cfg, progress=None) -> RunRecord:
                     rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
                     jam_snapshots -= 1
                 kicked = a if jam["kick"] == "all" else near
+                # A kick that released nothing is followed by a harder one, as a tap would be.
+                speed = min(jam["kick_speed"] * jam["kick_growth"] ** monitor.failed_kicks,
+                            max(jam["kick_speed_max"], jam["kick_speed"]))
                 phi = rng.uniform(0.0, 2 * math.pi, kicked.size)
-                eng.vel[kicked, 0] += jam["kick_speed"] * np.cos(phi)
-                eng.vel[kicked, 1] += jam["kick_speed"] * np.sin(phi)
+                eng.vel[kicked, 0] += speed * np.cos(phi)
+                eng.vel[kicked, 1] += speed * np.sin(phi)
                 eng.invalidate()
                 monitor.kicked(t)
     finally:

@@ -104,7 +104,10 @@ properties:
       window: {type: number, exclusiveMinimum: 0, default: 0.3, description: "s without an exit"}
       speed: {type: number, exclusiveMinimum: 0, default: 0.01,
               description: "m s-1: rms speed near the outlet below which the flow has stopped"}
-      kick_speed: {type: number, exclusiveMinimum: 0, default: 0.05, description: "m s-1"}
+      kick_speed: {type: number, exclusiveMinimum: 0, default: 0.05, description: "m s-1, first kick of a jam"}
+      kick_growth: {type: number, minimum: 1, default: 1.5,
+                    description: "factor on the kick speed after each kick that released nothing"}
+      kick_speed_max: {type: number, exclusiveMinimum: 0, default: 0.3, description: "m s-1"}
       kick: {enum: [all, outlet], default: all, description: "which particles are kicked"}
       radius: {type: number, exclusiveMinimum: 0, default: 0.1,
                description: "m from the outlet centre: the region whose rms speed says the flow stopped, and that kick = outlet kicks"}

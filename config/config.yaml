@@ -1,0 +1,31 @@
+# The default preset: quick. `snakemake -j2` runs it in about 10 minutes on 2 cores.
+preset:
+  name: quick
+  quick: true
+  description: >
+    A scaled-down hopper with the thesis' particles (0.770/0.602 cm, 38/62 %), contact laws and
+    material: 25 cm wide instead of 43 cm, which keeps the discharge rate comparable because the
+    width exceeds both 2.5 D and D + 30 d at every opening (Nedderman; thesis section 3.2.3),
+    and 1500 particles instead of 8750. Two angles with four openings each, both material
+    models, one seed per case, and a survival study of twelve plastic seeds at 30 deg, 2.9 cm.
+  leaves_out: >
+    The angles 0, 30 (outside the survival study) and 45 deg; the openings 3.1, 3.5, 3.7, 4.1,
+    4.3 cm; more than one seed per grid case; the full container (43 cm, 8750 particles) and
+    the 30 frames per second of the thesis (2 here). Empty times are for 1500 particles and are
+    shown scaled by 8750/1500; the thesis' quoted cases (0 deg / 2.9 cm and 60 deg / 4.5 cm)
+    are run at full size only by config/thesis.yaml (the 60 deg / 4.5 cm case is also in the
+    README, measured).
+threads_per_run: 1
+scene:
+  container: {width: 0.25, height: 0.5}
+  particles: {count: 1500}
+  time: {max_time: 120.0}
+  output: {frames_per_second: 2, forces_at_jams: 2, force_times: [1.0]}
+grid:
+  angles: [15, 60]
+  openings: [0.029, 0.033, 0.039, 0.045]
+  models: [plastic, elastic]
+  seeds: [0]
+survival:
+  - {angle: 30, opening: 0.029, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]}
+snapshot: {angle: 60, opening: 0.045, model: plastic, seed: 0}

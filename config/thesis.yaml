@@ -1,0 +1,27 @@
+# The full study of the thesis (SPEC.md section 1): 8750 particles in the 43 cm hopper.
+#   snakemake -j2 --configfile config/thesis.yaml      (report states its expected core-hours)
+preset:
+  name: thesis
+  quick: false
+  description: >
+    The thesis' study at full size: angles 0-60 deg by 15, openings 2.9-4.5 cm by 0.2, elastic
+    and plastic, one seed per case; and its survival study: 20 plastic seeds at 30 deg and at
+    15 deg, D = 3.5 cm.
+  leaves_out: >
+    Nothing of the thesis' grid. Frames are written at 5 per second instead of 30 to keep files
+    small; set scene.output.frames_per_second to 30 for the thesis' movies.
+threads_per_run: 2
+scene:
+  container: {width: 0.43, height: 1.2}
+  particles: {count: 8750}
+  output: {frames_per_second: 5, forces_at_jams: 3, force_times: [2.0, 5.0]}
+  time: {max_time: 400.0}
+grid:
+  angles: [0, 15, 30, 45, 60]
+  openings: [0.029, 0.031, 0.033, 0.035, 0.037, 0.039, 0.041, 0.043, 0.045]
+  models: [plastic, elastic]
+  seeds: [0]
+survival:
+  - {angle: 30, opening: 0.035, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]}
+  - {angle: 15, opening: 0.035, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]}
+snapshot: {angle: 60, opening: 0.045, model: plastic, seed: 0}

@@ -1,0 +1,119 @@
+"""The campaign's grid: which runs a workflow config asks for, their scenes and their cost.
+
+The Snakefile stays thin: it asks this module for the run list, each run's scene, a cost
+estimate for schedulers, and code fingerprints that make Snakemake rerun what a code change
+touches (simulations when the physics changes, aggregates when the analysis does).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import math
+from importlib import resources
+
+from .scene import config as scene_config
+
+# Throughput of one core on a discharge run, fill included (particle-steps per second),
+# measured on this project's 2-core reference machine: see README "Performance".
+PARTICLE_STEPS_PER_CORE_S = 1.0e7
+THESIS_PARTICLE_MASS_G = 1024.65 / 8750
+
+
+def fmt(x) -> str:
+    """One spelling per number in paths: 30, 30.0 and numpy 30.0 all give '30'."""
+    return f"{float(x):g}"
+
+
+def runs(cfg) -> list[dict]:
+    """Every (angle, opening, model, seed) the workflow config asks for, without duplicates."""
+    g = cfg["grid"]
+    out = {}
+    for a, d, m, s in itertools.product(g["angles"], g["openings"], g["models"], g["seeds"]):
+        out[(fmt(a), fmt(d), m, int(s))] = None
+    for study in cfg.get("survival", []):
+        for s in study["seeds"]:
+            out[(fmt(study["angle"]), fmt(study["opening"]), study["model"], int(s))] = None
+    snap = cfg["snapshot"]
+    out[(fmt(snap["angle"]), fmt(snap["opening"]), snap["model"], int(snap["seed"]))] = None
+    return [dict(angle=a, opening=d, model=m, seed=s) for a, d, m, s in out]
+
+
+def run_path(r, root="results/runs") -> str:
+    return f"{root}/angle~{fmt(r['angle'])}/opening~{fmt(r['opening'])}/model~{r['model']}/seed~{int(r['seed'])}.nc"
+
+
+def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
+    """The resolved scene of one run: the preset's base scene with the run's grid values."""
+    base = copy.deepcopy(cfg.get("scene") or {})
+    base.setdefault("hopper", {}).update(angle=float(angle), opening=float(opening))
+    base.setdefault("material", {})["model"] = model
+    base["seed"] = int(seed)
+    base["threads"] = int(threads)
+    return scene_config.resolve(base)
+
+
+def check_all(cfg):
+    """Resolve every run's scene before any job starts: a bad value fails the whole workflow."""
+    for r in runs(cfg):
+        try:
+            scene_for(cfg, **r)
+        except scene_config.ParameterError as exc:
+            raise scene_config.ParameterError(
+                f"run angle={r['angle']} opening={r['opening']} model={r['model']} seed={r['seed']}: {exc}")
+
+
+def expected_discharge_time(scene) -> float:
+    """Seconds to empty, from the thesis' plastic Beverloo line (flux^(2/3) = 5.3 (D/cm - 1.5)).
+
+    Only a scheduling estimate: the opening is floored at 2.5 cm so narrow outlets are not
+    estimated as never emptying."""
+    d_cm = max(scene["hopper"]["opening"] * 100, 2.5)
+    flux_g = (5.3 * (d_cm - 1.5)) ** 1.5
+    return scene["particles"]["count"] * THESIS_PARTICLE_MASS_G / flux_g
+
+
+def expected_particle_steps(scene, dt) -> float:
+    """Fill (about 1 s) plus twice the expected discharge (jams, kicks, the last particles)."""
+    t = 1.0 + 2.0 * expected_discharge_time(scene)
+    return scene["particles"]["count"] * t / dt
+
+
+def runtime_minutes(scene, dt, threads, throughput=PARTICLE_STEPS_PER_CORE_S) -> int:
+    """A generous wall-time request for one run (for --executor slurm)."""
+    seconds = expected_particle_steps(scene, dt) / (throughput * max(1, threads) ** 0.9)
+    return int(math.ceil(3 * seconds / 60 + 5))
+
+
+def memory_mb(scene) -> int:
+    """Frames dominate: positions, velocities, spins in float32 for every frame, plus slack."""
+    n = scene["particles"]["count"]
+    frames = scene["output"]["frames_per_second"] * (1.0 + 2.0 * expected_discharge_time(scene))
+    return int(1000 + n * frames * 5 * 4 * 2 / 1e6 + n * 0.01)
+
+
+def code_fingerprint(*parts) -> str:
+    """Hash of the package files under ``parts`` (subpackages or modules of hopper_sim)."""
+    h = hashlib.sha256()
+    root = resources.files(__package__)
+    for part in parts:
+        node = root.joinpath(part)
+        files = sorted(p for p in _walk(node) if p.name.endswith((".py", ".yaml")))
+        for f in files:
+            h.update(str(f.name).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _walk(node):
+    if node.is_file():
+        yield node
+        return
+    for child in node.iterdir():
+        if child.name != "__pycache__":
+            yield from _walk(child)
+
+
+PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "io")
+ANALYSIS = ("analysis", "io")

@@ -1,0 +1,281 @@
+"""The campaign's figures, drawn from its tables and run files."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
+from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
+
+from ..analysis.beverloo import empty_time_from_line  # noqa: E402
+from ..analysis.reference import beverloo_reference, empty_time_reference, thesis_values  # noqa: E402
+from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
+from ..io.netcdf import read_run, scene_of  # noqa: E402
+from ..scene.geometry import hopper_walls  # noqa: E402
+
+sns.set_theme(style="ticks", context="paper")
+MODEL_MARKER = {"plastic": "o", "elastic": "D"}  # thesis figures 4-8: open circle / open diamond
+# Six velocity classes from < 0.003 to > 0.1 m/s (thesis fig. 19; inner edges log-spaced).
+VELOCITY_EDGES = np.geomspace(0.003, 0.1, 5)
+
+
+def _save(fig, outputs):
+    for path in outputs:
+        fig.savefig(path, dpi=160, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _angle_palette(angles):
+    return dict(zip(sorted(angles), sns.color_palette("viridis", len(angles))))
+
+
+def _draw_hopper(ax, ds, pos):
+    cfg = scene_of(ds)
+    c, h = cfg["container"], cfg["hopper"]
+    top = max(c["height"], float(np.nanmax(pos[:, 1])) if np.isfinite(pos[:, 1]).any() else 0.0)
+    walls, _ = hopper_walls(c["width"], top, h["angle"], h["opening"], plate=False)
+    ax.add_collection(LineCollection(walls.segments.reshape(-1, 2, 2), colors="k", linewidths=1.2))
+    return cfg
+
+
+def _particles(ax, pos, radius, **kw):
+    ok = np.isfinite(pos[:, 0])
+    col = EllipseCollection(2 * radius[ok], 2 * radius[ok], np.zeros(ok.sum()), units="xy",
+                            offsets=pos[ok], offset_transform=ax.transData, **kw)
+    ax.add_collection(col)
+    return col
+
+
+def _frame_near(ds, t):
+    k = int(np.argmin(np.abs(ds.time.values - t)))
+    return k, float(ds.time.values[k])
+
+
+def _mid_discharge_time(ds):
+    ex = np.sort(ds.exit_time.values)
+    return float(ex[ex.size // 3]) if ex.size else 0.0
+
+
+def snapshot(inputs, outputs):
+    """Configuration during discharge (thesis fig. 3, 9), particles coloured by size."""
+    ds = read_run(inputs[0])
+    k, t = _frame_near(ds, _mid_discharge_time(ds))
+    pos = ds.coordinates.values[k]
+    fig, ax = plt.subplots(figsize=(4.5, 6))
+    cfg = _draw_hopper(ax, ds, pos)
+    r = ds.radius.values
+    col = _particles(ax, pos, r, cmap="coolwarm", edgecolors="k", linewidths=0.2)
+    col.set_array(2 * r[np.isfinite(pos[:, 0])] * 100)
+    fig.colorbar(col, ax=ax, shrink=0.6, label="diameter (cm)")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * cfg['hopper']['opening']:g} cm, "
+                 f"t = {t:.2f} s")
+    _save(fig, outputs)
+
+
+def empty_time(inputs, outputs):
+    """Empty time against D per angle (thesis figs. 4-8), coloured by the jam-count classes,
+    with the experiment's quoted times and Beverloo line and the thesis' DEM lines."""
+    runs = pd.read_csv(inputs[0])
+    angles = sorted(runs.angle.unique())
+    fig, axes = plt.subplots(1, len(angles), figsize=(3.6 * len(angles), 3.4), squeeze=False)
+    ref = beverloo_reference()
+    quoted = empty_time_reference()
+    d_line = np.linspace(2.8, 4.6, 50)
+    for ax, a in zip(axes[0], angles):
+        g = runs[runs.angle == a]
+        scale = THESIS_PARTICLES / g.particles
+        for model, gm in g.groupby("model"):
+            sm = scale[gm.index]
+            done = gm.emptied
+            ax.scatter(100 * gm.opening[done], (gm.empty_time * sm)[done], marker=MODEL_MARKER[model],
+                       facecolors="none", edgecolors=gm.jam_class[done], s=40, label=f"ours, {model}")
+            ax.scatter(100 * gm.opening[~done], (gm.end_time * sm)[~done], marker="^",
+                       facecolors="none", edgecolors=gm.jam_class[~done], s=40)
+        for src, style in (("experiment", ":"), ("plastic", "--"), ("elastic", "-.")):
+            s = ref[src]["slope_by_angle"].get(int(a)) if float(a).is_integer() else None
+            if s is not None:
+                ax.plot(d_line, empty_time_from_line(ref[src]["kd"], s, d_line), "k", ls=style, lw=0.8,
+                        label=f"{'experiment' if src == 'experiment' else 'thesis ' + src} (Beverloo line)")
+        for q in quoted:
+            if q["angle_deg"] == a:
+                ax.scatter([q["opening"]], [q["experiment"]], c="k", s=30, label="experiment (quoted)")
+                for model in ("plastic", "elastic"):
+                    ax.scatter([q["opening"]], [q[model]], marker=MODEL_MARKER[model], c="grey", s=25,
+                               label=f"thesis {model} (quoted)")
+        ax.set_title(f"θ = {a:g}°")
+        ax.set_xlabel("D (cm)")
+        ax.set_yscale("log")
+    axes[0, 0].set_ylabel(f"empty time × {THESIS_PARTICLES}/N (s)")
+    handles, labels = [], []
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    classes = [plt.Line2D([], [], ls="", marker="s", color=c, label=lab) for lab, c in
+               (("≤ 4 jams", "black"), ("5-14", "green"), ("15-34", "blue"), ("35-49", "orange"), ("≥ 50", "red"))]
+    fig.legend(handles + classes + [plt.Line2D([], [], ls="", marker="^", mfc="none", color="k",
+                                               label="not emptied (end time)")],
+               [*labels, *(c.get_label() for c in classes), "not emptied (end time)"],
+               loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=4, frameon=False, fontsize=7)
+    _save(fig, outputs)
+
+
+def beverloo(inputs, outputs):
+    """flux^(2/3) against D with the fitted lines (thesis figs. 10-12)."""
+    runs = pd.read_csv(inputs.runs if hasattr(inputs, "runs") else inputs[0])
+    fit = pd.read_csv(inputs.fit if hasattr(inputs, "fit") else inputs[1])
+    models = sorted(runs.model.unique())
+    pal = _angle_palette(set(runs.angle) | {0.0, 15.0, 60.0})
+    fig, axes = plt.subplots(1, len(models), figsize=(4.2 * len(models), 3.6), squeeze=False)
+    d = np.linspace(0.5, 4.7, 50)
+    for ax, model in zip(axes[0], models):
+        g = runs[runs.model == model]
+        for a, ga in g.groupby("angle"):
+            ax.scatter(100 * ga.opening, ga.thesis_flux ** (2 / 3), color=pal[a], s=20, label=f"ours {a:g}°")
+        ours = fit[(fit.source == "ours") & (fit.model == model) & (fit.quantity == "thesis_flux")].dropna(subset=["slope"])
+        for _, row in ours.iterrows():
+            ax.plot(d, np.clip(row.slope * (d - row.kd), 0, None), color=pal[row.angle], lw=1)
+        for src, style, m in (("thesis", "--", model), ("experiment", ":", "")):
+            ref = fit[(fit.source == src) & (fit.model.fillna("") == m)]
+            for _, row in ref.iterrows():
+                ax.plot(d, np.clip(row.slope * (d - row.kd), 0, None), color=pal.get(row.angle, "grey"),
+                        ls=style, lw=0.9, label=f"{src} {row.angle:g}°")
+        kd = ours.kd.iloc[0] if len(ours) else np.nan
+        ax.set_title(f"{model}: kd = {kd:.2f} cm (ours)")
+        ax.set_xlabel("D (cm)")
+        ax.set_ylabel("flux$^{2/3}$ ((g/s)$^{2/3}$)")
+        ax.set_xlim(0, 4.7)
+        ax.set_ylim(0, None)
+        ax.legend(fontsize=6, ncol=2)
+    _save(fig, outputs)
+
+
+def survival(inputs, outputs):
+    """Kaplan-Meier survival of flow intervals with its 95 % band and exp(-t/tau) (figs. 13-15)."""
+    curve = pd.read_csv(inputs.curve if hasattr(inputs, "curve") else inputs[0])
+    tau = pd.read_csv(inputs.tau if hasattr(inputs, "tau") else inputs[1])
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    studies = list(dict.fromkeys(curve.study))
+    pal = dict(zip(studies, sns.color_palette("deep", max(1, len(studies)))))
+    for st in studies:
+        c = curve[curve.study == st]
+        ax.step(c.time, c.survival, where="post", color=pal[st], label=f"{st} (Kaplan-Meier)")
+        ax.fill_between(c.time, c.low, c.high, step="post", color=pal[st], alpha=0.25, lw=0)
+        row = tau[tau.study == st].iloc[0]
+        if np.isfinite(row.tau):
+            t = np.linspace(0, c.time.max(), 100)
+            ax.plot(t, np.exp(-t / row.tau), ls="--", color=pal[st],
+                    label=f"exp(-t/τ), τ = {row.tau:.2f} s [{row.tau_lo:.2f}, {row.tau_hi:.2f}], {int(row.jams)} jams")
+    if not studies:
+        ax.text(0.5, 0.5, "no survival study in this preset", ha="center", transform=ax.transAxes)
+    ax.set_yscale("log")
+    ax.set_xlabel("flow time since restart (s)")
+    ax.set_ylabel("survival probability $P_s(t)$")
+    ax.legend(fontsize=6)
+    _save(fig, outputs)
+
+
+def tau(inputs, outputs):
+    """tau against D per angle and model, with the eq. 4.5 law fitted where possible."""
+    tau_df = pd.read_csv(inputs.tau if hasattr(inputs, "tau") else inputs[0])
+    law = pd.read_csv(inputs.law if hasattr(inputs, "law") else inputs[1])
+    grid = tau_df[tau_df.study.isna() | (tau_df.study == "")]
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    pal = _angle_palette(set(grid.angle))
+    for (a, m), g in grid.groupby(["angle", "model"]):
+        ok = np.isfinite(g.tau)
+        hi = np.where(np.isfinite(g.tau_hi), g.tau_hi, 10 * g.tau_lo.max())
+        lo_err = np.where(ok, g.tau - g.tau_lo, 0)
+        hi_err = np.where(ok, hi - g.tau, 0)
+        ax.errorbar(100 * g.opening[ok], g.tau[ok], yerr=[lo_err[ok], hi_err[ok]], fmt=MODEL_MARKER[m],
+                    mfc="none", color=pal[a], capsize=2, label=f"{m} {a:g}°")
+        ax.scatter(100 * g.opening[~ok], g.tau_lo[~ok], marker="^", color=pal[a], s=15)
+        fit = law[(law.angle == a) & (law.model == m)]
+        if len(fit) and np.isfinite(fit.alpha.iloc[0]):
+            f = fit.iloc[0]
+            d = np.linspace(g.opening.min(), g.opening.max(), 50)
+            ax.plot(100 * d, f.prefactor * np.sqrt(f.d / 9.81) * ((d - f.kd) / f.d) ** f.alpha, color=pal[a],
+                    ls="--", lw=0.8, label=f"eq. 4.5, α = {f.alpha:.1f}")
+    ax.set_yscale("log")
+    ax.set_xlabel("D (cm)")
+    ax.set_ylabel("τ (s)")
+    ax.set_title("mean flow time between jams (▲: no jam, lower bound)", fontsize=8)
+    ax.legend(fontsize=6)
+    _save(fig, outputs)
+
+
+def force_chains(inputs, outputs):
+    """Contact normal forces at a jam as a network (thesis fig. 17)."""
+    paths = list(inputs.runs if hasattr(inputs, "runs") else inputs)
+    chosen, k, kind = None, None, "flow"
+    for p in paths:
+        ds = read_run(p)
+        if "snapshot_kind" in ds and (ds.snapshot_kind.values == 1).any():
+            chosen, k, kind = ds, int(np.flatnonzero(ds.snapshot_kind.values == 1)[0]), "jam"
+            break
+        if chosen is None and "snapshot_kind" in ds:
+            chosen, k = ds, 0
+    fig, ax = plt.subplots(figsize=(4.5, 5))
+    if chosen is None:
+        ax.text(0.5, 0.5, "no force snapshot in these runs", ha="center", transform=ax.transAxes)
+        _save(fig, outputs)
+        return
+    ds = chosen
+    pos = ds.snapshot_coordinates.values[k]
+    cfg = _draw_hopper(ax, ds, pos)
+    _particles(ax, pos, ds.radius.values, facecolors="0.85", edgecolors="0.6", linewidths=0.2)
+    sel = ds.contact_snapshot.values == k
+    i, j, fn = ds.contact_i.values[sel], ds.contact_j.values[sel], ds.contact_fn.values[sel]
+    cx, cy = ds.contact_x.values[sel], ds.contact_y.values[sel]
+    a = pos[i]
+    b = np.where((j >= 0)[:, None], pos[np.clip(j, 0, None)], np.stack([cx, cy], 1))
+    mean = fn.mean() if fn.size else 1.0
+    ax.add_collection(LineCollection(np.stack([a, b], 1), linewidths=0.3 + 1.5 * fn / mean,
+                                     colors="tab:red"))
+    # Zoom on the outlet region, where the arch is.
+    d = cfg["hopper"]["opening"]
+    ax.set_xlim(-6 * d, 6 * d)
+    ax.set_ylim(-1.5 * d, 10 * d)
+    ax.set_aspect("equal")
+    t = float(ds.snapshot_time.values[k])
+    ax.set_title(f"normal forces {'at a jam' if kind == 'jam' else 'while flowing'}, t = {t:.2f} s\n"
+                 f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * d:g} cm, seed {cfg['seed']}"
+                 f" (line width ∝ F_n; mean {mean:.3g} N)", fontsize=8)
+    _save(fig, outputs)
+
+
+def velocity_field(inputs, outputs):
+    """Velocity arrows in the thesis' six speed classes (fig. 19)."""
+    ds = read_run(inputs[0])
+    k, t = _frame_near(ds, _mid_discharge_time(ds))
+    pos, vel = ds.coordinates.values[k], ds.velocities.values[k]
+    ok = np.isfinite(pos[:, 0])
+    speed = np.hypot(*vel[ok].T)
+    fig, ax = plt.subplots(figsize=(4.5, 6))
+    cfg = _draw_hopper(ax, ds, pos)
+    cmap = ListedColormap(sns.color_palette("rocket_r", 6))
+    norm = BoundaryNorm(np.concatenate([[0.0], VELOCITY_EDGES, [100.0]]), 6)
+    unit = vel[ok] / np.where(speed > 0, speed, 1)[:, None]
+    q = ax.quiver(pos[ok, 0], pos[ok, 1], unit[:, 0], unit[:, 1], speed, cmap=cmap, norm=norm,
+                  scale=60, width=0.003)
+    labels = ["< 0.003"] + [f"{a:.3g}-{b:.3g}" for a, b in zip(VELOCITY_EDGES[:-1], VELOCITY_EDGES[1:])] + ["> 0.1"]
+    cb = fig.colorbar(q, ax=ax, shrink=0.6, ticks=[0.0015, *(np.sqrt(a * b) for a, b in zip(VELOCITY_EDGES[:-1], VELOCITY_EDGES[1:])), 0.2])
+    cb.ax.set_yticklabels(labels)
+    cb.set_label("speed (m/s)")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * cfg['hopper']['opening']:g} cm, "
+                 f"t = {t:.2f} s", fontsize=8)
+    _save(fig, outputs)

@@ -1,0 +1,143 @@
+"""results/report.md: what was run, what came out, beside the experiment and the thesis."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from . import campaign
+from .analysis.reference import empty_time_reference, thesis_values
+from .analysis.tables import THESIS_PARTICLES
+
+
+def _md(df: pd.DataFrame, floatfmt=".4g") -> str:
+    if df.empty:
+        return "_(none)_\n"
+    return df.to_markdown(index=False, floatfmt=floatfmt) + "\n"
+
+
+def _ci(v, lo, hi, f="{:.3g}"):
+    if not np.isfinite(v):
+        return "—"
+    if not np.isfinite(lo):
+        return f.format(v)  # a published value, no interval
+    hi_s = "∞" if not np.isfinite(hi) else f.format(hi)
+    return f"{f.format(v)} [{f.format(lo)}, {hi_s}]"
+
+
+def full_study_cost(thesis_cfg: dict, throughput: float) -> dict:
+    """Expected particle-steps and core-hours of a preset, from measured throughput."""
+    total, n_runs = 0.0, 0
+    for r in campaign.runs(thesis_cfg):
+        scene = campaign.scene_for(thesis_cfg, **r)
+        dt = scene["time"]["dt"] or 2.51e-5
+        total += campaign.expected_particle_steps(scene, dt)
+        n_runs += 1
+    return {"runs": n_runs, "particle_steps": total, "core_hours": total / throughput / 3600}
+
+
+def write_report(inputs, config: dict, out):
+    runs = pd.read_csv(inputs.runs)
+    bev = pd.read_csv(inputs.beverloo)
+    tau = pd.read_csv(inputs.tau)
+    law = pd.read_csv(inputs.law)
+    preset = config.get("preset", {})
+    lines = [f"# hopper_sim campaign report: {preset.get('name', 'preset')}\n",
+             preset.get("description", "").strip() + "\n"]
+    if preset.get("quick", False):
+        lines.append(
+            "> **This is the quick preset**: a scaled-down hopper with the thesis' particles and contact "
+            "laws. The full study is `snakemake -j2 --configfile config/thesis.yaml` (see README).\n")
+    scene = campaign.scene_for(config, **campaign.runs(config)[0])
+    c, p = scene["container"], scene["particles"]
+    lines.append(f"Scene: container {100 * c['width']:g} cm wide, {p['count']} particles "
+                 f"(d = {', '.join(f'{100 * d:g}' for d in p['diameters'])} cm, number fractions "
+                 f"{', '.join(map(str, p['fractions']))}), E = {scene['material']['youngs']:g} Pa, "
+                 f"ν = {scene['material']['poisson']}, μ = {scene['friction']['particle']} (particle), "
+                 f"{scene['friction']['wall']} (wall); β or F_y from e = {scene['material']['restitution']['target']} "
+                 f"at {scene['material']['restitution']['at_speed']} m/s. {len(runs)} runs.\n")
+
+    lines.append("## Empty time and jams\n")
+    lines.append("Empty times are for this preset's fill; the figure scales them by 8750/N to the thesis' fill.\n")
+    summ = runs.groupby(["model", "angle", "opening"]).agg(
+        runs=("seed", "size"), emptied=("emptied", "sum"), empty_time=("empty_time", "mean"),
+        jams=("n_jams", "mean"), steady_rate_g_s=("steady_mass_rate", lambda s: 1e3 * s.mean()),
+        thesis_flux_g_s=("thesis_flux", "mean")).reset_index()
+    summ["opening"] = 100 * summ["opening"]
+    lines.append(_md(summ.rename(columns={"opening": "D (cm)", "angle": "θ (deg)", "empty_time": "empty time (s)"})))
+    ref_rows = []
+    for q in empty_time_reference():
+        g = runs[np.isclose(runs.angle, q["angle_deg"]) & np.isclose(100 * runs.opening, q["opening"])]
+        for model in ("plastic", "elastic"):
+            ours = g[g.model == model]
+            val = (ours.empty_time * THESIS_PARTICLES / ours.particles).mean() if len(ours) else np.nan
+            ref_rows.append({"θ (deg)": q["angle_deg"], "D (cm)": q["opening"], "model": model,
+                             "experiment (s)": q["experiment"], "thesis DEM (s)": q[model],
+                             "ours, scaled to 8750 (s)": val if np.isfinite(val) else "not in this preset"})
+    lines.append("Quoted empty times (SPEC 1) beside ours:\n")
+    lines.append(_md(pd.DataFrame(ref_rows)))
+    lines.append("![empty time](figures/empty_time.png)\n")
+
+    lines.append("## Beverloo fits\n")
+    lines.append("One kd shared by all angles, one slope per angle, 95 % intervals. `thesis_flux` is the "
+                 "thesis' definition (its 1024.65 g over the empty time, per particle discharged), fitted "
+                 "against D in cm so that kd and the slopes sit beside the published numbers; `area_rate` is "
+                 "the measured steady 2D volumetric rate V (m²/s) against D (m), with C = s^(3/2)/g^(1/2).\n")
+    rows = []
+    for _, r in bev.iterrows():
+        rows.append({"source": r.source, "model": r.model if isinstance(r.model, str) else "",
+                     "quantity": r.quantity, "θ (deg)": r.angle,
+                     "kd": _ci(r.kd, r.get("kd_lo", np.nan), r.get("kd_hi", np.nan)),
+                     "slope": _ci(r.slope, r.get("slope_lo", np.nan), r.get("slope_hi", np.nan)),
+                     "C": _ci(r.get("C", np.nan), r.get("C_lo", np.nan), r.get("C_hi", np.nan)),
+                     "note": r.note if isinstance(r.note, str) else ""})
+    lines.append(_md(pd.DataFrame(rows)))
+    lines.append("![Beverloo](figures/beverloo.png)\n")
+
+    lines.append("## Jamming: survival of flow intervals\n")
+    st = tau[tau.study.notna() & (tau.study != "")]
+    lines.append(_md(pd.DataFrame({
+        "study": st.study, "runs": st.runs, "jams": st.jams, "flow time (s)": st.flow_time,
+        "τ (s) [95 %]": [_ci(a, b, c) for a, b, c in zip(st.tau, st.tau_lo, st.tau_hi)]})))
+    study = thesis_values()["survival"]["study"]
+    lines.append(f"The thesis: {study['runs']} plastic runs at {study['angle_deg']}°, D = {study['opening']} cm "
+                 f"gave {study['jams_total']} jams; τ was obtainable for 15° and 30° only, and all its τ were "
+                 "below the experiment's.\n")
+    lines.append("![survival](figures/survival.png)\n")
+    grid = tau[tau.study.isna() | (tau.study == "")]
+    lines.append("τ per case over all runs (exact χ² intervals; ∞: no jam) and the eq. 4.5 law "
+                 "τ = A (d/g)^½ [(D − kd)/d]^α:\n")
+    lines.append(_md(pd.DataFrame({
+        "model": grid.model, "θ (deg)": grid.angle, "D (cm)": 100 * grid.opening, "jams": grid.jams,
+        "τ (s) [95 %]": [_ci(a, b, c) for a, b, c in zip(grid.tau, grid.tau_lo, grid.tau_hi)]})))
+    lines.append(_md(law))
+    lines.append("![tau](figures/tau.png)\n")
+
+    lines.append("## Pictures\n")
+    lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
+                 "![velocity field](figures/velocity_field.png)\n")
+
+    lines.append("## Run costs\n")
+    cost = runs[["model", "angle", "opening", "seed", "particles", "dt", "steps", "threads", "wall_time",
+                 "particle_steps_per_second", "max_overlap_ratio"]].copy()
+    cost["opening"] = 100 * cost["opening"]
+    lines.append(_md(cost))
+    per_core = float((runs.particle_steps_per_second / runs.threads ** 0.9).median())
+    lines.append(f"Total wall time of the runs: {runs.wall_time.sum() / 60:.1f} min (job time, summed); "
+                 f"median throughput {per_core / 1e6:.2f} million particle-steps per second per core.\n")
+    thesis_path = Path(inputs.thesis_config) if hasattr(inputs, "thesis_config") else Path("config/thesis.yaml")
+    if thesis_path.exists():
+        thesis_cfg = yaml.safe_load(thesis_path.read_text())
+        est = full_study_cost(thesis_cfg, per_core)
+        lines.append(f"**The full thesis preset** (`config/thesis.yaml`: {est['runs']} runs of "
+                     f"{THESIS_PARTICLES} particles) is expected to cost about "
+                     f"{est['particle_steps']:.3g} particle-steps, **{est['core_hours']:.0f} core-hours** at "
+                     "this measured throughput (a scheduling estimate from the thesis' Beverloo line, "
+                     "doubled for jams; see `hopper_sim.campaign`).\n")
+    lines.append("## What this preset leaves out\n")
+    lines.append(preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n")
+    Path(out).write_text("\n".join(lines))

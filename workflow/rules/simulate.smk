@@ -1,0 +1,14 @@
+rule simulate:
+    output:
+        "results/runs/angle~{angle}/opening~{opening}/model~{model}/seed~{seed}.nc",
+    log:
+        "logs/simulate/angle~{angle}/opening~{opening}/model~{model}/seed~{seed}.log",
+    params:
+        scene=lambda wc, threads: run_scene(wc, threads),
+        code=PHYSICS_CODE,  # rerun when the physics code changes
+    threads: config["threads_per_run"]
+    resources:
+        runtime=run_runtime,
+        mem_mb=lambda wc: run_memory(wc),
+    script:
+        "../scripts/simulate.py"

@@ -1,0 +1,9 @@
+import sys
+
+sys.path.insert(0, str(__import__("pathlib").Path(snakemake.scriptdir)))
+from _log import logged  # noqa: E402
+
+with logged(snakemake):
+    from hopper_sim.report import write_report
+
+    write_report(snakemake.input, dict(snakemake.params.config), snakemake.output[0])
