@@ -242,7 +242,8 @@ def force_chains(inputs, outputs):
     a = pos[i]
     b = np.where((j >= 0)[:, None], pos[np.clip(j, 0, None)], np.stack([cx, cy], 1))
     mean = fn.mean() if fn.size else 1.0
-    ax.add_collection(LineCollection(np.stack([a, b], 1), linewidths=0.3 + 1.5 * fn / mean,
+    top = fn.max() if fn.size else 1.0
+    ax.add_collection(LineCollection(np.stack([a, b], 1), linewidths=0.2 + 3.0 * fn / top,
                                      colors="tab:red"))
     # Zoom on the outlet region, where the arch is.
     d = cfg["hopper"]["opening"]
@@ -252,7 +253,7 @@ def force_chains(inputs, outputs):
     t = float(ds.snapshot_time.values[k])
     ax.set_title(f"normal forces {'at a jam' if kind == 'jam' else 'while flowing'}, t = {t:.2f} s\n"
                  f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * d:g} cm, seed {cfg['seed']}"
-                 f" (line width ∝ F_n; mean {mean:.3g} N)", fontsize=8)
+                 f"\nline width ∝ F_n (mean {mean:.3g} N, max {top:.3g} N)", fontsize=8)
     _save(fig, outputs)
 
 
@@ -268,10 +269,12 @@ def velocity_field(inputs, outputs):
     cmap = ListedColormap(sns.color_palette("rocket_r", 6))
     norm = BoundaryNorm(np.concatenate([[0.0], VELOCITY_EDGES, [100.0]]), 6)
     unit = vel[ok] / np.where(speed > 0, speed, 1)[:, None]
+    arrow = 0.9 * 2 * float(np.mean(ds.radius))  # each arrow about a particle long
     q = ax.quiver(pos[ok, 0], pos[ok, 1], unit[:, 0], unit[:, 1], speed, cmap=cmap, norm=norm,
-                  scale=60, width=0.003)
+                  angles="xy", scale_units="xy", scale=1.0 / arrow, width=0.004)
+    bounds = norm.boundaries
     labels = ["< 0.003"] + [f"{a:.3g}-{b:.3g}" for a, b in zip(VELOCITY_EDGES[:-1], VELOCITY_EDGES[1:])] + ["> 0.1"]
-    cb = fig.colorbar(q, ax=ax, shrink=0.6, ticks=[0.0015, *(np.sqrt(a * b) for a, b in zip(VELOCITY_EDGES[:-1], VELOCITY_EDGES[1:])), 0.2])
+    cb = fig.colorbar(q, ax=ax, shrink=0.6, ticks=0.5 * (bounds[:-1] + bounds[1:]))
     cb.ax.set_yticklabels(labels)
     cb.set_label("speed (m/s)")
     ax.set_aspect("equal")

@@ -1,0 +1,60 @@
+"""The command line: collide and bench print what they promise, bad input fails cleanly."""
+
+import json
+import math
+
+import pytest
+
+from hopper_sim import materials as mat
+from hopper_sim.cli import main
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_collide_json_fields_and_hertz_numbers(capsys):
+    out = run_json(capsys, "collide", "--model", "elastic", "--damping", "0", "--speed", "1.0", "--json")
+    for key in ("restitution", "contact_time", "max_overlap", "max_force", "dt", "damping", "yield_force"):
+        assert key in out
+    m = 4 / 3 * math.pi * 0.00301**3 * 1035
+    e_star = mat.effective_modulus(4.8e6, 0.5, 4.8e6, 0.5)
+    assert out["contact_time"] == pytest.approx(mat.hertz_contact_time(m / 2, 0.001505, e_star, 1.0), rel=0.01)
+    assert out["restitution"] == pytest.approx(1.0, abs=2e-3)
+
+
+def test_collide_target_restitution_and_oblique_wall(capsys):
+    out = run_json(capsys, "collide", "--model", "plastic", "--target-restitution", "0.6",
+                   "--at-speed", "0.8", "--speed", "0.8", "--json")
+    assert out["restitution"] == pytest.approx(0.6, abs=0.01)
+    assert out["yield_force"] > 0
+    out = run_json(capsys, "collide", "--wall", "--speed", "0.5", "--angle", "40", "--friction", "0.5", "--json")
+    assert out["tangential_restitution"] is not None and out["angular_velocity"] != 0
+
+
+@pytest.mark.parametrize("argv,word", [
+    (["collide", "--youngs", "-1"], "youngs"),
+    (["collide", "--poisson", "0.7"], "poisson"),
+    (["collide", "--friction", "-0.2"], "friction"),
+    (["collide", "--model", "elastic", "--damping", "-3"], "damping"),
+    (["collide", "--model", "plastic", "--yield-force", "0"], "yield_force"),
+    (["collide", "--angle", "95"], "angle"),
+    (["collide", "--target-restitution", "0.7"], "at-speed"),
+])
+def test_collide_bad_parameters_name_the_option(argv, word, capsys):
+    assert main(argv) == 2
+    assert word in capsys.readouterr().err
+
+
+def test_collide_rejects_nonpositive_sizes():
+    with pytest.raises(SystemExit):
+        main(["collide", "--diameter", "0"])
+    with pytest.raises(SystemExit):
+        main(["collide", "--dt", "-1e-6"])
+
+
+def test_bench_prints_throughput(capsys):
+    out = run_json(capsys, "bench", "--particles", "200", "--steps", "50", "--threads", "1", "--json")
+    assert out["particles"] == 200 and out["steps"] == 50 and out["threads"] == 1
+    assert out["dt"] == 2e-5 and out["particle_steps_per_s"] > 0
