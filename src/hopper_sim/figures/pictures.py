@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
@@ -116,6 +117,9 @@ def empty_time(inputs, outputs):
         ax.set_title(f"θ = {a:g}°")
         ax.set_xlabel("D (cm)")
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.ScalarFormatter())
+        ax.tick_params(axis="y", which="minor", labelsize=6)
     axes[0, 0].set_ylabel(f"empty time × {THESIS_PARTICLES}/N (s)")
     handles, labels = [], []
     for ax in axes[0]:
