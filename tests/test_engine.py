@@ -196,8 +196,14 @@ def test_bad_engine_parameters_name_the_field():
 
 
 def test_blow_up_names_step_particle_and_safe_dt():
-    pos, radius, vel = random_gas(seed=4, speed=2.0)
+    pos, radius, vel = random_gas(seed=4, speed=5.0)
     c = ContactModel(model="elastic", friction=0.0, wall_friction=0.0)
-    eng = Engine(pos, radius, c, vel=vel, gravity=(0, 0), threads=1, dt=2e-3)
+    with pytest.warns(UserWarning, match="more than twice the automatic"):
+        eng = Engine(pos, radius, c, vel=vel, gravity=(0, 0), threads=1, dt=1.1e-4, max_overlap=0.1)
     with pytest.raises(SimulationError, match=r"step \d+.*particle \d+.*safe dt is"):
         eng.run(2000)
+
+
+def test_user_dt_above_the_stability_limit_is_refused_before_running():
+    with pytest.raises(ParameterError, match=r"dt = 0.001 s is above the stability limit .* allowed: dt <="):
+        Engine([[0, 0]], [0.003], ContactModel(), dt=1e-3)

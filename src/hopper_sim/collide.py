@@ -47,7 +47,8 @@ def _peak(t, y):
 
 
 def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, angle=0.0,
-            wall=False, dt=None, shape="sphere", thickness=None, steps_per_contact=None):
+            wall=False, dt=None, shape="sphere", thickness=None, steps_per_contact=None,
+            integrator="verlet"):
     """Run one impact at relative speed ``speed`` (m/s), ``angle`` degrees from the normal."""
     check_range("speed", speed, 0.0, None)
     check_range("angle", angle, 0.0, 90.0, lo_open=False, hi_open=True)
@@ -78,7 +79,7 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
             m_star, r_star, e_star = float(mat.effective_mass(m1, m2)), mat.effective_radius(r1, r2), contact.e_star_pp
         dt = mat.hertz_contact_time(m_star, r_star, e_star, vn) / steps_per_contact
     eng = Engine(pos, radii, contact, walls=walls, vel=vel, shape=shape, thickness=thickness,
-                 gravity=(0.0, 0.0), dt=dt, impact_speed=max(vn, 1e-6), threads=1,
+                 gravity=(0.0, 0.0), dt=dt, impact_speed=max(vn, 1e-6), threads=1, integrator=integrator,
                  speed_limit=10 * speed + 1.0, skin=0.5 * min(r1, r2))
 
     def normal_state():

@@ -143,3 +143,51 @@ def write_report(inputs, config: dict, out):
     lines.append("## What this preset leaves out\n")
     lines.append(preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n")
     Path(out).write_text("\n".join(lines))
+
+
+def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stability: pd.DataFrame, out):
+    """results/verification.md: the work-precision tables, the chosen safety, the stability matrix."""
+    from .engine.timestep import DEFAULT_SAFETY
+    from .verification import choose_safety
+
+    chosen = choose_safety(collisions, discharge)
+    lines = ["# Verification: error against run time, and stability\n",
+             "Produced by `snakemake -j2 verify`. Velocity Verlet (the default) against explicit Euler "
+             "(first order, not symplectic), at time steps dt = safety × min(Hertz contact time, "
+             "Rayleigh time).\n",
+             "## Binary collision against closed forms\n",
+             "Worst relative error over the impact speeds; Hertz: undamped (restitution 1, contact time, "
+             "maximum overlap); Thornton & Ning at V_i/V_y = 20 (restitution against the closed form, "
+             "maximum overlap from the energy balance; its contact time has no closed form).\n"]
+    stable = collisions[collisions.stable.astype(bool)]
+    tab = stable.groupby(["integrator", "law", "safety"]).agg(
+        dt=("dt", "first"), restitution=("err_restitution", "max"), contact_time=("err_contact_time", "max"),
+        max_overlap=("err_max_overlap", "max"), wall_time=("wall_time", "sum")).reset_index()
+    lines.append(_md(tab, floatfmt=".3g"))
+    lines.append("## Steady discharge rate of a small hopper\n")
+    lines.append("400 thesis particles, 12 cm wide, θ = 60°, D = 3.5 cm; error of the seed-averaged steady "
+                 "area rate against velocity Verlet at the reference safety, beside the seed-to-seed "
+                 "standard error of that average.\n")
+    lines.append(_md(discharge, floatfmt=".3g"))
+    lines.append("![work-precision](verify/work_precision.png)\n")
+    lines.append("## The default time step\n")
+    if chosen is None:
+        lines.append("No safety fraction met both criteria.\n")
+    else:
+        col = stable[(stable.integrator == "verlet") & np.isclose(stable.safety, chosen)]
+        dis = discharge[(discharge.integrator == "verlet") & np.isclose(discharge.safety, chosen)].iloc[0]
+        worst = np.nanmax(col[["err_restitution", "err_contact_time", "err_max_overlap"]].to_numpy())
+        lines.append(
+            f"The cheapest safety whose collision errors stay below 1 % and whose discharge-rate "
+            f"time-step error stays below the statistical error: **{chosen:g}** (worst collision error "
+            f"{100 * worst:.2f} %; discharge-rate error {100 * dis.dt_error:.2f} % against a standard "
+            f"error of {100 * dis.stat_error:.2f} %). The code's default is {DEFAULT_SAFETY:g}"
+            + (" — the same." if np.isclose(chosen, DEFAULT_SAFETY) else " — **they differ**.") + "\n")
+    lines.append("## Stability matrix\n")
+    lines.append("Each case with the automatic time step: `ok` ran to its end (energy drift: change of kinetic "
+                 "+ gravitational energy over the potential energy the bed can release; negative is "
+                 "dissipation), `stopped` ended early with the error shown, `refused` was rejected before "
+                 "running.\n")
+    cols = ["case", "outcome", "dt", "energy_drift", "max_overlap", "wall_time", "detail"]
+    lines.append(_md(stability[cols], floatfmt=".3g"))
+    Path(out).write_text("\n".join(lines))

@@ -15,3 +15,10 @@ grid:
 survival:
   - {angle: 60, opening: 0.026, model: plastic, seeds: [0, 1]}
 snapshot: {angle: 60, opening: 0.04, model: plastic, seed: 0}
+verify:
+  safeties: [0.05, 0.1, 0.2, 0.3, 0.4]
+  reference_safety: 0.025
+  speeds: [0.5]
+  seeds: [0, 1]
+  scene: {particles: {count: 120}, container: {width: 0.1, height: 0.2}}
+  stability_cases: [impact_1_m_s, impact_10_m_s, user_dt_30x_automatic]

@@ -49,3 +49,19 @@ properties:
       opening: {type: number, exclusiveMinimum: 0}
       model: {enum: [elastic, plastic]}
       seed: {type: integer, minimum: 0}
+  verify:
+    description: the work-precision study and stability matrix (snakemake -j2 verify)
+    type: object
+    additionalProperties: false
+    properties:
+      integrators: {type: array, items: {enum: [verlet, euler]}, default: [verlet, euler]}
+      safeties: {type: array, minItems: 5, items: {type: number, exclusiveMinimum: 0, maximum: 1},
+                 default: [0.025, 0.05, 0.1, 0.2, 0.4]}
+      reference_safety: {type: number, exclusiveMinimum: 0, default: 0.0125,
+                         description: "the converged fine-dt reference (velocity Verlet)"}
+      speeds: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}, default: [0.1, 0.5, 2.0]}
+      seeds: {type: array, minItems: 2, items: {type: integer, minimum: 0}, default: [0, 1, 2, 3, 4, 5]}
+      scene: {type: object, default: {}, description: "overrides of the small verification hopper"}
+      stability_cases: {type: [array, "null"], items: {type: string}, default: null,
+                        description: "case slugs to run (null: all)"}
+    default: {}

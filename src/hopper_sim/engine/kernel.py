@@ -1,4 +1,7 @@
-"""The compiled step: velocity Verlet (or symplectic Euler), forces from the contact laws.
+"""The compiled step: velocity Verlet (or explicit Euler), forces from the contact laws.
+
+Explicit Euler is here as the work-precision study's first-order, non-symplectic comparison;
+symplectic Euler is not offered: it is leapfrog with the velocities sampled half a step apart.
 
 One call advances up to ``nsteps`` steps and returns early when the neighbour list must be
 rebuilt (resume mid-step after the rebuild) or when the run blows up. Work is split into
@@ -30,7 +33,7 @@ N_FLOAT_PARAMS = 15
 # Integer parameters, iprm[...]
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR = range(3)
 N_INT_PARAMS = 3
-VERLET, SYMPLECTIC_EULER = 0, 1
+VERLET, EXPLICIT_EULER = 0, 1
 
 # Status codes
 OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY = range(5)
@@ -231,9 +234,14 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
     worst_ratio = 0.0
     for s in range(nsteps):
         if not (resume_mid_step and s == 0):
-            _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm,
-                  0.5 * dt if verlet else dt, nchunk, rotate)
-            _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
+            if verlet:
+                _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
+                      nchunk, rotate)
+                _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
+            else:  # explicit Euler: position and velocity both from the state at step n
+                _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
+                _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, dt, nchunk,
+                      rotate)
             if disp.max() > half_skin2:
                 return s, NEED_REBUILD, -1, worst_ratio
         compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,

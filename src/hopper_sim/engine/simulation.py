@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numba
@@ -15,6 +16,9 @@ from .neighbors import build_pair_list, build_wall_list
 from .timestep import DEFAULT_SAFETY, auto_time_step
 
 WALL_SLOTS = 6
+# A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
+# Hertz contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
+STABILITY_FRACTION = 0.5
 
 
 class SimulationError(RuntimeError):
@@ -155,6 +159,7 @@ class Engine:
             self.dt = self.dt_report.dt
         else:
             self.dt = check_range("dt", dt, 0.0, None)
+            self._check_user_dt()
         self.skin = 0.15 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
         self.threads = numba.get_num_threads() if threads is None else int(threads)
         numba.set_num_threads(self.threads)
@@ -178,6 +183,21 @@ class Engine:
         self.rebuild()
         self._forces_valid = False
 
+    def _check_user_dt(self):
+        """A user's dt above the stability limit is refused, one above twice the automatic
+        step is warned about, both before anything runs."""
+        r = self.dt_report
+        limit = STABILITY_FRACTION * min(r.hertz_time, r.rayleigh_time)
+        if self.dt > limit:
+            raise ParameterError(
+                f"dt = {self.dt:.3g} s is above the stability limit {limit:.3g} s "
+                f"({STABILITY_FRACTION} x min(Hertz contact time {r.hertz_time:.3g} s at "
+                f"{r.impact_speed:g} m/s, Rayleigh time {r.rayleigh_time:.3g} s)); allowed: dt <= "
+                f"{limit:.3g} s, recommended {r.dt:.3g} s")
+        if self.dt > 2 * r.dt:
+            warnings.warn(f"dt = {self.dt:.3g} s is more than twice the automatic {r.dt:.3g} s "
+                          f"(safety {r.safety}): expect errors above 1 % on contacts", stacklevel=3)
+
     def _set_params(self):
         c = self.contact
         prm = np.zeros(K.N_FLOAT_PARAMS)
@@ -195,7 +215,7 @@ class Engine:
         iprm = np.zeros(K.N_INT_PARAMS, np.int64)
         iprm[K.NORMAL_MODEL] = PLASTIC if c.model == "plastic" else ELASTIC
         iprm[K.TANGENTIAL_MODEL] = TANGENTIAL_MINDLIN if c.tangential == "mindlin" else TANGENTIAL_CONSTANT
-        iprm[K.INTEGRATOR] = K.VERLET if self.integrator == "verlet" else K.SYMPLECTIC_EULER
+        iprm[K.INTEGRATOR] = K.VERLET if self.integrator == "verlet" else K.EXPLICIT_EULER
         self.prm, self.iprm = prm, iprm
 
     def set_drag(self, drag):
@@ -275,11 +295,18 @@ class Engine:
                 K.OVERLAP: f"runaway overlap ({ratio:.3g} of the smaller radius, limit {self.max_overlap:g})",
                 K.RUNAWAY: f"runaway speed (above {self.speed_limit:g} m/s)"}[status]
         safe = min(0.5 * self.dt, self.dt_report.dt)
+        times = (f"Hertz contact time {self.dt_report.hertz_time:.3g} s, Rayleigh time "
+                 f"{self.dt_report.rayleigh_time:.3g} s")
+        if status == K.OVERLAP and self.dt <= self.dt_report.dt:
+            # The automatic dt resolves the contact: the overlap is the law's range, not the step.
+            raise SimulationError(
+                f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle} has a {what} "
+                f"although dt = {self.dt:.3g} s resolves the contact ({times}): the impact is too "
+                f"violent for the contact law at this stiffness; a smaller dt (safe: {safe:.3g} s) "
+                f"will not change that, a stiffer material or a larger max_overlap will")
         raise SimulationError(
             f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle} has a {what} "
-            f"with dt = {self.dt:.3g} s; a safe dt is {safe:.3g} s or less "
-            f"(Hertz contact time {self.dt_report.hertz_time:.3g} s, Rayleigh time "
-            f"{self.dt_report.rayleigh_time:.3g} s)")
+            f"with dt = {self.dt:.3g} s; a safe dt is {safe:.3g} s or less ({times})")
 
     def remove(self, indices):
         """Particles that leave the simulation: no work is done for them from now on."""

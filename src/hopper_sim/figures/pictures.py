@@ -286,3 +286,37 @@ def velocity_field(inputs, outputs):
     ax.set_title(f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * cfg['hopper']['opening']:g} cm, "
                  f"t = {t:.2f} s", fontsize=8)
     _save(fig, outputs)
+
+
+def work_precision(collisions: pd.DataFrame, discharge: pd.DataFrame, outputs):
+    """Error against wall time for each integrator and time-step safety fraction."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.5, 3.6))
+    styles = {"verlet": dict(color="tab:blue", marker="o"), "euler": dict(color="tab:red", marker="s")}
+    quantity = {"err_restitution": "-", "err_contact_time": "--", "err_max_overlap": ":"}
+    col = collisions[collisions.stable.astype(bool)]
+    for integ, g in col.groupby("integrator"):
+        agg = g.groupby("safety").agg(wall=("wall_time", "sum"), **{q: (q, "max") for q in quantity})
+        for q, ls in quantity.items():
+            a1.plot(agg.wall, agg[q], ls=ls, label=f"{integ}: {q[4:].replace('_', ' ')}", **styles[integ])
+        for s, row in agg.iterrows():
+            a1.annotate(f"{s:g}", (row.wall, row.err_restitution), fontsize=5, xytext=(2, 2),
+                        textcoords="offset points")
+    a1.axhline(0.01, color="k", lw=0.6)
+    a1.set(xscale="log", yscale="log", xlabel="wall time of the collision set (s)",
+           ylabel="worst relative error", title="binary collision vs closed forms")
+    a1.legend(fontsize=5)
+    for integ, g in discharge.groupby("integrator"):
+        g = g[g.stable.astype(bool) & ~g.get("is_reference", False).astype(bool)].sort_values("wall_time")
+        if g.empty:
+            continue
+        a2.plot(g.wall_time, g.dt_error, label=f"{integ}: time-step error", **styles[integ])
+        a2.plot(g.wall_time, g.stat_error, ls="--", color=styles[integ]["color"], lw=0.8,
+                label=f"{integ}: seed-to-seed standard error")
+        for _, row in g.iterrows():
+            a2.annotate(f"{row.safety:g}", (row.wall_time, row.dt_error), fontsize=5, xytext=(2, 2),
+                        textcoords="offset points")
+    a2.set(xscale="log", yscale="log", xlabel="wall time per run (s)", ylabel="relative error",
+           title="steady discharge rate vs fine-dt reference")
+    a2.legend(fontsize=5)
+    fig.suptitle("labels: time-step safety fraction", fontsize=7)
+    _save(fig, outputs)

@@ -43,13 +43,16 @@ def place_in_rows(radii, x_left, x_right, y_bottom, gap, rng):
     return pos, y + row_h
 
 
-def settle(engine, max_time, ke_per_particle, check_every=0.01, drag=20.0, progress=None):
-    """Run until the mean kinetic energy per particle is below ``ke_per_particle`` (J).
+def settle(engine, max_time, ke_per_particle, check_every=0.01, drag=20.0, relax=0.02,
+           progress=None):
+    """Settle under gravity until the mean kinetic energy per particle is below
+    ``ke_per_particle`` (J), then let the bed relax for ``relax`` s without drag.
 
     The loose placement (area fraction ~0.6) compacts to ~0.82; left to free fall, its top
     would hit the bed at metres per second. A background drag (terminal speed g/drag) keeps the
-    compaction gentle; it is switched off for the last stretch, and the criterion is checked
-    only without it. Returns the settling time; raises if not settled within ``max_time``.
+    compaction gentle, and the criterion is checked under it: without friction nothing else
+    damps the small elastic vibrations of a bed (below yield the plastic law is elastic too).
+    Returns the settling time; raises if not settled within ``max_time``.
     """
     steps = max(1, int(round(check_every / engine.dt)))
     t0 = engine.t
@@ -61,10 +64,9 @@ def settle(engine, max_time, ke_per_particle, check_every=0.01, drag=20.0, progr
             ke = engine.kinetic_energy() / max(engine.alive.size, 1)
             if progress is not None:
                 progress(engine.t - t0, ke)
-            if engine.drag > 0 and ke < 100 * ke_per_particle:
-                engine.set_drag(0.0)  # settled under drag: finish without it
-                continue
-            if engine.drag == 0 and ke < ke_per_particle:
+            if ke < ke_per_particle:
+                engine.set_drag(0.0)
+                engine.run(max(1, int(round(relax / engine.dt))))
                 return engine.t - t0
     finally:
         engine.set_drag(0.0)

@@ -81,7 +81,8 @@ properties:
                description: "dt = safety * min(Hertz contact time, Rayleigh time)"}
       impact_speed: {type: number, exclusiveMinimum: 0, default: 1.0,
                      description: "m s-1, largest expected impact speed for the Hertz time"}
-      integrator: {enum: [verlet, euler], default: verlet}
+      integrator: {enum: [verlet, euler], default: verlet,
+                   description: "velocity Verlet, or explicit Euler (first order; for the work-precision study)"}
       max_time: {type: number, exclusiveMinimum: 0, default: 300.0,
                  description: "s of discharge; a run not empty by then is censored"}
       check_interval: {type: number, exclusiveMinimum: 0, default: 0.002,

@@ -1,0 +1,162 @@
+"""Work-precision study and stability matrix (the numerical analyst's checks).
+
+Work-precision: for each integrator and time-step safety fraction, the error of
+- the binary collision against closed forms: undamped Hertz (restitution 1, contact time,
+  maximum overlap) and Thornton & Ning (restitution, maximum overlap from the energy balance),
+- the steady discharge rate of a small hopper against a fine-dt reference, beside the
+  seed-to-seed standard error of that rate,
+against the wall time each cost.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import brentq
+
+from . import materials as mat
+from .analysis.flux import steady_area_rate
+from .collide import collide
+from .engine.simulation import ContactModel, SimulationError, particle_mass_inertia
+from .io.netcdf import to_dataset
+from .scene import config as scene_config
+from .scene.discharge import run_discharge
+
+D_SMALL = 0.00602
+
+
+def thornton_ning_max_overlap(speed, f_yield, kn, m_star):
+    """Largest overlap of a Thornton & Ning impact: the impact energy equals the loading work."""
+    a_y = mat.yield_overlap(f_yield, kn)
+    k_y = 1.5 * f_yield / a_y
+    e = 0.5 * m_star * speed**2
+    e_y = 0.4 * f_yield * a_y  # Hertz work up to yield
+    if e <= e_y:
+        return (e / (0.4 * kn)) ** 0.4  # still elastic: (2/5) k_n alpha^(5/2) = e
+    # F_y x + k_y x^2 / 2 = e - e_y for x = alpha - alpha_y
+    x = (-f_yield + math.sqrt(f_yield**2 + 2 * k_y * (e - e_y))) / k_y
+    return a_y + x
+
+
+def collision_study(integrator, safety, speeds=(0.1, 0.5, 2.0), diameter=D_SMALL):
+    """Relative errors of one integrator/safety on the binary collision, and the wall time."""
+    rows = []
+    r = diameter / 2
+    m = float(particle_mass_inertia(r, 1035.0)[0])
+    m_star, r_star = m / 2, r / 2
+    for v in speeds:
+        for law in ("hertz", "thornton_ning"):
+            c = ContactModel(model="elastic" if law == "hertz" else "plastic", friction=0.0, wall_friction=0.0)
+            kn = mat.hertz_stiffness(c.e_star_pp, r_star)
+            if law == "thornton_ning":
+                # V_i / V_y = 20 at every speed: a deep plastic impact.
+                v_y = v / 20
+                c = replace(c, yield_force=(5 * m_star * v_y**2 * kn ** (2 / 3) / 4) ** 0.6)
+            t0 = time.perf_counter()
+            dt = _dt(c, diameter, v, safety)
+            try:
+                res = collide(c, diameter, speed=v, dt=dt, integrator=integrator)
+            except SimulationError as exc:
+                rows.append(dict(integrator=integrator, safety=safety, law=law, speed=v, dt=dt,
+                                 stable=False, note=str(exc)[:120]))
+                continue
+            wall = time.perf_counter() - t0
+            if law == "hertz":
+                e_exact = 1.0
+                tc_exact = mat.hertz_contact_time(m_star, r_star, c.e_star_pp, v)
+                a_exact = mat.hertz_max_overlap(m_star, r_star, c.e_star_pp, v)
+                err_tc = abs(res.contact_time / tc_exact - 1)
+            else:
+                e_exact = mat.thornton_ning_restitution(v, v / 20)
+                a_exact = thornton_ning_max_overlap(v, c.yield_force, kn, m_star)
+                err_tc = np.nan  # no closed form for the plastic contact time
+            rows.append(dict(integrator=integrator, safety=safety, law=law, speed=v, dt=dt, stable=True,
+                             err_restitution=abs(res.restitution / e_exact - 1), err_contact_time=err_tc,
+                             err_max_overlap=abs(res.max_overlap / a_exact - 1), wall_time=wall,
+                             steps=res.steps, note=""))
+    return pd.DataFrame(rows)
+
+
+def _dt(contact, diameter, speed, safety):
+    """The scene policy's dt for this pair: safety * min(Hertz time at the speed, Rayleigh)."""
+    r = diameter / 2
+    m = float(particle_mass_inertia(r, contact.density)[0])
+    t_h = mat.hertz_contact_time(m / 2, r / 2, contact.e_star_pp, speed)
+    t_r = mat.rayleigh_time(r, contact.density, contact.youngs, contact.poisson)
+    return safety * min(t_h, t_r)
+
+
+DISCHARGE_SCENE = {
+    "container": {"width": 0.12, "height": 0.3},
+    "hopper": {"angle": 60.0, "opening": 0.035},
+    "particles": {"count": 400},
+    "time": {"max_time": 20.0},
+    "output": {"frames_per_second": 0, "forces_at_jams": 0, "force_times": []},
+}
+
+
+def merged_scene(overrides: dict) -> dict:
+    """The verification hopper with a workflow config's overrides merged in (one level deep)."""
+    scene = copy.deepcopy(DISCHARGE_SCENE)
+    for k, v in (overrides or {}).items():
+        scene[k] = {**scene.get(k, {}), **v} if isinstance(v, dict) else v
+    return scene
+
+
+def discharge_run(integrator, safety, seed, scene=None):
+    """Steady area rate (m^2/s) of the small verification hopper, and the wall time."""
+    base = copy.deepcopy(scene or DISCHARGE_SCENE)
+    base.setdefault("time", {}).update(integrator=integrator, safety=float(safety))
+    base["seed"] = int(seed)
+    cfg = scene_config.resolve(base)
+    t0 = time.perf_counter()
+    try:
+        rec = run_discharge(cfg, progress=False)
+    except SimulationError as exc:
+        return dict(integrator=integrator, safety=safety, seed=seed, stable=False, note=str(exc)[:160])
+    ds = to_dataset(rec)
+    return dict(integrator=integrator, safety=safety, seed=seed, stable=True, dt=rec.dt,
+                rate=steady_area_rate(ds), empty_time=rec.empty_time, jams=len(rec.jam_time),
+                wall_time=time.perf_counter() - t0, note="")
+
+
+def discharge_errors(runs: pd.DataFrame, reference: tuple) -> pd.DataFrame:
+    """Per (integrator, safety): |mean rate - reference mean| / reference mean, beside the
+    standard error of the mean over seeds (the statistical error), and the mean wall time."""
+    ref_int, ref_safety = reference
+    ref = runs[(runs.integrator == ref_int) & np.isclose(runs.safety, ref_safety) & runs.stable]
+    ref_mean = ref.rate.mean()
+    rows = []
+    for (integ, s), g in runs.groupby(["integrator", "safety"]):
+        ok = g[g.stable & np.isfinite(g.rate)]
+        if len(ok) < len(g) or len(ok) == 0:
+            rows.append(dict(integrator=integ, safety=s, stable=False, dt_error=np.nan, stat_error=np.nan,
+                             wall_time=np.nan, seeds=len(g)))
+            continue
+        rows.append(dict(integrator=integ, safety=s, stable=True, dt=ok.dt.mean(),
+                         dt_error=abs(ok.rate.mean() / ref_mean - 1),
+                         stat_error=ok.rate.std(ddof=1) / math.sqrt(len(ok)) / ref_mean,
+                         wall_time=ok.wall_time.mean(), seeds=len(ok),
+                         is_reference=(integ == ref_int and np.isclose(s, ref_safety))))
+    return pd.DataFrame(rows)
+
+
+def choose_safety(collisions: pd.DataFrame, discharge: pd.DataFrame, integrator="verlet", tol=0.01):
+    """The largest (cheapest) safety whose collision errors are all below ``tol`` and whose
+    discharge-rate time-step error is below the statistical error (the reference excluded)."""
+    best = None
+    for s in sorted(discharge[discharge.integrator == integrator].safety):
+        col = collisions[(collisions.integrator == integrator) & np.isclose(collisions.safety, s)]
+        dis = discharge[(discharge.integrator == integrator) & np.isclose(discharge.safety, s)]
+        if col.empty or dis.empty or not col.stable.all() or not dis.stable.all():
+            continue
+        worst = np.nanmax(col[["err_restitution", "err_contact_time", "err_max_overlap"]].to_numpy())
+        d = dis.iloc[0]
+        if worst < tol and (d.get("is_reference", False) or d.dt_error < d.stat_error):
+            best = s
+    return best

@@ -1,0 +1,82 @@
+"""Numerical checks: convergence order, the stability matrix subset, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hopper_sim import stability
+from hopper_sim.io.netcdf import to_dataset
+from hopper_sim.scene import config
+from hopper_sim.scene.discharge import run_discharge
+from hopper_sim.verification import choose_safety, collision_study, discharge_errors, thornton_ning_max_overlap
+
+import pandas as pd
+
+
+def test_verlet_is_second_order_and_explicit_euler_first_order():
+    v = collision_study("verlet", 0.05, speeds=(0.5,))
+    v2 = collision_study("verlet", 0.2, speeds=(0.5,))
+    e = collision_study("euler", 0.05, speeds=(0.5,))
+    e2 = collision_study("euler", 0.2, speeds=(0.5,))
+    hertz = lambda df: df[df.law == "hertz"].iloc[0]  # noqa: E731
+    # dt x4: overlap error x16 for a second-order scheme, x4 for a first-order one.
+    ratio_v = hertz(v2).err_max_overlap / hertz(v).err_max_overlap
+    ratio_e = hertz(e2).err_max_overlap / hertz(e).err_max_overlap
+    assert 10 < ratio_v < 25
+    assert 3 < ratio_e < 6
+    assert hertz(e).err_restitution > 10 * hertz(v).err_restitution
+
+
+def test_thornton_ning_max_overlap_matches_the_simulation():
+    col = collision_study("verlet", 0.025, speeds=(0.5, 2.0))
+    assert (col[col.law == "thornton_ning"].err_max_overlap < 1e-3).all()
+    # Below yield it is Hertz's overlap.
+    kn, m = 1.0e5, 1e-4
+    assert thornton_ning_max_overlap(0.01, 10.0, kn, m) == pytest.approx((0.5 * m * 1e-4 / (0.4 * kn)) ** 0.4)
+
+
+def test_choose_safety_takes_the_cheapest_that_meets_both_criteria():
+    col = pd.DataFrame([dict(integrator="verlet", safety=s, stable=True, err_restitution=e, err_contact_time=e,
+                             err_max_overlap=e) for s, e in [(0.05, 1e-4), (0.1, 5e-4), (0.2, 5e-3), (0.4, 3e-2)]])
+    runs = []
+    for s, rate in [(0.0125, 1.0), (0.05, 1.001), (0.1, 1.003), (0.2, 1.05), (0.4, 1.2)]:
+        for seed, noise in enumerate([-0.01, 0.0, 0.01]):
+            runs.append(dict(integrator="verlet", safety=s, seed=seed, stable=True, dt=s, rate=rate + noise,
+                             wall_time=1 / s))
+    dis = discharge_errors(pd.DataFrame(runs), ("verlet", 0.0125))
+    # 0.2 passes the collision test but its rate error (5 %) exceeds the 0.58 % standard error.
+    assert choose_safety(col, dis) == 0.1
+
+
+@pytest.mark.parametrize("name", ["stiffness 200 GPa (steel)", "impact 10 m/s", "impact 10 m/s, steel",
+                                  "size ratio 10:1", "user dt 30x automatic", "user dt 3x automatic",
+                                  "opening below small diameter"])
+def test_stability_matrix_subset(name):
+    res = stability.run_case(name)
+    if name == "impact 10 m/s":
+        # 4.8 MPa spheres at 10 m/s overlap beyond the law's range although dt resolves the contact.
+        assert res["outcome"] == "stopped" and "too violent" in res["detail"] and "safe: " in res["detail"]
+    elif name == "user dt 30x automatic":
+        assert res["outcome"] == "refused" and "stability limit" in res["detail"]
+    else:
+        assert res["outcome"] == "ok", res
+        if math.isfinite(res["energy_drift"]):
+            assert res["energy_drift"] < 1e-3
+        assert res["max_overlap"] < 0.3
+    if name == "user dt 3x automatic":
+        assert "warned" in res["detail"]
+    if name == "opening below small diameter":
+        assert res["detail"].startswith("jammed, 0/")
+
+
+def test_two_thread_runs_are_bit_identical():
+    cfg = config.resolve({"container": {"width": 0.1, "height": 0.2}, "hopper": {"angle": 60, "opening": 0.03},
+                          "particles": {"count": 120}, "threads": 2,
+                          "output": {"frames_per_second": 10, "force_times": [0.1]}})
+    a = to_dataset(run_discharge(cfg, progress=False))
+    b = to_dataset(run_discharge(cfg, progress=False))
+    for name in a.data_vars:
+        if name in ("wall_time", "particle_steps_per_second"):
+            continue
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
