@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from hopper_sim.analysis.beverloo import empty_time_from_line, fit_beverloo
 from hopper_sim.analysis.flux import flowing_time, steady_rate

@@ -100,7 +100,7 @@ def test_free_sphere_rolls_below_atan_three_and_half_mu_and_slips_above(theta):
     eng = incline_engine(theta, mu, lock_rotation=False)
     g, th = 9.81, math.radians(theta)
     eng.run(int(0.02 / eng.dt))
-    x0, v0, t0 = eng.pos[0, 0], eng.vel[0, 0], eng.t
+    v0, t0 = eng.vel[0, 0], eng.t
     eng.run(int(0.05 / eng.dt))
     accel = (eng.vel[0, 0] - v0) / (eng.t - t0)
     slip = eng.vel[0, 0] + eng.omega[0] * eng.pos[0, 1]  # arm: centre to contact point

@@ -14,7 +14,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import materials as mat
-from .engine.simulation import ContactModel, Engine, ParameterError, Walls, check_range, particle_mass_inertia
+from .engine.simulation import (ContactModel, Engine, ParameterError, SimulationError, Walls, check_range,
+                                particle_mass_inertia)
 
 
 @dataclass
@@ -122,7 +123,7 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
             break
         prev_alpha = alpha
     if t_end is None:
-        raise RuntimeError(f"the contact did not end within {max_steps} steps "
+        raise SimulationError(f"the contact did not end within {max_steps} steps "
                            f"(dt = {eng.dt:.3g} s): the particles stick or the dt is far too small")
     _, vn_after = normal_state()
     e_n = -vn_after / vn

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import matplotlib
 
@@ -16,7 +15,7 @@ from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E4
 from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 
 from ..analysis.beverloo import empty_time_from_line  # noqa: E402
-from ..analysis.reference import beverloo_reference, empty_time_reference, thesis_values  # noqa: E402
+from ..analysis.reference import beverloo_reference, empty_time_reference  # noqa: E402
 from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
 from ..io.netcdf import read_run, scene_of  # noqa: E402
 from ..scene.geometry import hopper_walls  # noqa: E402

@@ -53,7 +53,6 @@ def provenance():
 
 
 def to_dataset(rec) -> xr.Dataset:
-    n = rec.radius.size
     exit_p = np.asarray(rec.exit_particle, np.int64)
     v = {
         "radius": _var(("atom",), rec.radius, "m", "particle radius"),

@@ -76,11 +76,16 @@ class RunRecord:
 class _Progress:
     """A progress bar on a terminal (simulated time, particles left, jams, ETA); silent in a pipe."""
 
-    def __init__(self, total, enabled):
+    def __init__(self, total, enabled, desc="discharge"):
         self.bar = None
         if enabled:
             from tqdm import tqdm
-            self.bar = tqdm(total=total, unit="particle", desc="discharge", file=sys.stderr)
+            fmt = "{desc}: {elapsed} {postfix}" if total is None else None
+            self.bar = tqdm(total=total, unit="particle", desc=desc, file=sys.stderr, bar_format=fmt)
+
+    def status(self, **fields):
+        if self.bar is not None:
+            self.bar.set_postfix(**fields)
 
     def update(self, exits, t, left, jams):
         if self.bar is not None:
@@ -120,7 +125,11 @@ def run_discharge(cfg, progress=None) -> RunRecord:
     rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt, scene.contact.damping,
                     scene.contact.yield_force, monitor)
     f = cfg["fill"]
-    rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"])
+    show = sys.stderr.isatty() if progress is None else progress
+    fill_bar = _Progress(None, show, "settling")
+    rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"],
+                           progress=lambda t, ke: fill_bar.status(t=f"{t:.2f}s", ke=f"{ke:.2g}J"))
+    fill_bar.close()
     fill_steps = eng.step
 
     eng.walls.active[scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
@@ -134,7 +143,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
     next_frame = 0.0
     force_times = sorted(out["force_times"])
     jam_snapshots = out["forces_at_jams"]
-    bar = _Progress(eng.n, sys.stderr.isatty() if progress is None else progress)
+    bar = _Progress(eng.n, show)
     if fps > 0:
         _frame(rec, eng, 0.0)
         next_frame = 1.0 / fps

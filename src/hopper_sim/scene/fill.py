@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..engine.simulation import SimulationError
+
+
+class FillError(SimulationError):
+    """The fill did not come to rest in the allowed time."""
+
 
 def draw_radii(n, diameters, fractions, rng):
     """n radii drawn with the given number fractions, shuffled deterministically by ``rng``.
@@ -70,5 +76,6 @@ def settle(engine, max_time, ke_per_particle, check_every=0.01, drag=20.0, relax
                 return engine.t - t0
     finally:
         engine.set_drag(0.0)
-    raise RuntimeError(f"the fill did not settle within {max_time} s "
-                       f"(mean kinetic energy {ke:.3g} J per particle, criterion {ke_per_particle:.3g} J)")
+    raise FillError(f"the fill did not settle within {max_time} s (mean kinetic energy {ke:.3g} J per "
+                    f"particle, criterion {ke_per_particle:.3g} J); allowed: raise fill.max_time or "
+                    f"fill.kinetic_energy, or check the time step (dt = {engine.dt:.3g} s)")
