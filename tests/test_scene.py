@@ -50,16 +50,22 @@ def test_outlet_narrower_than_small_particles_jams_and_never_empties():
     assert len(rec.jam_time) == 1 and len(rec.kick_time) == 2
 
 
-def test_flat_bottom_ends_by_the_failed_kick_rule_and_reports_residual():
-    rec = run_discharge(tiny(**{"hopper.angle": 0.0, "container.width": 0.12, "container.height": 0.3,
-                                "particles.count": 300, "hopper.opening": 0.03, "jam.window": 0.15,
-                                "jam.max_failed_kicks": 3, "jam.radius": 0.04,
-                                "output.frames_per_second": 0}), progress=False)
+def test_flat_bottom_ends_by_the_quiet_stretch_rule_and_reports_residual():
+    rec = run_discharge(tiny(**{"hopper.angle": 0.0, "container.width": 0.16, "container.height": 0.3,
+                                "particles.count": 400, "hopper.opening": 0.03, "jam.window": 0.15,
+                                "jam.radius": 0.04, "output.frames_per_second": 0}), progress=False)
+    cfg = rec.cfg["empty"]
     assert rec.status == "emptied"
-    assert rec.monitor.failed_kicks == 3  # ended by the rule, not by the hopper running dry
-    assert rec.empty_time == max(rec.exit_time)
-    assert rec.residual == 300 - len(rec.exit_time) and 0 < rec.residual <= 0.2 * 300
-    assert all(j < rec.empty_time for j in rec.jam_time)  # the final stop is not a jam
+    assert 0 < rec.residual <= cfg["flat_residual_fraction"] * 400  # the dead zones stay
+    assert rec.residual == 400 - len(rec.exit_time)
+    # The empty time is the last exit before a quiet stretch of flat_window seconds...
+    exits = np.asarray(rec.exit_time)
+    assert rec.empty_time in exits
+    assert rec.end_time - rec.empty_time == pytest.approx(cfg["flat_window"], abs=0.01)
+    # ... in which at most flat_trickle particles rolled out.
+    assert np.count_nonzero(exits > rec.empty_time) <= cfg["flat_trickle"]
+    assert all(j < rec.empty_time for j in rec.jam_time)  # the end of flow is not a jam
+    assert all(r <= rec.empty_time for r in rec.restart_time)
 
 
 def test_flux_rises_with_the_opening():
@@ -153,6 +159,8 @@ def test_flow_monitor_intervals_and_restarts():
     mon.exits(1.3)  # ... this one did
     assert mon.jam_time == [0.5] and mon.restart_time == [0.0, 1.2]
     assert mon.kick_released == [False, True]
+    mon.end_of_flow(0.5)  # had the flat bottom's flow ended with the stop at 0.5 s
+    assert mon.jam_time == [] and mon.restart_time == [0.0]
 
 
 @pytest.mark.parametrize("sets,key", [

@@ -1,7 +1,10 @@
 """The compiled step: velocity Verlet (or explicit Euler), forces from the contact laws.
 
-Explicit Euler is here as the work-precision study's first-order, non-symplectic comparison;
-symplectic Euler is not offered: it is leapfrog with the velocities sampled half a step apart.
+Integrators: velocity Verlet (forces from the half-step velocity, as LAMMPS does); the same with
+velocity-dependent forces (damping, tangential spring) from a predicted full-step velocity
+v(n+1/2) + dt/2 a(n) (Groot & Warren's modified Verlet with lambda = 1); and explicit Euler,
+the work-precision study's first-order, non-symplectic comparison. Symplectic Euler is not
+offered: it is leapfrog with the velocities sampled half a step apart.
 
 One call advances up to ``nsteps`` steps and returns early when the neighbour list must be
 rebuilt (resume mid-step after the rebuild) or when the run blows up. Work is split into
@@ -33,7 +36,7 @@ N_FLOAT_PARAMS = 15
 # Integer parameters, iprm[...]
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR = range(3)
 N_INT_PARAMS = 3
-VERLET, EXPLICIT_EULER = 0, 1
+VERLET, EXPLICIT_EULER, VERLET_PREDICTED = 0, 1, 2
 
 # Status codes
 OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY = range(5)
@@ -201,6 +204,21 @@ def _drift(pos, vel, pos_ref, alive, dt, nchunk, disp):
         disp[c] = m
 
 
+@njit(cache=True, parallel=True)
+def _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia, alive, h,
+                 nchunk, rotate):
+    """v += h (a_new - a_old): turns a predicted velocity into the Verlet one (gravity cancels)."""
+    n = alive.size
+    for c in prange(nchunk):
+        lo, hi = _chunk(c, nchunk, n)
+        for k in range(lo, hi):
+            i = alive[k]
+            vel[i, 0] += h * (force[i, 0] - force_old[i, 0]) * inv_mass[i]
+            vel[i, 1] += h * (force[i, 1] - force_old[i, 1]) * inv_mass[i]
+            if rotate:
+                omega[i] += h * (torque[i] - torque_old[i]) * inv_inertia[i]
+
+
 @njit(cache=True)
 def _health(vel, alive, v_limit):
     """First alive particle with a non-finite or runaway velocity: (status, particle)."""
@@ -228,10 +246,13 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
     nchunk = fbuf.shape[0]
     dt = prm[DT]
     half_skin2 = 0.25 * prm[SKIN] * prm[SKIN]
-    verlet = iprm[INTEGRATOR] == VERLET
+    predicted = iprm[INTEGRATOR] == VERLET_PREDICTED
+    verlet = iprm[INTEGRATOR] == VERLET or predicted
     rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0
     disp = np.zeros(nchunk)
     worst_ratio = 0.0
+    force_old = np.empty_like(force) if predicted else np.empty((0, 2))
+    torque_old = np.empty_like(torque) if predicted else np.empty(0)
     for s in range(nsteps):
         if not (resume_mid_step and s == 0):
             if verlet:
@@ -244,15 +265,24 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
                       rotate)
             if disp.max() > half_skin2:
                 return s, NEED_REBUILD, -1, worst_ratio
+        if predicted:
+            force_old[:] = force
+            torque_old[:] = torque
+            _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
+                  rotate)
         compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, force, torque, prm, iprm,
                        worst)
+        if predicted:
+            # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
+            _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,
+                         alive, 0.5 * dt, nchunk, rotate)
         for c in range(nchunk):
             if worst[c, 0] > worst_ratio:
                 worst_ratio = worst[c, 0]
                 if worst_ratio > prm[MAX_OVERLAP]:
                     return s, OVERLAP, int(worst[c, 1]), worst_ratio
-        if verlet:
+        if verlet and not predicted:
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
                   nchunk, rotate)
         status, bad = _health(vel, alive, prm[V_LIMIT])

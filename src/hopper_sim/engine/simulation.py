@@ -16,6 +16,7 @@ from .neighbors import build_pair_list, build_wall_list
 from .timestep import DEFAULT_SAFETY, auto_time_step
 
 WALL_SLOTS = 6
+INTEGRATORS = {"verlet": K.VERLET, "verlet_predicted": K.VERLET_PREDICTED, "euler": K.EXPLICIT_EULER}
 # A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
 # Hertz contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
 STABILITY_FRACTION = 0.5
@@ -146,8 +147,8 @@ class Engine:
         self.walls = walls if walls is not None else Walls()
         self.alive = np.arange(n, dtype=np.int64)
         self.gravity = gravity
-        if integrator not in ("verlet", "euler"):
-            raise ParameterError(f"integrator = {integrator!r}: allowed 'verlet' or 'euler'")
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator = {integrator!r}: allowed {', '.join(map(repr, INTEGRATORS))}")
         self.integrator = integrator
         sizes = np.unique(self.radius)
         m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
@@ -215,7 +216,7 @@ class Engine:
         iprm = np.zeros(K.N_INT_PARAMS, np.int64)
         iprm[K.NORMAL_MODEL] = PLASTIC if c.model == "plastic" else ELASTIC
         iprm[K.TANGENTIAL_MODEL] = TANGENTIAL_MINDLIN if c.tangential == "mindlin" else TANGENTIAL_CONSTANT
-        iprm[K.INTEGRATOR] = K.VERLET if self.integrator == "verlet" else K.EXPLICIT_EULER
+        iprm[K.INTEGRATOR] = INTEGRATORS[self.integrator]
         self.prm, self.iprm = prm, iprm
 
     def set_drag(self, drag):

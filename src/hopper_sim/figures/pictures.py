@@ -290,7 +290,8 @@ def velocity_field(inputs, outputs):
 def work_precision(collisions: pd.DataFrame, discharge: pd.DataFrame, outputs):
     """Error against wall time for each integrator and time-step safety fraction."""
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.5, 3.6))
-    styles = {"verlet": dict(color="tab:blue", marker="o"), "euler": dict(color="tab:red", marker="s")}
+    styles = {"verlet": dict(color="tab:blue", marker="o"), "verlet_predicted": dict(color="tab:green", marker="^"),
+              "euler": dict(color="tab:red", marker="s")}
     quantity = {"err_restitution": "-", "err_contact_time": "--", "err_max_overlap": ":"}
     col = collisions[collisions.stable.astype(bool)]
     for integ, g in col.groupby("integrator"):

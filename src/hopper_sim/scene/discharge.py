@@ -10,10 +10,14 @@ Rules (SPEC 4), with their parameters in the config:
   ``jam.kick_speed_max``).
   The first exit after a kick makes that kick the restart of a new flow interval;
 - empty time, theta > 0: the moment the top-most particle is below the outlet;
-- theta = 0 (particles rest on the flat bottom for ever): the flow has ended when
-  ``jam.max_failed_kicks`` kicks in a row release nothing; the empty time is the last exit and
-  the residual is reported; the run counts as emptied if the residual is at most
-  ``empty.flat_residual_fraction`` of the fill, else as jammed;
+- theta = 0 (particles rest on the flat bottom for ever): once at most
+  ``empty.flat_residual_fraction`` of the fill is left, the flow has ended when no more than
+  ``empty.flat_trickle`` particles leave in ``empty.flat_window`` s (the model has no rolling
+  resistance, so spheres keep rolling out of the dead zones one by one, which the thesis' movie
+  inspection would not call flow); the empty time is the last exit before that quiet stretch and
+  the residual is reported. If instead ``jam.max_failed_kicks`` kicks in a row release nothing,
+  the run is emptied (empty time: the last exit) when the residual is at most that fraction,
+  else jammed;
 - theta > 0 and ``max_failed_kicks`` failed kicks: a permanent jam, not emptied (censored);
 - ``time.max_time`` reached: not emptied (censored). None of these is an error.
 """
@@ -174,6 +178,15 @@ def run_discharge(cfg, progress=None) -> RunRecord:
                 if a.size == 0 or t - rec.empty_time > 1.0:
                     break
                 continue
+            if flat and a.size <= empty["flat_residual_fraction"] * eng.n and rec.exit_time:
+                quiet_since = t - empty["flat_window"]
+                exits = np.asarray(rec.exit_time)
+                before = exits[exits <= quiet_since]
+                if before.size and exits.size - before.size <= empty["flat_trickle"]:
+                    rec.empty_time = float(before[-1])  # the end of flow: a trickle is not flow
+                    rec.status = "emptied"
+                    monitor.end_of_flow(rec.empty_time)
+                    break
             if t >= tm["max_time"]:
                 rec.status = "max_time"
                 break
@@ -186,7 +199,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
                 if flat and rec.exit_time and a.size <= empty["flat_residual_fraction"] * eng.n:
                     rec.empty_time = rec.exit_time[-1]
                     rec.status = "emptied"
-                    monitor.drop_last_jam()
+                    monitor.end_of_flow(rec.empty_time)
                 else:
                     rec.status = "jammed"
                 break

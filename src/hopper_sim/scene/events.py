@@ -64,7 +64,11 @@ class FlowMonitor:
         return bool(self.jam_detected) and not self._flowed and self.failed_kicks == 0 and \
             (not self.kick_time or self.kick_time[-1] < self.jam_detected[-1])
 
-    def drop_last_jam(self):
-        """The final stop of a flat-bottomed hopper is the end of flow, not a jam."""
-        self.jam_time.pop()
-        self.jam_detected.pop()
+    def end_of_flow(self, t_end):
+        """A flat-bottomed hopper's flow ended at t_end: a stop there is the end, not a jam, and
+        a kick that only released a trickle after it is no restart."""
+        while self.jam_time and self.jam_time[-1] >= t_end:
+            self.jam_time.pop()
+            self.jam_detected.pop()
+        while len(self.restart_time) > 1 and self.restart_time[-1] > t_end:
+            self.restart_time.pop()

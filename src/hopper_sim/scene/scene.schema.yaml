@@ -81,8 +81,8 @@ properties:
                description: "dt = safety * min(Hertz contact time, Rayleigh time)"}
       impact_speed: {type: number, exclusiveMinimum: 0, default: 1.0,
                      description: "m s-1, largest expected impact speed for the Hertz time"}
-      integrator: {enum: [verlet, euler], default: verlet,
-                   description: "velocity Verlet, or explicit Euler (first order; for the work-precision study)"}
+      integrator: {enum: [verlet, verlet_predicted, euler], default: verlet,
+                   description: "velocity Verlet; the same with velocity-dependent forces from a predicted full-step velocity; or explicit Euler (first order, for the work-precision study)"}
       max_time: {type: number, exclusiveMinimum: 0, default: 300.0,
                  description: "s of discharge; a run not empty by then is censored"}
       check_interval: {type: number, exclusiveMinimum: 0, default: 0.002,
@@ -123,6 +123,10 @@ properties:
                     description: "m below the outlet at which a particle leaves the simulation"}
       flat_residual_fraction: {type: number, minimum: 0, maximum: 1, default: 0.2,
                                description: "theta = 0: emptied if the residual is at most this fraction"}
+      flat_window: {type: number, exclusiveMinimum: 0, default: 2.0,
+                    description: "theta = 0: s of quiet (at most flat_trickle exits) that end the flow"}
+      flat_trickle: {type: integer, minimum: 0, default: 2,
+                     description: "theta = 0: exits allowed in a quiet stretch (spheres roll out one by one)"}
     default: {}
   output:
     type: object
