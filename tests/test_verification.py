@@ -50,7 +50,7 @@ def test_choose_safety_takes_the_cheapest_that_meets_both_criteria():
 
 
 @pytest.mark.parametrize("name", ["stiffness 200 GPa (steel)", "impact 10 m/s", "impact 10 m/s, steel",
-                                  "size ratio 10:1", "user dt 30x automatic", "user dt 3x automatic",
+                                  "size ratio 10:1", "user dt 30x automatic", "user dt 2.4x automatic",
                                   "opening below small diameter"])
 def test_stability_matrix_subset(name):
     res = stability.run_case(name)
@@ -64,7 +64,7 @@ def test_stability_matrix_subset(name):
         if math.isfinite(res["energy_drift"]):
             assert res["energy_drift"] < 1e-3
         assert res["max_overlap"] < 0.3
-    if name == "user dt 3x automatic":
+    if name == "user dt 2.4x automatic":
         assert "warned" in res["detail"]
     if name == "opening below small diameter":
         assert res["detail"].startswith("jammed, 0/")

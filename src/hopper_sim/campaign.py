@@ -64,6 +64,26 @@ def check_all(cfg):
                 f"run angle={r['angle']} opening={r['opening']} model={r['model']} seed={r['seed']}: {exc}")
 
 
+def scene_dt(scene) -> float:
+    """The time step a run of this scene will use (its own dt, or the automatic one)."""
+    from .engine.simulation import particle_mass_inertia
+    from .engine.timestep import auto_time_step
+
+    t, p, m, w = scene["time"], scene["particles"], scene["material"], scene["walls"]
+    if t["dt"] is not None:
+        return float(t["dt"])
+    radii = [d / 2 for d in p["diameters"]]
+    density = p["density"]
+    if density is None:  # from the total mass, with the number fractions
+        unit, _ = particle_mass_inertia(radii, 1.0, p["shape"], p["thickness"])
+        frac = [f / sum(p["fractions"]) for f in p["fractions"]]
+        density = p["total_mass"] / (p["count"] * sum(f * u for f, u in zip(frac, unit)))
+    masses, _ = particle_mass_inertia(radii, density, p["shape"], p["thickness"])
+    wall_e = math.inf if w["youngs"] is None else w["youngs"]
+    return auto_time_step(radii, masses, m["youngs"], m["poisson"], density, t["impact_speed"],
+                          t["safety"], wall_e, w["poisson"]).dt
+
+
 def expected_discharge_time(scene) -> float:
     """Seconds to empty, from the thesis' plastic Beverloo line (flux^(2/3) = 5.3 (D/cm - 1.5)).
 

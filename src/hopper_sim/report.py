@@ -33,8 +33,7 @@ def full_study_cost(thesis_cfg: dict, throughput: float) -> dict:
     total, n_runs = 0.0, 0
     for r in campaign.runs(thesis_cfg):
         scene = campaign.scene_for(thesis_cfg, **r)
-        dt = scene["time"]["dt"] or 2.51e-5
-        total += campaign.expected_particle_steps(scene, dt)
+        total += campaign.expected_particle_steps(scene, campaign.scene_dt(scene))
         n_runs += 1
     return {"runs": n_runs, "particle_steps": total, "core_hours": total / throughput / 3600}
 
@@ -151,9 +150,10 @@ def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stabil
 
     chosen = choose_safety(collisions, discharge)
     lines = ["# Verification: error against run time, and stability\n",
-             "Produced by `snakemake -j2 verify`. Velocity Verlet (the default) against explicit Euler "
-             "(first order, not symplectic), at time steps dt = safety × min(Hertz contact time, "
-             "Rayleigh time).\n",
+             "Produced by `snakemake -j2 verify`. Velocity Verlet (the default), the same with "
+             "velocity-dependent forces from a predicted full-step velocity (`verlet_predicted`), and "
+             "explicit Euler (first order, not symplectic), at time steps dt = safety × min(Hertz "
+             "contact time, Rayleigh time).\n",
              "## Binary collision against closed forms\n",
              "Worst relative error over the impact speeds; Hertz: undamped (restitution 1, contact time, "
              "maximum overlap); Thornton & Ning at V_i/V_y = 20 (restitution against the closed form, "
@@ -168,6 +168,9 @@ def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stabil
                  "area rate against velocity Verlet at the reference safety, beside the seed-to-seed "
                  "standard error of that average.\n")
     lines.append(_md(discharge, floatfmt=".3g"))
+    lines.append("Each time step gives an independent chaotic realisation of the same seeds, so this "
+                 "time-step error carries statistical noise of about √2 times the standard error: below "
+                 "that level it is not resolved, and a single point above it can be noise.\n")
     lines.append("![work-precision](verify/work_precision.png)\n")
     lines.append("## The default time step\n")
     if chosen is None:

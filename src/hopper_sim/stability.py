@@ -147,7 +147,7 @@ CASES = {
     "opening below small diameter": hopper(**{"hopper.opening": 0.005}),
     "opening near container width": hopper(**{"hopper.opening": 0.11}),
     "dense column 1.3 m": dense_column(),
-    "user dt 3x automatic": user_dt(3.0),
+    "user dt 2.4x automatic": user_dt(2.4),
     "user dt 30x automatic": user_dt(30.0),
 }
 

@@ -47,6 +47,8 @@ def collision_study(integrator, safety, speeds=(0.1, 0.5, 2.0), diameter=D_SMALL
     rows = []
     r = diameter / 2
     m = float(particle_mass_inertia(r, 1035.0)[0])
+    collide(ContactModel(friction=0.0, wall_friction=0.0, yield_force=1.0), diameter, speed=0.5,
+            integrator=integrator)  # warm-up: the first call pays for loading the compiled kernels
     m_star, r_star = m / 2, r / 2
     for v in speeds:
         for law in ("hertz", "thornton_ning"):

@@ -41,7 +41,7 @@ def run_scene(wildcards, threads=1):
 
 def run_runtime(wildcards, threads):
     scene = run_scene(wildcards, threads)
-    return campaign.runtime_minutes(scene, 2.5e-5 if scene["time"]["dt"] is None else scene["time"]["dt"], threads)
+    return campaign.runtime_minutes(scene, campaign.scene_dt(scene), threads)
 
 
 def run_memory(wildcards):

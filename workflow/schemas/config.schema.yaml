@@ -61,7 +61,7 @@ properties:
       reference_safety: {type: number, exclusiveMinimum: 0, default: 0.0125,
                          description: "the converged fine-dt reference (velocity Verlet)"}
       speeds: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}, default: [0.1, 0.5, 2.0]}
-      seeds: {type: array, minItems: 2, items: {type: integer, minimum: 0}, default: [0, 1, 2, 3, 4, 5]}
+      seeds: {type: array, minItems: 2, items: {type: integer, minimum: 0}, default: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]}
       scene: {type: object, default: {}, description: "overrides of the small verification hopper"}
       stability_cases: {type: [array, "null"], items: {type: string}, default: null,
                         description: "case slugs to run (null: all)"}

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 from .. import materials as mat
 
-# Chosen by the work-precision study (README, "Time step"): the cheapest fraction whose
-# time-step error stays below 1 % on the binary collision and below the seed-to-seed scatter
-# of the discharge rate.
-DEFAULT_SAFETY = 0.1
+# Chosen by the work-precision study (`snakemake -j2 verify`, README "Time step"): the cheapest
+# fraction whose time-step errors stay below 1 % on the binary collision and below the
+# seed-to-seed standard error of the discharge rate.
+DEFAULT_SAFETY = 0.2
 
 
 @dataclass(frozen=True)

@@ -317,6 +317,9 @@ def work_precision(collisions: pd.DataFrame, discharge: pd.DataFrame, outputs):
                         textcoords="offset points")
     a2.set(xscale="log", yscale="log", xlabel="wall time per run (s)", ylabel="relative error",
            title="steady discharge rate vs fine-dt reference")
+    for axis in (a2.xaxis, a2.yaxis):
+        axis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     a2.legend(fontsize=5)
     fig.suptitle("labels: time-step safety fraction", fontsize=7)
     _save(fig, outputs)

@@ -77,7 +77,7 @@ properties:
     additionalProperties: false
     properties:
       dt: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "s; null: automatic"}
-      safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1,
+      safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.2,
                description: "dt = safety * min(Hertz contact time, Rayleigh time)"}
       impact_speed: {type: number, exclusiveMinimum: 0, default: 1.0,
                      description: "m s-1, largest expected impact speed for the Hertz time"}
