@@ -3,8 +3,8 @@
     python benchmarks/lammps_side_by_side.py [--particles 8750] [--steps 20000] [--lmp lmp]
 
 Needs LAMMPS on the PATH (Debian: apt-get install lammps). The bed is settled by hopper_sim,
-written as a LAMMPS data file (per-atom density chosen so each disk has its sphere's mass), and
-run by both codes from the same positions: LAMMPS with pair_style granular hertz/material +
+written as a LAMMPS data file, and
+run by both codes from the same positions (each atom's mass set explicitly to its sphere's): LAMMPS with pair_style granular hertz/material +
 tsuji damping + mindlin tangential history, 2D (fix enforce2d), skin 1 mm, as in the issue's
 reference figure. Prints one JSON line per code.
 """
@@ -28,6 +28,7 @@ atom_style sphere
 boundary f f p
 comm_modify vel yes
 read_data bed.data
+include masses.in
 pair_style granular
 pair_coeff * * hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji
 neighbor 0.001 bin
@@ -46,14 +47,16 @@ run {steps}
 
 def write_data(path, eng, top):
     a = eng.alive
-    # Per-atom density so that each disk has its sphere's mass (LAMMPS 2d: mass = rho pi r^2 ... per unit depth).
-    rho = eng.mass[a] / (np.pi * eng.radius[a] ** 2)
+    rho = np.full(a.size, eng.contact.density)  # masses are set exactly in masses.in
     lines = ["hopper_sim bed", "", f"{a.size} atoms", "1 atom types", "",
              f"0.0 {eng.walls.segments[0, 2]:.9g} xlo xhi", f"-0.01 {top:.9g} ylo yhi", "-0.005 0.005 zlo zhi", "",
              "Atoms # sphere", ""]
     for k, i in enumerate(a, 1):
         lines.append(f"{k} 1 {2 * eng.radius[i]:.9g} {rho[k - 1]:.9g} {eng.pos[i, 0]:.9g} {eng.pos[i, 1]:.9g} 0.0")
     Path(path).write_text("\n".join(lines) + "\n")
+    # How LAMMPS turns a 2d density into a mass has changed between versions: set it per atom.
+    Path(path).with_name("masses.in").write_text(
+        "".join(f"set atom {k} mass {eng.mass[i]:.9g}\n" for k, i in enumerate(a, 1)))
 
 
 def main():
