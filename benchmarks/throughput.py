@@ -2,8 +2,9 @@
 
     python benchmarks/throughput.py [--sizes 1000 8750 30000 100000] [--steps 1000]
 
-Prints one JSON line per case and a table; cost per step should be linear in N. Each bed is
-settled first (not timed). Compare with LAMMPS side by side on the same machine (README).
+Prints one JSON line per case and a table; cost per step should be linear in N. One bed per N
+and law is settled (not timed) and timed with each thread count. LAMMPS side by
+side: benchmarks/lammps_side_by_side.py.
 """
 
 import argparse
@@ -11,7 +12,7 @@ import json
 
 import numba
 
-from hopper_sim.bench import run_bench
+from hopper_sim.bench import bed, same_bed, time_steps
 
 CASES = [("plastic", 0.5), ("elastic", 0.0)]
 
@@ -25,8 +26,12 @@ def main():
     rows = []
     for n in args.sizes:
         for model, mu in CASES:
+            # One settled bed per size and law (a bed settled under another law would relax).
+            base = bed(n, model, mu, 2e-5, threads=max(threads))
             for t in threads:
-                r = run_bench(n, args.steps, threads=t, model=model, friction=mu)
+                rate, wall = time_steps(same_bed(base, model, mu, t), args.steps)
+                r = {"particles": n, "model": model, "friction": mu, "threads": t, "steps": args.steps,
+                     "dt": base.dt, "wall_time_s": wall, "particle_steps_per_s": rate}
                 print(json.dumps(r), flush=True)
                 rows.append(r)
     print(f"\n{'N':>8} {'law':>18} {'threads':>7} {'Mparticle-steps/s':>18} {'ns/particle-step':>17}")

@@ -9,8 +9,9 @@ import numba
 import numpy as np
 
 from .collide import calibrated
-from .engine.simulation import ContactModel, Engine, Walls
+from .engine.simulation import ContactModel, Engine
 from .scene.fill import draw_radii, place_in_rows, settle
+from .scene.geometry import box_walls
 
 THESIS_DIAMETERS = (0.00770, 0.00602)
 THESIS_FRACTIONS = (0.38, 0.62)
@@ -23,26 +24,37 @@ def bed(n, model="plastic", friction=0.5, dt=2e-5, threads=None, seed=0, settle_
     width = 0.43 * math.sqrt(n / 8750)
     contact = calibrated(ContactModel(model=model, friction=friction, wall_friction=friction), 0.7, 0.5)
     pos, top = place_in_rows(radii, 0.0, width, 0.0, 0.0005, rng)
-    walls = Walls()
-    walls.add("floor", (0.0, 0.0), (width, 0.0), False, False)
-    walls.add("left", (0.0, 0.0), (0.0, top + 0.1), False, True)
-    walls.add("right", (width, 0.0), (width, top + 0.1), False, True)
-    eng = Engine(pos, radii, contact, walls=walls, dt=dt, threads=threads, skin=0.001)
+    eng = Engine(pos, radii, contact, walls=box_walls(width, top + 0.1), dt=dt, threads=threads,
+                 skin=0.001)
     if settle_time:
         settle(eng, settle_time, ke_per_particle=1e-9, check_every=0.01)
     return eng
+
+
+def same_bed(eng, model, friction, threads):
+    """A new engine on another's positions and walls, with another law and thread count."""
+    contact = calibrated(ContactModel(model=model, friction=friction, wall_friction=friction), 0.7, 0.5)
+    a = eng.alive
+    return Engine(eng.pos[a], eng.radius[a], contact, walls=eng.walls, dt=eng.dt, threads=threads,
+                  skin=eng.skin)
+
+
+def time_steps(eng, steps):
+    """Particle-steps per second of ``steps`` steps (after a few to warm up)."""
+    eng.run(10)
+    t0 = time.perf_counter()
+    eng.run(steps)
+    wall = time.perf_counter() - t0
+    return eng.alive.size * steps / wall, wall
 
 
 def run_bench(particles=8750, steps=2000, threads=None, dt=2e-5, model="plastic", friction=0.5,
               settle_time=3.0):
     threads = threads or numba.get_num_threads()
     eng = bed(particles, model, friction, dt, threads, settle_time=settle_time)
-    eng.run(10)  # compiled and warm
-    t0 = time.perf_counter()
-    eng.run(steps)
-    wall = time.perf_counter() - t0
+    rate, wall = time_steps(eng, steps)
     return {
-        "particle_steps_per_s": particles * steps / wall,
+        "particle_steps_per_s": rate,
         "particles": particles,
         "steps": steps,
         "threads": threads,

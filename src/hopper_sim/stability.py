@@ -15,10 +15,11 @@ import numpy as np
 
 from .bench import THESIS_DIAMETERS, THESIS_FRACTIONS
 from .collide import calibrated, collide
-from .engine.simulation import ContactModel, Engine, ParameterError, SimulationError, Walls
+from .engine.simulation import ContactModel, Engine, ParameterError, SimulationError
 from .scene import config as scene_config
 from .scene.discharge import run_discharge
 from .scene.fill import draw_radii, place_in_rows
+from .scene.geometry import box_walls
 
 G = 9.81
 STEEL = dict(youngs=2.0e11, poisson=0.3, density=7800.0)
@@ -34,11 +35,7 @@ def _box_bed(n, width, contact, radii=None, seed=0, **engine_kw):
     if radii is None:
         radii = draw_radii(n, THESIS_DIAMETERS, THESIS_FRACTIONS, rng)
     pos, top = place_in_rows(radii, 0.0, width, 0.0, 0.0005, rng)
-    walls = Walls()
-    walls.add("floor", (0.0, 0.0), (width, 0.0), False, False)
-    walls.add("left", (0.0, 0.0), (0.0, top + 0.05), False, True)
-    walls.add("right", (width, 0.0), (width, top + 0.05), False, True)
-    return Engine(pos, radii, contact, walls=walls, **engine_kw)
+    return Engine(pos, radii, contact, walls=box_walls(width, top + 0.05), **engine_kw)
 
 
 def _settle_case(eng, duration, drag=0.0):

@@ -32,3 +32,12 @@ def inner_half_width(y, width, angle_deg, opening):
     if angle_deg == 0.0:
         return width / 2
     return min(width / 2, opening / 2 + y / math.tan(math.radians(angle_deg)))
+
+
+def box_walls(width, height):
+    """A closed-bottom box [0, width] x [0, height] (benchmark beds, stability cases)."""
+    w = Walls()
+    w.add("floor", (0.0, 0.0), (width, 0.0), False, False)
+    w.add("left", (0.0, 0.0), (0.0, height), False, True)
+    w.add("right", (width, 0.0), (width, height), False, True)
+    return w
