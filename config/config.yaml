@@ -1,4 +1,4 @@
-# The default preset: quick. `snakemake -j2` runs it in about 10 minutes on 2 cores.
+# The default preset: quick. `snakemake -j2` runs it in about 5 minutes on 2 cores.
 preset:
   name: quick
   quick: true

@@ -77,8 +77,8 @@ def write_report(inputs, config: dict, out):
                              "experiment (s)": q["experiment"], "thesis DEM (s)": q[model],
                              "ours, scaled to 8750 (s)": f"{val:.2f}" if np.isfinite(val) else "not in this preset"})
     lines.append("Quoted empty times (SPEC 1) beside ours. Scaling a smaller fill's empty time by 8750/N "
-                 "overstates it somewhat (the final emptying of the funnel weighs more in a small fill): "
-                 "the full-size θ = 60°, D = 4.5 cm plastic run empties in 11.95 s (README).\n")
+                 "overstates it somewhat (the final emptying of the funnel weighs more in a small fill); "
+                 "`config/thesis.yaml` runs these cases at full size.\n")
     lines.append(_md(pd.DataFrame(ref_rows)))
     lines.append("![empty time](figures/empty_time.png)\n")
 
