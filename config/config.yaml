@@ -20,7 +20,7 @@ scene:
   container: {width: 0.25, height: 0.5}
   particles: {count: 1500}
   time: {max_time: 120.0}
-  output: {frames_per_second: 2, forces_at_jams: 2, force_times: [1.0]}
+  output: {frames_per_second: 2, force_times: [1.0]}
 grid:
   angles: [15, 60]
   openings: [0.029, 0.033, 0.039, 0.045]

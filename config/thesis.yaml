@@ -14,7 +14,7 @@ threads_per_run: 2
 scene:
   container: {width: 0.43, height: 1.2}
   particles: {count: 8750}
-  output: {frames_per_second: 5, forces_at_jams: 3, force_times: [2.0, 5.0]}
+  output: {frames_per_second: 5, forces_at_jams: 10, force_times: [2.0, 5.0]}  # small outlets jam 50+ times
   time: {max_time: 400.0}
 grid:
   angles: [0, 15, 30, 45, 60]

@@ -56,7 +56,8 @@ def test_bad_workflow_config_fails_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(cfg))
     res = snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
-    assert res.returncode != 0 and "95" in res.stdout + res.stderr
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "95" in out and "angles" in out
     cfg = yaml.safe_load(MICRO.read_text())
     cfg["grid"]["openings"] = [0.5]  # wider than the 10 cm container
     bad.write_text(yaml.safe_dump(cfg))

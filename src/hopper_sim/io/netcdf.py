@@ -135,6 +135,8 @@ def to_dataset(rec) -> xr.Dataset:
         "damping": rec.damping,
         "yield_force": rec.yield_force if np.isfinite(rec.yield_force) else -1.0,
         "threads": rec.cfg["threads"],
+        "wall_time_s": rec.wall_time,
+        "particle_steps_per_second": rec.particle_steps / max(rec.wall_time, 1e-12),
     })
     return ds
 

@@ -146,7 +146,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
     fps = out["frames_per_second"]
     next_frame = 0.0
     force_times = sorted(out["force_times"])
-    jam_snapshots = out["forces_at_jams"]
+    jam_snapshots = math.inf if out["forces_at_jams"] is None else out["forces_at_jams"]
     bar = _Progress(eng.n, show)
     if fps > 0:
         _frame(rec, eng, 0.0)

@@ -133,7 +133,8 @@ properties:
     additionalProperties: false
     properties:
       frames_per_second: {type: number, minimum: 0, default: 30, description: "0: no frames"}
-      forces_at_jams: {type: integer, minimum: 0, default: 5, description: "force snapshots at the first N jams"}
+      forces_at_jams: {type: [integer, "null"], minimum: 0, default: null,
+                       description: "force snapshots at the first N jams; null: at every jam"}
       force_times: {type: array, items: {type: number, minimum: 0}, default: [1.0, 3.0],
                     description: "s: force snapshots while flowing"}
     default: {}
