@@ -138,6 +138,9 @@ def write_report(inputs, config: dict, out):
                      f"{est['particle_steps']:.3g} particle-steps, **{est['core_hours']:.0f} core-hours** at "
                      "this measured throughput (a scheduling estimate from the thesis' Beverloo line, "
                      "doubled for jams; see `hopper_sim.campaign`).\n")
+    lines.append("The numerical checks (error against run time for each integrator and time step, and the "
+                 "stability matrix) are a target of their own: `snakemake -j2 verify` writes them to "
+                 "`results/verification.md`.\n")
     lines.append("## What this preset leaves out\n")
     lines.append(preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n")
     Path(out).write_text("\n".join(lines))
