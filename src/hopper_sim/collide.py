@@ -49,7 +49,7 @@ def _peak(t, y):
 
 def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, angle=0.0,
             wall=False, dt=None, shape="sphere", thickness=None, steps_per_contact=None,
-            integrator="verlet"):
+            integrator="verlet", safety=None):
     """Run one impact at relative speed ``speed`` (m/s), ``angle`` degrees from the normal."""
     check_range("speed", speed, 0.0, None)
     check_range("angle", angle, 0.0, 90.0, lo_open=False, hi_open=True)
@@ -72,16 +72,12 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
         f1, f2 = m2 / (m1 + m2), m1 / (m1 + m2)
         vel = [[f1 * vn, f1 * vt], [-f2 * vn, -f2 * vt]]
     if dt is None and steps_per_contact is not None:
-        m1, _ = particle_mass_inertia(r1, contact.density, shape, thickness)
-        if wall:
-            m_star, r_star, e_star = float(m1), r1, contact.e_star_pw
-        else:
-            m2, _ = particle_mass_inertia(r2, contact.density, shape, thickness)
-            m_star, r_star, e_star = float(mat.effective_mass(m1, m2)), mat.effective_radius(r1, r2), contact.e_star_pp
+        m_star, r_star, e_star = _reference_pair(contact, diameter, diameter2, wall, shape, thickness)
         dt = mat.hertz_contact_time(m_star, r_star, e_star, vn) / steps_per_contact
+    policy = {} if safety is None else {"safety": safety}
     eng = Engine(pos, radii, contact, walls=walls, vel=vel, shape=shape, thickness=thickness,
                  gravity=(0.0, 0.0), dt=dt, impact_speed=max(vn, 1e-6), threads=1, integrator=integrator,
-                 speed_limit=10 * speed + 1.0, skin=0.5 * min(r1, r2))
+                 speed_limit=10 * speed + 1.0, skin=0.5 * min(r1, r2), **policy)
 
     def normal_state():
         if wall:

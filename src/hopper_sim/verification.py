@@ -59,11 +59,10 @@ def collision_study(integrator, safety, speeds=(0.1, 0.5, 2.0), diameter=D_SMALL
                 v_y = v / 20
                 c = replace(c, yield_force=(5 * m_star * v_y**2 * kn ** (2 / 3) / 4) ** 0.6)
             t0 = time.perf_counter()
-            dt = _dt(c, diameter, v, safety)
-            try:
-                res = collide(c, diameter, speed=v, dt=dt, integrator=integrator)
+            try:  # the scene's time-step policy at this safety, for this pair and speed
+                res = collide(c, diameter, speed=v, integrator=integrator, safety=safety)
             except SimulationError as exc:
-                rows.append(dict(integrator=integrator, safety=safety, law=law, speed=v, dt=dt,
+                rows.append(dict(integrator=integrator, safety=safety, law=law, speed=v,
                                  stable=False, note=str(exc)[:120]))
                 continue
             wall = time.perf_counter() - t0
@@ -76,20 +75,11 @@ def collision_study(integrator, safety, speeds=(0.1, 0.5, 2.0), diameter=D_SMALL
                 e_exact = mat.thornton_ning_restitution(v, v / 20)
                 a_exact = thornton_ning_max_overlap(v, c.yield_force, kn, m_star)
                 err_tc = np.nan  # no closed form for the plastic contact time
-            rows.append(dict(integrator=integrator, safety=safety, law=law, speed=v, dt=dt, stable=True,
+            rows.append(dict(integrator=integrator, safety=safety, law=law, speed=v, dt=res.dt, stable=True,
                              err_restitution=abs(res.restitution / e_exact - 1), err_contact_time=err_tc,
                              err_max_overlap=abs(res.max_overlap / a_exact - 1), wall_time=wall,
                              steps=res.steps, note=""))
     return pd.DataFrame(rows)
-
-
-def _dt(contact, diameter, speed, safety):
-    """The scene policy's dt for this pair: safety * min(Hertz time at the speed, Rayleigh)."""
-    r = diameter / 2
-    m = float(particle_mass_inertia(r, contact.density)[0])
-    t_h = mat.hertz_contact_time(m / 2, r / 2, contact.e_star_pp, speed)
-    t_r = mat.rayleigh_time(r, contact.density, contact.youngs, contact.poisson)
-    return safety * min(t_h, t_r)
 
 
 DISCHARGE_SCENE = {

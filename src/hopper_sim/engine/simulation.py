@@ -33,7 +33,8 @@ class ParameterError(ValueError):
 def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
     """Raise ParameterError unless lo < value <= hi (openness per flag); None means unbounded."""
     ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
-    ok = ok and math.isfinite(value) if ok and hi is not None else ok
+    # NaN fails every comparison below; +inf passes only where there is no upper bound.
+    ok = ok and (math.isfinite(value) or (hi is None and value > 0))
     if ok and lo is not None:
         ok = value > lo if lo_open else value >= lo
     if ok and hi is not None:
