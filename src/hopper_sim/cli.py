@@ -34,23 +34,24 @@ def _collide(args):
     out.update(model=contact.model, youngs=contact.youngs, poisson=contact.poisson,
                density=contact.density, friction=contact.friction, speed=args.speed,
                angle=args.angle, wall=args.wall)
-    out = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in out.items()}
-    out = {k: (float(v) if hasattr(v, "item") else v) for k, v in out.items()}
-    if args.json:
-        print(json.dumps(out))
-    else:
-        for k, v in out.items():
-            print(f"{k:24s} {v}")
+    emit(out, args.json)
 
 
 def _bench(args):
     from .bench import run_bench
 
-    res = run_bench(args.particles, args.steps, args.threads, args.dt, args.model, args.friction)
-    if args.json:
-        print(json.dumps(res))
+    emit(run_bench(args.particles, args.steps, args.threads, args.dt, args.model, args.friction), args.json)
+
+
+def emit(result: dict, as_json: bool):
+    """Print a result as one JSON object (numpy scalars as floats, inf and NaN as null) or as
+    aligned key-value lines."""
+    clean = {k: (float(v) if hasattr(v, "item") else v) for k, v in result.items()}
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in clean.items()}
+    if as_json:
+        print(json.dumps(clean))
     else:
-        for k, v in res.items():
+        for k, v in clean.items():
             print(f"{k:28s} {v}")
 
 

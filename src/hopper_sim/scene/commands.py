@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import math
 
 
 def _run(args):
     from ..analysis.flux import steady_mass_rate
+    from ..cli import emit
     from ..io.netcdf import to_dataset, write_atomic
     from . import config
     from .discharge import run_discharge
@@ -25,12 +24,12 @@ def _run(args):
                                          "long_name": "steady discharge rate from exit times"})
     write_atomic(ds, args.out)
     summary = {
-        "status": rec.status, "empty_time_s": None if math.isnan(rec.empty_time) else rec.empty_time,
+        "status": rec.status, "empty_time_s": rec.empty_time,
         "jams": len(rec.jam_time), "kicks": len(rec.kick_time), "residual": rec.residual,
         "steady_rate_g_per_s": rate * 1e3, "mass_discharged_g": float(ds.mass_discharged) * 1e3,
         "wall_time_s": rec.wall_time, "particle_steps_per_s": float(ds.particle_steps_per_second),
         "dt_s": rec.dt, "fill_time_s": rec.fill_time, "out": str(args.out)}
-    print(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()}))
+    emit(summary, as_json=True)
 
 
 def _validate(args):

@@ -178,7 +178,9 @@ def run_discharge(cfg, progress=None) -> RunRecord:
                 if a.size == 0 or t - rec.empty_time > 1.0:
                     break
                 continue
-            if flat and a.size <= empty["flat_residual_fraction"] * eng.n and rec.exit_time:
+            # theta = 0 and only a dead-zone-sized residual left: the flat-bottom end rules apply
+            flat_end = flat and bool(rec.exit_time) and a.size <= empty["flat_residual_fraction"] * eng.n
+            if flat_end:
                 quiet_since = t - empty["flat_window"]
                 exits = np.asarray(rec.exit_time)
                 before = exits[exits <= quiet_since]
@@ -196,7 +198,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
             rms = float(np.sqrt(np.mean(np.sum(eng.vel[near] ** 2, axis=1)))) if near.size else 0.0
             action = monitor.check(t, rms)
             if action == END:
-                if flat and rec.exit_time and a.size <= empty["flat_residual_fraction"] * eng.n:
+                if flat_end:
                     rec.empty_time = rec.exit_time[-1]
                     rec.status = "emptied"
                     monitor.end_of_flow(rec.empty_time)
