@@ -7,7 +7,7 @@ import json
 import math
 import sys
 
-from .engine.simulation import ParameterError, SimulationError
+from .errors import ParameterError, SimulationError
 
 
 def _collide(args):

@@ -10,6 +10,7 @@ import numba
 import numpy as np
 
 from .. import materials as mat
+from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
 from ..contact.laws import ELASTIC, PLASTIC, PLASTIC_HISTORY, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN
 from . import kernel as K
 from .neighbors import build_pair_list, build_wall_list
@@ -20,32 +21,6 @@ INTEGRATORS = {"verlet": K.VERLET, "verlet_predicted": K.VERLET_PREDICTED, "eule
 # A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
 # Hertz contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
 STABILITY_FRACTION = 0.5
-
-
-class SimulationError(RuntimeError):
-    """A run that blew up: names the step, the particle and a safe time step."""
-
-
-class ParameterError(ValueError):
-    """A bad parameter: names it, its value and the allowed range."""
-
-
-def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
-    """Raise ParameterError unless lo < value <= hi (openness per flag); None means unbounded."""
-    ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
-    # NaN fails every comparison below; +inf passes only where there is no upper bound.
-    ok = ok and (math.isfinite(value) or (hi is None and value > 0))
-    if ok and lo is not None:
-        ok = value > lo if lo_open else value >= lo
-    if ok and hi is not None:
-        ok = value < hi if hi_open else value <= hi
-    if not ok:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
-        raise ParameterError(f"{name} = {value!r} is out of range: allowed {left}{lo_s}, {hi_s}{right}")
-    return value
 
 
 @dataclass

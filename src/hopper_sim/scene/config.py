@@ -10,7 +10,7 @@ from importlib import resources
 import jsonschema
 import yaml
 
-from ..engine.simulation import ParameterError
+from ..errors import ParameterError
 
 RANDOM_CLOSE_PACKING_2D = 0.82  # settled area fraction of the bidisperse fill (measured, bench bed)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine.simulation import SimulationError
+from ..errors import SimulationError
 
 
 class FillError(SimulationError):

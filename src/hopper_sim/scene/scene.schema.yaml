@@ -137,6 +137,8 @@ properties:
                        description: "force snapshots at the first N jams; null: at every jam"}
       force_times: {type: array, items: {type: number, minimum: 0}, default: [1.0, 3.0],
                     description: "s: force snapshots while flowing"}
+      checkpoint_interval: {type: [number, "null"], exclusiveMinimum: 0, default: 300.0,
+                            description: "s of wall time between checkpoints of the discharge (resume with --resume); null: none"}
     default: {}
   neighbor:
     type: object
@@ -144,5 +146,18 @@ properties:
     properties:
       skin: {type: number, exclusiveMinimum: 0, default: 0.15, description: "fraction of the smallest diameter"}
     default: {}
+  overlap:
+    type: object
+    additionalProperties: false
+    properties:
+      record: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1,
+               description: "overlap / smaller radius above which a contact is counted as deep (recorded, not an error)"}
+      check: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3,
+              description: "overlap / smaller radius above which a contact still closing on the time scale of a contact is a numerical runaway"}
+      limit: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9,
+              description: "overlap / smaller radius at which any contact stops the run: the particles would pass through each other or the wall"}
+    default: {}
   seed: {type: integer, minimum: 0, default: 0}
   threads: {type: integer, minimum: 1, default: 1}
+  chunks: {type: integer, minimum: 1, maximum: 256, default: 8,
+           description: "fixed work split of the force loop: results depend on it, never on threads (use chunks >= threads)"}
