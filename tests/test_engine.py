@@ -199,7 +199,7 @@ def test_blow_up_names_step_particle_and_safe_dt():
     pos, radius, vel = random_gas(seed=4, speed=5.0)
     c = ContactModel(model="elastic", friction=0.0, wall_friction=0.0)
     with pytest.warns(UserWarning, match="more than twice the automatic"):
-        eng = Engine(pos, radius, c, vel=vel, gravity=(0, 0), threads=1, dt=1.1e-4, max_overlap=0.1)
+        eng = Engine(pos, radius, c, vel=vel, gravity=(0, 0), threads=1, dt=1.1e-4, overlap_check=0.1)
     with pytest.raises(SimulationError, match=r"step \d+.*particle \d+.*safe dt is"):
         eng.run(2000)
 

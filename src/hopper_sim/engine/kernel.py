@@ -8,9 +8,17 @@ offered: it is leapfrog with the velocities sampled half a step apart.
 
 One call advances up to ``nsteps`` steps and returns early when the neighbour list must be
 rebuilt (resume mid-step after the rebuild) or when the run blows up. Work is split into
-``nchunk`` fixed slices of the alive particles, each with its own force buffer, reduced in a
-fixed order: the result is bit-identical for a given chunk count, whatever the threads do.
-Laws a scene does not use cost a predictable branch and no memory (SPEC 2).
+``nchunk`` fixed slices of the alive particles (a scene setting, never the thread count), each
+with its own force buffer, reduced in a fixed order: the result is bit-identical for a given
+chunk count on any number of threads. Laws a scene does not use cost a predictable branch and
+no memory (SPEC 2).
+
+Deep overlaps are told from numerical runaway. A contact deeper than ``OVERLAP_RECORD`` of the
+smaller radius is counted; one deeper than ``OVERLAP_CHECK`` that is still closing fast enough
+to gain a tenth of that radius within a contact time (``OVERLAP_RATE``, 1/s) is a runaway; any
+contact deeper than ``OVERLAP_LIMIT`` stops the run, because particles would pass through each
+other or the wall. A soft elasto-plastic contact that flattens slowly under a steady load is the
+law's own answer, not an error.
 """
 
 from __future__ import annotations
@@ -31,15 +39,19 @@ from .neighbors import segment_contact
 
 # Float parameters, prm[...]
 DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
-    MAX_OVERLAP, V_LIMIT, DRAG = range(15)
-N_FLOAT_PARAMS = 15
+    OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG = range(18)
+N_FLOAT_PARAMS = 18
 # Integer parameters, iprm[...]
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR = range(3)
 N_INT_PARAMS = 3
 VERLET, EXPLICIT_EULER, VERLET_PREDICTED = 0, 1, 2
 
 # Status codes
-OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY = range(5)
+OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY, OVERLAP_RUNAWAY = range(6)
+# Per-chunk diagnostics, worst[c, ...]: deepest overlap ratio and its particle, contacts deeper
+# than OVERLAP_RECORD, and the first particle of a contact past the limit or running away.
+W_RATIO, W_PART, W_DEEP, W_BAD, W_BAD_KIND = range(5)
+N_WORST = 5
 
 
 @njit(cache=True, inline="always")
@@ -51,7 +63,7 @@ def _chunk(c, nchunk, n):
 def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, force, torque, prm, iprm,
                    worst):
-    """Contact forces and torques of all alive particles; worst[c] = (overlap ratio, particle)."""
+    """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst."""
     nchunk = fbuf.shape[0]
     n = alive.size
     dt = prm[DT]
@@ -62,6 +74,8 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
     kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
     kn_pp0 = 4.0 / 3.0 * prm[ESTAR_PP]
     kn_pw0 = 4.0 / 3.0 * prm[ESTAR_PW]
+    rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
+        prm[OVERLAP_LIMIT], prm[OVERLAP_RATE]
     has_walls = walls.shape[0] > 0
     for c in prange(nchunk):
         buf = fbuf[c]
@@ -72,6 +86,8 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
             buf[i, 2] = 0.0
         lo, hi = _chunk(c, nchunk, n)
         w_ratio, w_part = 0.0, -1.0
+        n_deep = 0
+        bad, bad_kind = -1.0, 0.0
         for k in range(lo, hi):
             i = alive[k]
             xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
@@ -102,9 +118,17 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                     fn = thornton_ning_force(alpha, kn, fy, nb_pl, e)
                 else:
                     fn = hertz_dashpot_force(alpha, dvx * nx + dvy * ny, kn, beta)
-                ratio = alpha / min(ri, rj)
+                r_min = min(ri, rj)
+                ratio = alpha / r_min
                 if ratio > w_ratio:
                     w_ratio, w_part = ratio, float(i)
+                if ratio > rec_thr:
+                    n_deep += 1
+                    if ratio > check_thr and bad < 0.0:
+                        if ratio > limit_thr:
+                            bad, bad_kind = float(i), float(OVERLAP)
+                        elif dvx * nx + dvy * ny > rate * r_min:
+                            bad, bad_kind = float(i), float(OVERLAP_RUNAWAY)
                 fx, fy_ = -fn * nx, -fn * ny
                 if mu_pp > 0.0:
                     # t = z x n. Lever arms to the contact point split the centre distance in
@@ -145,6 +169,13 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                     ratio = alpha / ri
                     if ratio > w_ratio:
                         w_ratio, w_part = ratio, float(i)
+                    if ratio > rec_thr:
+                        n_deep += 1
+                        if ratio > check_thr and bad < 0.0:
+                            if ratio > limit_thr:
+                                bad, bad_kind = float(i), float(OVERLAP)
+                            elif vxi * nx + vyi * ny > rate * ri:
+                                bad, bad_kind = float(i), float(OVERLAP_RUNAWAY)
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if mu_pw > 0.0:
@@ -157,8 +188,11 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
             buf[i, 0] += fxi
             buf[i, 1] += fyi
             buf[i, 2] += ti
-        worst[c, 0] = w_ratio
-        worst[c, 1] = w_part
+        worst[c, W_RATIO] = w_ratio
+        worst[c, W_PART] = w_part
+        worst[c, W_DEEP] = n_deep
+        worst[c, W_BAD] = bad
+        worst[c, W_BAD_KIND] = bad_kind
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
@@ -237,7 +271,8 @@ def _health(vel, alive, v_limit):
 def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive, pos_ref,
             nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
             fbuf, prm, iprm, nsteps, resume_mid_step, worst):
-    """Advance up to nsteps; returns (steps completed, status, particle, overlap ratio).
+    """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
+    its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
 
     The first half of a step is kick + drift; a drift past half the skin returns NEED_REBUILD
     with the step half done, and the caller resumes it (resume_mid_step) after the rebuild.
@@ -250,7 +285,8 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
     verlet = iprm[INTEGRATOR] == VERLET or predicted
     rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0
     disp = np.zeros(nchunk)
-    worst_ratio = 0.0
+    worst_ratio, worst_part = 0.0, -1
+    deep_max, deep = 0, 0
     force_old = np.empty_like(force) if predicted else np.empty((0, 2))
     torque_old = np.empty_like(torque) if predicted else np.empty(0)
     for s in range(nsteps):
@@ -264,7 +300,7 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
                 _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, dt, nchunk,
                       rotate)
             if disp.max() > half_skin2:
-                return s, NEED_REBUILD, -1, worst_ratio
+                return s, NEED_REBUILD, -1, worst_ratio, worst_part, deep_max, deep
         if predicted:
             force_old[:] = force
             torque_old[:] = torque
@@ -277,15 +313,21 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
             # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
             _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,
                          alive, 0.5 * dt, nchunk, rotate)
+        deep = 0
         for c in range(nchunk):
-            if worst[c, 0] > worst_ratio:
-                worst_ratio = worst[c, 0]
-                if worst_ratio > prm[MAX_OVERLAP]:
-                    return s, OVERLAP, int(worst[c, 1]), worst_ratio
+            deep += int(worst[c, W_DEEP])
+            if worst[c, W_RATIO] > worst_ratio:
+                worst_ratio = worst[c, W_RATIO]
+                worst_part = int(worst[c, W_PART])
+        deep_max = max(deep_max, deep)
+        for c in range(nchunk):
+            if worst[c, W_BAD] >= 0.0:
+                return (s, int(worst[c, W_BAD_KIND]), int(worst[c, W_BAD]), worst_ratio, worst_part,
+                        deep_max, deep)
         if verlet and not predicted:
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
                   nchunk, rotate)
         status, bad = _health(vel, alive, prm[V_LIMIT])
         if status != OK:
-            return s, status, bad, worst_ratio
-    return nsteps, OK, -1, worst_ratio
+            return s, status, bad, worst_ratio, worst_part, deep_max, deep
+    return nsteps, OK, -1, worst_ratio, worst_part, deep_max, deep

@@ -107,7 +107,8 @@ class Engine:
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -9.81),
                  dt=None, safety=DEFAULT_SAFETY, impact_speed=1.0, skin=None,
-                 integrator="verlet", threads=None, max_overlap=0.3, speed_limit=None):
+                 integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
+                 overlap_check=0.3, overlap_limit=0.9, speed_limit=None):
         contact.validate()
         self.contact = contact
         self.pos = np.ascontiguousarray(pos, float).reshape(-1, 2).copy()
@@ -140,10 +141,14 @@ class Engine:
         self.skin = 0.15 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
         self.threads = numba.get_num_threads() if threads is None else int(threads)
         numba.set_num_threads(self.threads)
-        self.fbuf = np.zeros((self.threads, n, 3))
-        self.worst = np.zeros((self.threads, 2))
+        # The work split is fixed by the scene, not by the threads: same result on any machine.
+        self.chunks = int(check_range("chunks", chunks, 1, 256, lo_open=False))
+        self.fbuf = np.zeros((self.chunks, n, 3))
+        self.worst = np.zeros((self.chunks, K.N_WORST))
         self.plastic = contact.model == "plastic"
-        self.max_overlap = max_overlap
+        self.overlap_record = check_range("overlap.record", overlap_record, 0.0, 1.0)
+        self.overlap_check = check_range("overlap.check", overlap_check, 0.0, 1.0)
+        self.overlap_limit = check_range("overlap.limit", overlap_limit, 0.0, 1.0)
         self.speed_limit = speed_limit if speed_limit is not None else 100.0
         self._set_params()
         hist = PLASTIC_HISTORY
@@ -156,6 +161,11 @@ class Engine:
         self.step = 0
         self.rebuilds = 0
         self.max_overlap_seen = 0.0
+        self.max_overlap_particle = -1
+        self.max_overlap_time = math.nan
+        self.max_overlap_position = (math.nan, math.nan)
+        self.deep_contacts_max = 0       # most contacts beyond overlap_record at one step
+        self.deep_contacts = 0           # that count at the last step
         self._resume = False
         self.rebuild()
         self._forces_valid = False
@@ -187,7 +197,12 @@ class Engine:
         prm[K.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
         prm[K.KT_REF] = c.tangential_reference_overlap
         prm[K.SKIN] = self.skin
-        prm[K.MAX_OVERLAP] = self.max_overlap
+        prm[K.OVERLAP_RECORD] = self.overlap_record
+        prm[K.OVERLAP_CHECK] = self.overlap_check
+        prm[K.OVERLAP_LIMIT] = self.overlap_limit
+        # Runaway: a deep contact closing fast enough to gain a tenth of the radius within the
+        # shortest contact time the scene can have. Slow plastic flattening is far below it.
+        prm[K.OVERLAP_RATE] = 0.1 / self.dt_report.hertz_time
         prm[K.V_LIMIT] = self.speed_limit
         iprm = np.zeros(K.N_INT_PARAMS, np.int64)
         iprm[K.NORMAL_MODEL] = PLASTIC if c.model == "plastic" else ELASTIC
@@ -249,12 +264,18 @@ class Engine:
         inv_i = 1.0 / self.inertia
         left = nsteps
         while left > 0:
-            done, status, bad, ratio = K.advance(
+            done, status, bad, ratio, ratio_part, deep_max, deep = K.advance(
                 self.pos, self.vel, self.omega, self.force, self.torque, self.radius, inv_m,
                 inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
                 self.walls.corners, *self.wn, self.fbuf, self.prm, self.iprm, left,
                 self._resume, self.worst)
-            self.max_overlap_seen = max(self.max_overlap_seen, ratio)
+            if ratio > self.max_overlap_seen:
+                self.max_overlap_seen = ratio
+                self.max_overlap_particle = ratio_part
+                self.max_overlap_time = (self.step + done) * self.dt
+                self.max_overlap_position = (float(self.pos[ratio_part, 0]), float(self.pos[ratio_part, 1]))
+            self.deep_contacts_max = max(self.deep_contacts_max, deep_max)
+            self.deep_contacts = deep
             self.step += done
             self.t = self.step * self.dt
             left -= done
@@ -268,22 +289,24 @@ class Engine:
         return self
 
     def _blow_up(self, status, particle, ratio):
-        what = {K.NON_FINITE: "non-finite velocity",
-                K.OVERLAP: f"runaway overlap ({ratio:.3g} of the smaller radius, limit {self.max_overlap:g})",
-                K.RUNAWAY: f"runaway speed (above {self.speed_limit:g} m/s)"}[status]
         safe = min(0.5 * self.dt, self.dt_report.dt)
         times = (f"Hertz contact time {self.dt_report.hertz_time:.3g} s, Rayleigh time "
                  f"{self.dt_report.rayleigh_time:.3g} s")
-        if status == K.OVERLAP and self.dt <= self.dt_report.dt:
-            # The automatic dt resolves the contact: the overlap is the law's range, not the step.
+        where = f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle}"
+        if status == K.OVERLAP:
+            # Slow or fast, past this depth the contact law describes nothing physical.
             raise SimulationError(
-                f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle} has a {what} "
-                f"although dt = {self.dt:.3g} s resolves the contact ({times}): the impact is too "
-                f"violent for the contact law at this stiffness; a smaller dt (safe: {safe:.3g} s) "
-                f"will not change that, a stiffer material or a larger max_overlap will")
-        raise SimulationError(
-            f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle} has a {what} "
-            f"with dt = {self.dt:.3g} s; a safe dt is {safe:.3g} s or less ({times})")
+                f"{where} has an overlap beyond overlap.limit = {self.overlap_limit:g} of the "
+                f"smaller radius: the particles would pass through each other or the wall. The "
+                f"load is more than this material can carry (raise material.youngs or, for the "
+                f"plastic law, material.yield_force); with dt = {self.dt:.3g} s ({times}) it is "
+                f"not a time-step problem unless dt is above {safe:.3g} s")
+        what = {K.NON_FINITE: "non-finite velocity",
+                K.OVERLAP_RUNAWAY: f"runaway overlap ({ratio:.3g} of the smaller radius and still "
+                                   f"closing by more than a tenth of it per contact time)",
+                K.RUNAWAY: f"runaway speed (above {self.speed_limit:g} m/s)"}[status]
+        raise SimulationError(f"{where} has a {what} with dt = {self.dt:.3g} s; a safe dt is "
+                              f"{safe:.3g} s or less ({times})")
 
     def remove(self, indices):
         """Particles that leave the simulation: no work is done for them from now on."""

@@ -96,9 +96,11 @@ def build(cfg) -> Scene:
     walls, ids = hopper_walls(cfg["container"]["width"], height, cfg["hopper"]["angle"],
                               cfg["hopper"]["opening"])
     t = cfg["time"]
-    p = cfg["particles"]
+    p, o = cfg["particles"], cfg["overlap"]
     eng = Engine(pos, radii, contact, walls=walls, shape=p["shape"], thickness=p["thickness"],
                  gravity=(0.0, -G), dt=t["dt"], safety=t["safety"], impact_speed=t["impact_speed"],
                  skin=cfg["neighbor"]["skin"] * 2 * radii.min(), integrator=t["integrator"],
-                 threads=cfg["threads"], speed_limit=10 * math.sqrt(2 * G * height) + 10 * cfg["jam"]["kick_speed"])
+                 threads=cfg["threads"], chunks=cfg["chunks"], overlap_record=o["record"],
+                 overlap_check=o["check"], overlap_limit=o["limit"],
+                 speed_limit=10 * math.sqrt(2 * G * height) + 10 * cfg["jam"]["kick_speed"])
     return Scene(cfg, eng, ids, contact, top)

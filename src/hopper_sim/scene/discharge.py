@@ -60,7 +60,10 @@ class RunRecord:
     steps: int = 0
     wall_time: float = 0.0
     particle_steps: float = 0.0
-    max_overlap: float = 0.0
+    max_overlap: float = 0.0           # deepest overlap / smaller radius, fill included
+    max_overlap_time: float = math.nan # s since the plate went (negative: during the fill)
+    max_overlap_position: tuple = (math.nan, math.nan)
+    deep_contacts_max: int = 0         # most contacts beyond overlap.record at one step
 
     def __getattr__(self, name):
         # jam_time, restart_time, kick_time, ... live in the monitor
@@ -228,4 +231,7 @@ def run_discharge(cfg, progress=None) -> RunRecord:
     exit_steps = np.minimum(np.asarray(rec.exit_time) / eng.dt, discharge_steps)
     rec.particle_steps = float(eng.n * eng.step - np.sum(discharge_steps - exit_steps))
     rec.max_overlap = eng.max_overlap_seen
+    rec.max_overlap_time = eng.max_overlap_time - t_start
+    rec.max_overlap_position = eng.max_overlap_position
+    rec.deep_contacts_max = eng.deep_contacts_max
     return rec

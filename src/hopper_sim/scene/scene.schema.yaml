@@ -159,5 +159,5 @@ properties:
     default: {}
   seed: {type: integer, minimum: 0, default: 0}
   threads: {type: integer, minimum: 1, default: 1}
-  chunks: {type: integer, minimum: 1, maximum: 256, default: 8,
-           description: "fixed work split of the force loop: results depend on it, never on threads (use chunks >= threads)"}
+  chunks: {type: integer, minimum: 1, maximum: 256, default: 4,
+           description: "fixed work split of the force loop: results depend on it, never on the thread count; more threads than chunks stay idle (each chunk costs one force buffer: 4 cost ~5 % on one thread against 1)"}
