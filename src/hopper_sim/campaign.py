@@ -8,10 +8,8 @@ touches (simulations when the physics changes, aggregates when the analysis does
 from __future__ import annotations
 
 import copy
-import hashlib
 import itertools
 import math
-from importlib import resources
 
 from .scene import config as scene_config
 
@@ -113,27 +111,4 @@ def memory_mb(scene) -> int:
     return int(1000 + n * frames * 5 * 4 * 2 / 1e6 + n * 0.01)
 
 
-def code_fingerprint(*parts) -> str:
-    """Hash of the package files under ``parts`` (subpackages or modules of hopper_sim)."""
-    h = hashlib.sha256()
-    root = resources.files(__package__)
-    for part in parts:
-        node = root.joinpath(part)
-        files = sorted(p for p in _walk(node) if p.name.endswith((".py", ".yaml")))
-        for f in files:
-            h.update(str(f.name).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _walk(node):
-    if node.is_file():
-        yield node
-        return
-    for child in node.iterdir():
-        if child.name != "__pycache__":
-            yield from _walk(child)
-
-
-PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "io")
-ANALYSIS = ("analysis", "io")
+from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint  # noqa: E402,F401 (the workflow uses them here)

@@ -6,12 +6,17 @@ from _log import logged  # noqa: E402
 with logged(snakemake):
     import numba
 
-    from hopper_sim.io.netcdf import to_dataset, write_atomic
-    from hopper_sim.scene.discharge import run_discharge
+    from hopper_sim.run_file import simulate_to_file
+    from hopper_sim.scene.checkpoint import StaleCheckpoint
 
     numba.set_num_threads(snakemake.threads)  # Snakemake sets OMP_NUM_THREADS, not numba's
     scene = dict(snakemake.params.scene)
-    rec = run_discharge(scene, progress=False)
-    write_atomic(to_dataset(rec), snakemake.output[0])
+    out = snakemake.output[0]
+    try:  # a job restarted after a kill or a cluster time limit continues where it was
+        rec = simulate_to_file(scene, out, resume=True, progress=False)
+    except StaleCheckpoint as exc:
+        print(f"{exc}: starting afresh")
+        rec = simulate_to_file(scene, out, resume=False, progress=False)
+    resumed = f", resumed {rec.resumed} time(s)" if rec.resumed else ""
     print(f"{rec.status}: empty time {rec.empty_time} s, {len(rec.jam_time)} jams, "
-          f"{rec.wall_time:.1f} s wall")
+          f"{rec.wall_time:.1f} s wall{resumed}")

@@ -1,8 +1,9 @@
 """One netCDF file per run (xarray + netCDF4): frames, exits, jams, kicks, contact forces,
-scalar results, and the resolved scene and provenance as attributes.
+scalar results, and the resolved scene, its hash and provenance as attributes.
 
-Written to a temporary file beside the target and renamed at the end, so a killed run leaves
-nothing that looks complete.
+Written to a temporary file beside the target, checked to open, and renamed at the end, so a
+killed run leaves nothing that looks complete. Frames stream from their spool on disk
+(``io.frames``) a block at a time, so writing does not hold a long run in memory.
 """
 
 from __future__ import annotations
@@ -19,8 +20,20 @@ import xarray as xr
 import yaml
 
 from .. import __version__
+from ..fingerprint import PHYSICS, code_fingerprint, scene_hash
 
 COMPRESS = {"zlib": True, "complevel": 4, "shuffle": True}
+FRAME_BLOCK = 64  # frames written per block when streaming from the spool
+# Attributes that differ between two runs of the same scene (when and how fast it ran).
+TIMING_ATTRS = ("created", "wall_time_s", "particle_steps_per_second", "threads", "resumed",
+                "git_commit")
+TIMING_VARS = ("wall_time", "particle_steps_per_second")
+# name: (dims, spool field, units, long name)
+FRAME_VARS = {
+    "coordinates": (("frame", "atom", "spatial"), "pos", "m", "particle centre (NaN once it has left)"),
+    "velocities": (("frame", "atom", "spatial"), "vel", "m s-1", "particle velocity"),
+    "angular_velocity": (("frame", "atom"), "omega", "rad s-1", "angular velocity about z"),
+}
 FLAG_SNAPSHOT = {"flow": 0, "jam": 1}
 
 
@@ -52,7 +65,8 @@ def provenance():
     }
 
 
-def to_dataset(rec) -> xr.Dataset:
+def to_dataset(rec, frames=True) -> xr.Dataset:
+    """The run as a dataset; ``frames=False`` leaves the frames on their spool (see write_run)."""
     exit_p = np.asarray(rec.exit_particle, np.int64)
     v = {
         "radius": _var(("atom",), rec.radius, "m", "particle radius"),
@@ -89,17 +103,23 @@ def to_dataset(rec) -> xr.Dataset:
         "particle_steps_per_second": (rec.particle_steps / max(rec.wall_time, 1e-12), "s-1",
                                       "particle-steps per wall-clock second"),
         "max_overlap_ratio": (rec.max_overlap, "1", "largest overlap over the smaller radius"),
+        "max_overlap_time": (rec.max_overlap_time, "s",
+                             "when the largest overlap was reached (negative: during the fill)"),
+        "max_overlap_x": (rec.max_overlap_position[0], "m", "where: x of the particle"),
+        "max_overlap_y": (rec.max_overlap_position[1], "m", "where: y of the particle"),
+        "deep_contacts_max": (rec.deep_contacts_max, "1",
+                              "most contacts deeper than overlap.record of the smaller radius at one step"),
     }
     for k, (val, units, ln) in scalars.items():
         v[k] = _var((), val, units, ln)
     if rec.frame_time:
-        v["time"] = _var(("frame",), np.asarray(rec.frame_time), "s", "time since the plate was removed")
-        v["coordinates"] = _var(("frame", "atom", "spatial"), np.stack(rec.frames_pos), "m",
-                                "particle centre (NaN once it has left)")
-        v["velocities"] = _var(("frame", "atom", "spatial"), np.stack(rec.frames_vel), "m s-1",
-                               "particle velocity")
-        v["angular_velocity"] = _var(("frame", "atom"), np.stack(rec.frames_omega), "rad s-1",
-                                     "angular velocity about z")
+        v["time"] = _var(("frame",), np.asarray(rec.frame_time, float), "s",
+                         "time since the plate was removed")
+        v["deep_contacts"] = _var(("frame",), np.asarray(rec.frame_deep_contacts, np.int64), "1",
+                                  "contacts deeper than overlap.record of the smaller radius")
+        if frames:
+            for name, (dims, field, units, ln) in FRAME_VARS.items():
+                v[name] = _var(dims, np.array(rec.frames.array(field)), units, ln)
     if rec.snapshots:
         sizes = [s[2]["i"].size for s in rec.snapshots]
         cat = {k: np.concatenate([s[2][k] for s in rec.snapshots]) for k in ("i", "j", "fn", "ft", "x", "y")}
@@ -125,6 +145,9 @@ def to_dataset(rec) -> xr.Dataset:
     ds.attrs.update({
         "title": "hopper_sim discharge run",
         "scene": yaml.safe_dump(rec.cfg, sort_keys=False),
+        "scene_hash": scene_hash(rec.cfg),
+        "physics_code": code_fingerprint(*PHYSICS),
+        "resumed": rec.resumed,
         "seed": rec.cfg["seed"],
         "angle_deg": rec.cfg["hopper"]["angle"],
         "opening_m": rec.cfg["hopper"]["opening"],
@@ -141,8 +164,15 @@ def to_dataset(rec) -> xr.Dataset:
     return ds
 
 
-def write_atomic(ds: xr.Dataset, path):
-    """Write ds to path via a temporary file in the same folder and an atomic rename."""
+def write_run(rec, path, check=None):
+    """The run file of a record, frames streamed from its spool; see write_atomic."""
+    write_atomic(to_dataset(rec, frames=False), path, rec=rec, check=check)
+
+
+def write_atomic(ds: xr.Dataset, path, rec=None, check=None):
+    """Write ds (and the spooled frames of ``rec``) to path via a temporary file in the same
+    folder, check that it opens (and passes ``check(ds, path)``), then rename it: the file
+    appears complete or not at all, readable as the umask allows (not mkstemp's 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     enc = {}
@@ -150,17 +180,52 @@ def write_atomic(ds: xr.Dataset, path):
         e = dict(COMPRESS) if var.ndim > 0 and var.size > 0 else {}
         if var.dtype.kind in "iu":
             e["_FillValue"] = None
-        if name in ("coordinates", "velocities", "angular_velocity"):
+        if name in FRAME_VARS:
             e["chunksizes"] = (1,) + var.shape[1:]
         enc[name] = e
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
+        if rec is not None and rec.frame_time and rec.frames is not None:
+            _append_frames(tmp, rec)
+        _check_opens(tmp, path, check)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _append_frames(tmp, rec):
+    import netCDF4
+
+    n = rec.radius.size
+    with netCDF4.Dataset(tmp, "a") as nc:
+        if "spatial" not in nc.dimensions:
+            nc.createDimension("spatial", 2)
+        count = len(rec.frame_time)
+        for name, (dims, field, units, ln) in FRAME_VARS.items():
+            shape = (1, n) + ((2,) if "spatial" in dims else ())
+            var = nc.createVariable(name, "f4", dims, fill_value=np.float32(np.nan),
+                                    chunksizes=shape, **COMPRESS)
+            var.units, var.long_name = units, ln
+            src = rec.frames.array(field)
+            for lo in range(0, count, FRAME_BLOCK):
+                var[lo:lo + FRAME_BLOCK] = src[lo:lo + FRAME_BLOCK]
+
+
+def _check_opens(tmp, path, check):
+    """Reopen what was written (its scalars and the last frame): a broken write fails here."""
+    with xr.open_dataset(tmp, engine="netcdf4", decode_timedelta=False) as ds:
+        small = ds[[k for k in ds.variables if k not in FRAME_VARS]].load()
+        small.attrs.update(ds.attrs)
+        if "coordinates" in ds:
+            ds.coordinates[-1].load()
+        if check is not None:
+            check(small, path)
 
 
 def read_run(path) -> xr.Dataset:

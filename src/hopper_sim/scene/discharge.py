@@ -28,13 +28,18 @@ import math
 import sys
 import time as _time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from ..engine.contacts import contact_forces
+from ..io.frames import FrameSpool
+from . import checkpoint
 from .build import build
 from .events import END, KICK, FlowMonitor
 from .fill import settle
+
+FRAMES_DIR = "frames"
 
 
 @dataclass
@@ -50,9 +55,8 @@ class RunRecord:
     exit_time: list = field(default_factory=list)
     exit_particle: list = field(default_factory=list)
     frame_time: list = field(default_factory=list)
-    frames_pos: list = field(default_factory=list)
-    frames_vel: list = field(default_factory=list)
-    frames_omega: list = field(default_factory=list)
+    frame_deep_contacts: list = field(default_factory=list)
+    frames: FrameSpool | None = None                    # positions, velocities, spins on disk
     snapshots: list = field(default_factory=list)      # (time, kind, contact dict, positions)
     status: str = "running"
     empty_time: float = math.nan
@@ -64,12 +68,37 @@ class RunRecord:
     max_overlap_time: float = math.nan # s since the plate went (negative: during the fill)
     max_overlap_position: tuple = (math.nan, math.nan)
     deep_contacts_max: int = 0         # most contacts beyond overlap.record at one step
+    resumed: int = 0                   # times this run was resumed from a checkpoint
 
     def __getattr__(self, name):
         # jam_time, restart_time, kick_time, ... live in the monitor
         if name in ("jam_time", "jam_detected", "restart_time", "kick_time", "kick_released"):
             return getattr(self.monitor, name)
         raise AttributeError(name)
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k != "frames"}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.frames = None
+
+    @property
+    def frames_pos(self):
+        return self._frames("pos")
+
+    @property
+    def frames_vel(self):
+        return self._frames("vel")
+
+    @property
+    def frames_omega(self):
+        return self._frames("omega")
+
+    def _frames(self, name):
+        if self.frames is None:
+            return np.zeros((0, self.radius.size, 2))
+        return self.frames.array(name)
 
     @property
     def residual(self):
@@ -111,9 +140,8 @@ def _frame(rec, eng, t):
     a = eng.alive
     pos[a], vel[a], om[a] = eng.pos[a], eng.vel[a], eng.omega[a]
     rec.frame_time.append(t)
-    rec.frames_pos.append(pos)
-    rec.frames_vel.append(vel)
-    rec.frames_omega.append(om)
+    rec.frame_deep_contacts.append(eng.deep_contacts)
+    rec.frames.append(pos=pos, vel=vel, omega=om)
 
 
 def _positions(eng):
@@ -122,116 +150,183 @@ def _positions(eng):
     return pos
 
 
-def run_discharge(cfg, progress=None) -> RunRecord:
-    """Simulate one discharge of a resolved scene config."""
-    started = _time.perf_counter()
-    scene = build(cfg)
-    eng = scene.engine
-    jam, empty, out, tm = cfg["jam"], cfg["empty"], cfg["output"], cfg["time"]
-    monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
-    rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt, scene.contact.damping,
-                    scene.contact.yield_force, monitor)
-    f = cfg["fill"]
-    show = sys.stderr.isatty() if progress is None else progress
-    fill_bar = _Progress(None, show, "settling")
-    rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"],
-                           progress=lambda t, ke: fill_bar.status(t=f"{t:.2f}s", ke=f"{ke:.2g}J"))
-    fill_bar.close()
-    fill_steps = eng.step
+class Discharge:
+    """One discharge as a loop of checks whose whole state can be checkpointed and resumed.
 
-    eng.walls.active[scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
-    eng.invalidate()
-    t_start = eng.t
-    flat = cfg["hopper"]["angle"] == 0.0
-    rng = np.random.default_rng([cfg["seed"], 1])  # kicks: a stream of their own
-    steps = max(1, int(round(tm["check_interval"] / eng.dt)))
-    y_exit = -empty["exit_margin"]
-    fps = out["frames_per_second"]
-    next_frame = 0.0
-    force_times = sorted(out["force_times"])
-    jam_snapshots = math.inf if out["forces_at_jams"] is None else out["forces_at_jams"]
-    bar = _Progress(eng.n, show)
-    if fps > 0:
-        _frame(rec, eng, 0.0)
-        next_frame = 1.0 / fps
-    try:
-        while True:
-            eng.run(steps)
-            t = eng.t - t_start
-            a = eng.alive
-            gone = a[eng.pos[a, 1] < y_exit]
-            if gone.size:
-                rec.exit_time.extend([t] * gone.size)
-                rec.exit_particle.extend(gone.tolist())
-                eng.remove(gone)
-                monitor.exits(t)
-            a = eng.alive
-            bar.update(gone.size, t, a.size, len(monitor.jam_time))
-            if fps > 0 and t >= next_frame - 1e-12:
-                _frame(rec, eng, t)
-                next_frame += 1.0 / fps
-            while force_times and t >= force_times[0]:
-                force_times.pop(0)
-                if a.size:
-                    rec.snapshots.append((t, "flow", contact_forces(eng), _positions(eng)))
-            if a.size == 0 or (not flat and eng.pos[a, 1].max() < 0.0):
-                if math.isnan(rec.empty_time):
-                    rec.empty_time = t  # the top-most particle is below the outlet
-                    rec.status = "emptied"
-                if a.size == 0 or t - rec.empty_time > 1.0:
-                    break
-                continue
-            # theta = 0 and only a dead-zone-sized residual left: the flat-bottom end rules apply
-            flat_end = flat and bool(rec.exit_time) and a.size <= empty["flat_residual_fraction"] * eng.n
-            if flat_end:
-                quiet_since = t - empty["flat_window"]
-                exits = np.asarray(rec.exit_time)
-                before = exits[exits <= quiet_since]
-                if before.size and exits.size - before.size <= empty["flat_trickle"]:
-                    rec.empty_time = float(before[-1])  # the end of flow: a trickle is not flow
-                    rec.status = "emptied"
-                    monitor.end_of_flow(rec.empty_time)
-                    break
-            if t >= tm["max_time"]:
-                rec.status = "max_time"
-                break
-            if gone.size:
-                continue
-            near = a[np.hypot(*eng.pos[a].T) < jam["radius"]]
-            rms = float(np.sqrt(np.mean(np.sum(eng.vel[near] ** 2, axis=1)))) if near.size else 0.0
-            action = monitor.check(t, rms)
-            if action == END:
+    ``workdir`` (e.g. ``run.nc.checkpoint``) holds the streamed frames and the checkpoint; with
+    none, frames go to a temporary folder and no checkpoint is written.
+    """
+
+    def __init__(self, cfg, progress=None, workdir=None, resume=False):
+        self.started = _time.perf_counter()
+        self.cfg = cfg
+        self.workdir = None if workdir is None else Path(workdir)
+        self.show = sys.stderr.isatty() if progress is None else progress
+        self.scene = build(cfg)
+        eng = self.eng = self.scene.engine
+        jam = cfg["jam"]
+        state = checkpoint.load(self.workdir, cfg) if resume and self.workdir is not None else None
+        if state is None:
+            monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
+            self.rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt,
+                                 self.scene.contact.damping, self.scene.contact.yield_force, monitor)
+            frames_dir = None if self.workdir is None else self.workdir / FRAMES_DIR
+            self.rec.frames = FrameSpool(eng.n, frames_dir)
+            self.wall_before = 0.0
+            self._fill()
+        else:
+            self._restore(state)
+        self.last_checkpoint = _time.perf_counter()
+
+    # Set-up -------------------------------------------------------------------------------
+    def _fill(self):
+        eng, cfg, rec = self.eng, self.cfg, self.rec
+        f, out = cfg["fill"], cfg["output"]
+        fill_bar = _Progress(None, self.show, "settling")
+        rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"],
+                               progress=lambda t, ke: fill_bar.status(t=f"{t:.2f}s", ke=f"{ke:.2g}J"))
+        fill_bar.close()
+        self.fill_steps = eng.step
+        eng.walls.active[self.scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
+        eng.invalidate()
+        self.t_start = eng.t
+        self.rng = np.random.default_rng([cfg["seed"], 1])  # kicks: a stream of their own
+        self.force_times = sorted(out["force_times"])
+        self.jam_snapshots = math.inf if out["forces_at_jams"] is None else out["forces_at_jams"]
+        self.next_frame = 0.0
+        if out["frames_per_second"] > 0:
+            _frame(rec, eng, 0.0)
+            self.next_frame = 1.0 / out["frames_per_second"]
+
+    LOOP_STATE = ("fill_steps", "t_start", "force_times", "jam_snapshots", "next_frame")
+
+    def _restore(self, state):
+        checkpoint.restore_engine(self.eng, state["engine"])
+        self.rec = state["record"]
+        self.rec.resumed += 1
+        self.rec.frames = FrameSpool(self.eng.n, self.workdir / FRAMES_DIR, len(self.rec.frame_time))
+        for k in self.LOOP_STATE:
+            setattr(self, k, state[k])
+        self.rng = np.random.default_rng()
+        self.rng.bit_generator.state = state["rng"]
+        self.wall_before = state["wall_time"]
+
+    def save_checkpoint(self):
+        self.rec.frames.flush()
+        state = {k: getattr(self, k) for k in self.LOOP_STATE}
+        state.update(cfg=self.cfg, engine=checkpoint.engine_state(self.eng), record=self.rec,
+                     rng=self.rng.bit_generator.state, wall_time=self._wall())
+        checkpoint.save(self.workdir, state)
+        self.last_checkpoint = _time.perf_counter()
+
+    def _wall(self):
+        return self.wall_before + _time.perf_counter() - self.started
+
+    # The loop -----------------------------------------------------------------------------
+    def run(self) -> RunRecord:
+        eng, cfg, rec = self.eng, self.cfg, self.rec
+        monitor = rec.monitor
+        jam, empty, out, tm = cfg["jam"], cfg["empty"], cfg["output"], cfg["time"]
+        flat = cfg["hopper"]["angle"] == 0.0
+        steps = max(1, int(round(tm["check_interval"] / eng.dt)))
+        y_exit = -empty["exit_margin"]
+        fps = out["frames_per_second"]
+        every = out["checkpoint_interval"] if self.workdir is not None else None
+        bar = _Progress(eng.n, self.show)
+        bar.update(len(rec.exit_time), eng.t - self.t_start, eng.alive.size, len(monitor.jam_time))
+        try:
+            while True:
+                if every is not None and _time.perf_counter() - self.last_checkpoint >= every:
+                    self.save_checkpoint()
+                eng.run(steps)
+                t = eng.t - self.t_start
+                a = eng.alive
+                gone = a[eng.pos[a, 1] < y_exit]
+                if gone.size:
+                    rec.exit_time.extend([t] * gone.size)
+                    rec.exit_particle.extend(gone.tolist())
+                    eng.remove(gone)
+                    monitor.exits(t)
+                a = eng.alive
+                bar.update(gone.size, t, a.size, len(monitor.jam_time))
+                if fps > 0 and t >= self.next_frame - 1e-12:
+                    _frame(rec, eng, t)
+                    self.next_frame += 1.0 / fps
+                while self.force_times and t >= self.force_times[0]:
+                    self.force_times.pop(0)
+                    if a.size:
+                        rec.snapshots.append((t, "flow", contact_forces(eng), _positions(eng)))
+                if a.size == 0 or (not flat and eng.pos[a, 1].max() < 0.0):
+                    if math.isnan(rec.empty_time):
+                        rec.empty_time = t  # the top-most particle is below the outlet
+                        rec.status = "emptied"
+                    if a.size == 0 or t - rec.empty_time > 1.0:
+                        break
+                    continue
+                # theta = 0 and only a dead-zone-sized residual left: the flat-bottom end rules
+                flat_end = flat and bool(rec.exit_time) and a.size <= empty["flat_residual_fraction"] * eng.n
                 if flat_end:
-                    rec.empty_time = rec.exit_time[-1]
-                    rec.status = "emptied"
-                    monitor.end_of_flow(rec.empty_time)
-                else:
-                    rec.status = "jammed"
-                break
-            if action == KICK:
-                if monitor.jam_is_new and jam_snapshots > 0:
-                    rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
-                    jam_snapshots -= 1
-                kicked = a if jam["kick"] == "all" else near
-                # A kick that released nothing is followed by a harder one, as a tap would be.
-                speed = min(jam["kick_speed"] * jam["kick_growth"] ** monitor.failed_kicks,
-                            max(jam["kick_speed_max"], jam["kick_speed"]))
-                phi = rng.uniform(0.0, 2 * math.pi, kicked.size)
-                eng.vel[kicked, 0] += speed * np.cos(phi)
-                eng.vel[kicked, 1] += speed * np.sin(phi)
-                eng.invalidate()
-                monitor.kicked(t)
-    finally:
-        bar.close()
-    rec.end_time = eng.t - t_start
-    rec.steps = eng.step
-    rec.wall_time = _time.perf_counter() - started
-    # Particle-steps actually computed: every particle through the fill, then each until it left.
-    discharge_steps = eng.step - fill_steps
-    exit_steps = np.minimum(np.asarray(rec.exit_time) / eng.dt, discharge_steps)
-    rec.particle_steps = float(eng.n * eng.step - np.sum(discharge_steps - exit_steps))
-    rec.max_overlap = eng.max_overlap_seen
-    rec.max_overlap_time = eng.max_overlap_time - t_start
-    rec.max_overlap_position = eng.max_overlap_position
-    rec.deep_contacts_max = eng.deep_contacts_max
-    return rec
+                    quiet_since = t - empty["flat_window"]
+                    exits = np.asarray(rec.exit_time)
+                    before = exits[exits <= quiet_since]
+                    if before.size and exits.size - before.size <= empty["flat_trickle"]:
+                        rec.empty_time = float(before[-1])  # the end of flow: a trickle is not flow
+                        rec.status = "emptied"
+                        monitor.end_of_flow(rec.empty_time)
+                        break
+                if t >= tm["max_time"]:
+                    rec.status = "max_time"
+                    break
+                if gone.size:
+                    continue
+                near = a[np.hypot(*eng.pos[a].T) < jam["radius"]]
+                rms = float(np.sqrt(np.mean(np.sum(eng.vel[near] ** 2, axis=1)))) if near.size else 0.0
+                action = monitor.check(t, rms)
+                if action == END:
+                    if flat_end:
+                        rec.empty_time = rec.exit_time[-1]
+                        rec.status = "emptied"
+                        monitor.end_of_flow(rec.empty_time)
+                    else:
+                        rec.status = "jammed"
+                    break
+                if action == KICK:
+                    self._kick(t, a, near)
+        finally:
+            bar.close()
+        return self._finish()
+
+    def _kick(self, t, a, near):
+        eng, rec, jam, monitor = self.eng, self.rec, self.cfg["jam"], self.rec.monitor
+        if monitor.jam_is_new and self.jam_snapshots > 0:
+            rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
+            self.jam_snapshots -= 1
+        kicked = a if jam["kick"] == "all" else near
+        # A kick that released nothing is followed by a harder one, as a tap would be.
+        speed = min(jam["kick_speed"] * jam["kick_growth"] ** monitor.failed_kicks,
+                    max(jam["kick_speed_max"], jam["kick_speed"]))
+        phi = self.rng.uniform(0.0, 2 * math.pi, kicked.size)
+        eng.vel[kicked, 0] += speed * np.cos(phi)
+        eng.vel[kicked, 1] += speed * np.sin(phi)
+        eng.invalidate()
+        monitor.kicked(t)
+
+    def _finish(self) -> RunRecord:
+        eng, rec = self.eng, self.rec
+        rec.end_time = eng.t - self.t_start
+        rec.steps = eng.step
+        rec.wall_time = self._wall()
+        # Particle-steps actually computed: every particle through the fill, then each until it left.
+        discharge_steps = eng.step - self.fill_steps
+        exit_steps = np.minimum(np.asarray(rec.exit_time) / eng.dt, discharge_steps)
+        rec.particle_steps = float(eng.n * eng.step - np.sum(discharge_steps - exit_steps))
+        rec.max_overlap = eng.max_overlap_seen
+        rec.max_overlap_time = eng.max_overlap_time - self.t_start
+        rec.max_overlap_position = eng.max_overlap_position
+        rec.deep_contacts_max = eng.deep_contacts_max
+        return rec
+
+
+def run_discharge(cfg, progress=None, workdir=None, resume=False) -> RunRecord:
+    """Simulate one discharge of a resolved scene config (see ``Discharge``)."""
+    return Discharge(cfg, progress, workdir, resume).run()

@@ -1,0 +1,57 @@
+"""Hashes of the package's own code: a change in the physics reruns simulations (and voids their
+checkpoints), a change in the analysis reruns tables and figures."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from importlib import resources
+
+
+def code_fingerprint(*parts) -> str:
+    """Hash of the package files under ``parts`` (subpackages or modules of hopper_sim)."""
+    h = hashlib.sha256()
+    root = resources.files("hopper_sim")
+    for part in parts:
+        node = root.joinpath(part)
+        files = sorted(p for p in _walk(node) if p.name.endswith((".py", ".yaml")))
+        for f in files:
+            h.update(str(f.name).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _walk(node):
+    if node.is_file():
+        yield node
+        return
+    for child in node.iterdir():
+        if child.name != "__pycache__":
+            yield from _walk(child)
+
+
+PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "io")
+ANALYSIS = ("analysis", "io")
+
+
+def scene_hash(cfg: dict) -> str:
+    """Content hash of a resolved scene (defaults filled): the identity of a run.
+
+    The thread count is left out: results do not depend on it (fixed work split). What the
+    engine derives from the scene (β or F_y from the restitution target, the automatic dt)
+    follows from it and from the physics code, whose own fingerprint is recorded beside it.
+    """
+    canonical = json.dumps(_numbers_as_floats({k: v for k, v in cfg.items() if k != "threads"}),
+                           sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:12]
+
+
+def _numbers_as_floats(node):
+    """60 and 60.0 are one angle: every number hashes as a float (repr round-trips exactly)."""
+    if isinstance(node, dict):
+        return {str(k): _numbers_as_floats(v) for k, v in node.items()}
+    if isinstance(node, (list, tuple)):
+        return [_numbers_as_floats(v) for v in node]
+    if isinstance(node, bool) or node is None or isinstance(node, str):
+        return node
+    return float(node)
