@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..io.netcdf import read_run, scene_of
+from ..io.netcdf import scene_of
+from ..io.run_checks import RunFileError, check_run, open_run
 from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate
 
 THESIS_PARTICLES = 8750
@@ -56,11 +57,13 @@ def run_row(ds) -> dict:
     }
 
 
-def flow_intervals(ds) -> pd.DataFrame:
+def flow_intervals(ds, path=None) -> pd.DataFrame:
     """Each flow interval: from a restart to the next jam (observed), or to the end (censored).
 
     A run that ends emptied, or at its maximum time, ends its last interval censored; one that
-    ends in a permanent jam has no censored interval after that jam.
+    ends in a permanent jam has no censored interval after that jam. A run that passed
+    ``io.run_checks.check_run`` has no negative interval; as a last guard one is refused
+    (RunFileError naming ``path``, by default the file the dataset was read from).
     """
     jams = np.asarray(ds.jam_time.values, float)
     restarts = np.asarray(ds.restart_time.values, float)
@@ -70,17 +73,30 @@ def flow_intervals(ds) -> pd.DataFrame:
         rows.append((restarts[-1], end, False))
     df = pd.DataFrame(rows, columns=["start", "end", "observed"])
     df["duration"] = df["end"] - df["start"]
+    bad = df.index[~(df["duration"] >= 0)]
+    if len(bad):
+        r = df.loc[bad[0]]
+        name = path if path is not None else ds.encoding.get("source", "the run")
+        raise RunFileError(f"{name}: flow interval {int(bad[0])} from {r['start']:.6g} s to "
+                           f"{r['end']:.6g} s has a negative or undefined duration "
+                           f"({r['duration']:.6g} s); the run file is inconsistent")
     return df
 
 
-def tables(paths):
-    """(runs, intervals) data frames for a set of run files."""
+def tables(paths, remake=None):
+    """(runs, intervals) data frames for a set of run files.
+
+    Each file is opened and checked first (``io.run_checks``): one that does not open, or is not
+    a complete, consistent record, is refused with one line naming it (RunFileError).
+    ``remake(path)``, if given, is the command that remakes a file, for that message."""
     runs, intervals = [], []
     for p in paths:
-        ds = read_run(p)
+        cmd = remake(p) if remake is not None else None
+        ds = open_run(p, remake=cmd)
+        check_run(ds, p, remake=cmd)
         row = run_row(ds)
         runs.append(row)
-        iv = flow_intervals(ds)
+        iv = flow_intervals(ds, p)
         for k in ("angle", "opening", "model", "seed"):
             iv[k] = row[k]
         intervals.append(iv)

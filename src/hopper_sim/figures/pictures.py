@@ -17,13 +17,21 @@ from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from ..analysis.beverloo import empty_time_from_line  # noqa: E402
 from ..analysis.reference import beverloo_reference, empty_time_reference  # noqa: E402
 from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
-from ..io.netcdf import read_run, scene_of  # noqa: E402
+from ..io.netcdf import scene_of  # noqa: E402
+from ..io.run_checks import check_run, open_run  # noqa: E402
 from ..scene.geometry import hopper_walls  # noqa: E402
 
 sns.set_theme(style="ticks", context="paper")
 MODEL_MARKER = {"plastic": "o", "elastic": "D"}  # thesis figures 4-8: open circle / open diamond
 # Six velocity classes from < 0.003 to > 0.1 m/s (thesis fig. 19; inner edges log-spaced).
 VELOCITY_EDGES = np.geomspace(0.003, 0.1, 5)
+
+
+def _read_run(path):
+    """A run file, opened and checked (one RunFileError line naming it if it is not usable)."""
+    ds = open_run(path)
+    check_run(ds, path)
+    return ds
 
 
 def _save(fig, outputs):
@@ -65,7 +73,7 @@ def _mid_discharge_time(ds):
 
 def snapshot(inputs, outputs):
     """Configuration during discharge (thesis fig. 3, 9), particles coloured by size."""
-    ds = read_run(inputs[0])
+    ds = _read_run(inputs[0])
     k, t = _frame_near(ds, _mid_discharge_time(ds))
     pos = ds.coordinates.values[k]
     fig, ax = plt.subplots(figsize=(4.5, 6))
@@ -224,7 +232,7 @@ def force_chains(inputs, outputs):
     paths = list(inputs.runs if hasattr(inputs, "runs") else inputs)
     chosen, k, kind = None, None, "flow"
     for p in paths:
-        ds = read_run(p)
+        ds = _read_run(p)
         if "snapshot_kind" in ds and (ds.snapshot_kind.values == 1).any():
             chosen, k, kind = ds, int(np.flatnonzero(ds.snapshot_kind.values == 1)[0]), "jam"
             break
@@ -262,7 +270,7 @@ def force_chains(inputs, outputs):
 
 def velocity_field(inputs, outputs):
     """Velocity arrows in the thesis' six speed classes (fig. 19)."""
-    ds = read_run(inputs[0])
+    ds = _read_run(inputs[0])
     k, t = _frame_near(ds, _mid_discharge_time(ds))
     pos, vel = ds.coordinates.values[k], ds.velocities.values[k]
     ok = np.isfinite(pos[:, 0])

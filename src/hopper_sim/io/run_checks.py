@@ -1,0 +1,361 @@
+"""Is this run file a complete, consistent record? Checked before any analysis uses it.
+
+Three checks, each refusing with one line that names the file (``RunFileError``):
+
+- ``open_run``: the file opens and decodes (a missing, truncated or foreign file is named with
+  the command that remakes it);
+- ``check_run``: it holds everything a run file holds (``io.netcdf.to_dataset``) and what it holds
+  is what a simulation can record: a known status, monotone times within the run, exits matching
+  the counts, each jam after its interval's restart and an empty time after the last jam and
+  restart, so that no flow interval computed from it can be negative;
+- ``check_scene_matches``: its embedded scene is the one the config asks for.
+
+What the simulation records, and so what must not be refused (``scene.discharge``,
+``scene.events``):
+
+- restarts and jams alternate, ``restart[0] = 0 <= jam[0] <= restart[1] <= jam[1] ...``; a run
+  that ends in a jam (or was emptied before the flow resumed) has as many restarts as jams,
+  otherwise one more;
+- theta > 0: the empty time is when the top particle falls below the outlet, so exits go on
+  after it (particles leave ``exit_margin`` below the outlet); no jam is looked for after it;
+- theta = 0: the empty time is the last exit before a quiet stretch; jams at or after it, and
+  restarts after it, are removed (``FlowMonitor.end_of_flow``), but the kicks are kept, so kicks
+  (and ``kick_released`` flags) may lie after the empty time;
+- a jam in a flow that never started (outlet blocked at t = 0) is timed at 0, its restart.
+"""
+
+from __future__ import annotations
+
+import numbers
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+import yaml
+
+STATUSES = ("emptied", "jammed", "max_time")
+ATTRS = ("status", "scene", "dt", "steps", "seed")
+# variable -> its dimensions in a run file
+VARIABLES = {
+    "radius": ("atom",), "mass": ("atom",),
+    "exit_time": ("exit",), "exit_particle": ("exit",),
+    "jam_time": ("jam",), "jam_detected": ("jam",),
+    "restart_time": ("restart",),
+    "kick_time": ("kick",), "kick_released": ("kick",),
+    "empty_time": (), "end_time": (), "emptied": (), "n_jams": (), "n_kicks": (),
+    "residual_particles": (), "discharged_particles": (),
+}
+
+
+class RunFileError(ValueError):
+    """A run file that cannot be used; its message is one line naming the file."""
+
+
+def default_remake(path) -> str:
+    return f"rm {path} && snakemake -j2"
+
+
+def _fail(path, problem, remake=None):
+    cmd = remake if remake is not None else default_remake(path)
+    raise RunFileError(f"{path}: {problem}; remake it with: {cmd}")
+
+
+def _reason(exc, path) -> str:
+    """What went wrong opening a file, in a few words."""
+    if isinstance(exc, FileNotFoundError):
+        return "no such file"
+    if isinstance(exc, PermissionError):
+        return "permission denied"
+    if isinstance(exc, IsADirectoryError):
+        return "a directory"
+    if isinstance(exc, OSError) and exc.strerror:
+        text = str(exc.strerror)
+        if "HDF error" in text:
+            return f"{text}: truncated or damaged"
+        if "Unknown file format" in text:
+            return f"{text}: not a netCDF file"
+        return text
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    text = text.replace(f"'{path}'", "").replace(str(path), "").strip(" :")
+    if len(text) > 160:
+        text = text[:157] + "..."
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def open_run(path, remake=None) -> xr.Dataset:
+    """Open and load a run file (``io.netcdf.read_run``); a file that does not open or decode is
+    one RunFileError line naming it and the command that remakes it (default: ``rm PATH &&
+    snakemake -j2``)."""
+    from .netcdf import read_run
+
+    cmd = remake if remake is not None else default_remake(path)
+    p = Path(path)
+    reason = None
+    if not p.exists():
+        reason = "no such file"
+    elif p.is_dir():
+        reason = "a directory"
+    else:
+        try:
+            return read_run(path)
+        except (OSError, ValueError, KeyError, RuntimeError, IndexError, TypeError,
+                AttributeError) as exc:
+            reason = _reason(exc, path)
+    raise RunFileError(f"{path}: not a readable run file ({reason}); remake it with: {cmd}")
+
+
+def _fmt(*values) -> list[str]:
+    """Values as short strings, with enough digits to tell different values apart."""
+    for digits in range(4, 18):
+        out = [f"{float(v):.{digits}g}" for v in values]
+        if len(set(out)) == len(set(float(v) for v in values)):
+            return out
+    return [repr(float(v)) for v in values]
+
+
+def _first_decrease(a):
+    """Index k of the first a[k] < a[k-1], or None."""
+    bad = np.flatnonzero(np.diff(a) < 0)
+    return int(bad[0]) + 1 if bad.size else None
+
+
+def _times(ds, name, end, path, remake, what):
+    """A time array: finite, non-decreasing, within [0, end]."""
+    a = np.asarray(ds[name].values, float)
+    if not np.all(np.isfinite(a)):
+        k = int(np.flatnonzero(~np.isfinite(a))[0])
+        _fail(path, f"{name}[{k}] is {a[k]}, not a finite time", remake)
+    k = _first_decrease(a)
+    if k is not None:
+        x, y = _fmt(a[k], a[k - 1])
+        _fail(path, f"{name} is not non-decreasing: {what} {k} at {x} s comes after {what} {k - 1} "
+                    f"at {y} s", remake)
+    if a.size and a[0] < 0:
+        _fail(path, f"{name}[0] is {_fmt(a[0])[0]} s, before the release at t = 0", remake)
+    if a.size and a[-1] > end:
+        x, y = _fmt(a[-1], end)
+        _fail(path, f"{name}[{a.size - 1}] is {x} s, after the end of the run at {y} s", remake)
+    return a
+
+
+def _int_scalar(ds, name, path, remake):
+    v = np.asarray(ds[name].values)
+    if v.dtype.kind not in "iub":
+        fv = float(v)
+        if not (np.isfinite(fv) and fv == int(fv)):
+            _fail(path, f"{name} is {fv}, not a whole number", remake)
+    return int(v)
+
+
+def check_run(ds, path, remake=None):
+    """Refuse (RunFileError, one line naming the file and the failed check with its numbers) a
+    run that is not a complete, consistent record of a simulation; return None if it is."""
+    try:
+        _check_run(ds, path, remake)
+    except RunFileError:
+        raise
+    except (TypeError, ValueError, KeyError, IndexError) as exc:  # e.g. text where numbers belong
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        _fail(path, f"values of the wrong kind ({type(exc).__name__}: {text[:160]})", remake)
+
+
+def _check_run(ds, path, remake):
+    missing = [a for a in ATTRS if a not in ds.attrs]
+    if missing:
+        _fail(path, f"missing attribute{'s' if len(missing) > 1 else ''} {', '.join(missing)}", remake)
+    missing = [v for v in VARIABLES if v not in ds.variables]
+    if missing:
+        _fail(path, f"missing variable{'s' if len(missing) > 1 else ''} {', '.join(missing)}", remake)
+    for name, dims in VARIABLES.items():
+        if tuple(ds[name].dims) != dims:
+            _fail(path, f"{name} has dimensions {tuple(ds[name].dims)}, expected {dims}", remake)
+
+    status = ds.attrs["status"]
+    if not isinstance(status, str) or status not in STATUSES:
+        _fail(path, f"status {status!r} is not one of {', '.join(STATUSES)}", remake)
+    try:
+        scene = yaml.safe_load(ds.attrs["scene"])
+    except (yaml.YAMLError, TypeError, AttributeError):
+        scene = None
+    if not isinstance(scene, dict):
+        _fail(path, "the scene attribute is not a YAML mapping", remake)
+    for attr in ("dt", "steps"):
+        try:
+            val = float(ds.attrs[attr])
+        except (TypeError, ValueError):
+            val = float("nan")
+        if not (np.isfinite(val) and (val > 0 if attr == "dt" else val >= 0)):
+            _fail(path, f"attribute {attr} is {ds.attrs[attr]!r}, expected a "
+                        f"{'positive' if attr == 'dt' else 'non-negative'} number", remake)
+
+    n = ds.sizes["atom"]
+    if n == 0:
+        _fail(path, "the run has no particles (atom dimension of size 0)", remake)
+    for name in ("radius", "mass"):
+        a = np.asarray(ds[name].values, float)
+        if not np.all(np.isfinite(a) & (a > 0)):
+            k = int(np.flatnonzero(~(np.isfinite(a) & (a > 0)))[0])
+            _fail(path, f"{name}[{k}] is {a[k]}, not a positive number", remake)
+
+    end = float(ds.end_time)
+    if not (np.isfinite(end) and end >= 0):
+        _fail(path, f"end_time is {end} s, not a finite non-negative time", remake)
+
+    # Exits: times, particles, counts.
+    exits = _times(ds, "exit_time", end, path, remake, "exit")
+    who = np.asarray(ds.exit_particle.values)
+    if who.dtype.kind not in "iu":
+        _fail(path, f"exit_particle has type {who.dtype}, expected integer particle indices", remake)
+    if who.size and (who.min() < 0 or who.max() >= n):
+        k = int(np.flatnonzero((who < 0) | (who >= n))[0])
+        _fail(path, f"exit_particle[{k}] is {int(who[k])}, outside the particles 0..{n - 1}", remake)
+    uniq, counts = np.unique(who, return_counts=True)
+    if np.any(counts > 1):
+        p = int(uniq[counts > 1][0])
+        _fail(path, f"particle {p} leaves {int(counts[uniq == p][0])} times in exit_particle", remake)
+    discharged = _int_scalar(ds, "discharged_particles", path, remake)
+    residual = _int_scalar(ds, "residual_particles", path, remake)
+    if discharged != exits.size:
+        _fail(path, f"discharged_particles is {discharged} but {exits.size} exits are recorded", remake)
+    if residual < 0 or residual + discharged != n:
+        _fail(path, f"residual_particles {residual} + discharged_particles {discharged} = "
+                    f"{residual + discharged}, not the {n} particles of the run", remake)
+
+    # Jams, restarts, kicks.
+    n_jams = _int_scalar(ds, "n_jams", path, remake)
+    n_kicks = _int_scalar(ds, "n_kicks", path, remake)
+    if n_jams != ds.sizes["jam"]:
+        _fail(path, f"n_jams is {n_jams} but {ds.sizes['jam']} jam times are recorded", remake)
+    if n_kicks != ds.sizes["kick"]:
+        _fail(path, f"n_kicks is {n_kicks} but {ds.sizes['kick']} kick times are recorded", remake)
+    jams = _times(ds, "jam_time", end, path, remake, "jam")
+    restarts = _times(ds, "restart_time", end, path, remake, "restart")
+    _times(ds, "kick_time", end, path, remake, "kick")
+    released = np.asarray(ds.kick_released.values)
+    if released.size and not np.all(np.isin(released, (0, 1))):
+        _fail(path, f"kick_released holds {sorted(set(released.tolist()) - {0, 1})}, expected 0 or 1",
+              remake)
+    detected = np.asarray(ds.jam_detected.values, float)
+    if not np.all(np.isfinite(detected)):
+        k = int(np.flatnonzero(~np.isfinite(detected))[0])
+        _fail(path, f"jam_detected[{k}] is {detected[k]}, not a finite time", remake)
+    early = np.flatnonzero(detected < jams)
+    if early.size:
+        k = int(early[0])
+        x, y = _fmt(detected[k], jams[k])
+        _fail(path, f"jam {k} is detected at {x} s, before it happened at {y} s", remake)
+    late = np.flatnonzero(detected > end)
+    if late.size:
+        k = int(late[0])
+        x, y = _fmt(detected[k], end)
+        _fail(path, f"jam {k} is detected at {x} s, after the end of the run at {y} s", remake)
+    if restarts.size == 0 or restarts[0] != 0.0:
+        first = "none" if restarts.size == 0 else f"{_fmt(restarts[0])[0]} s"
+        _fail(path, f"the first flow interval must start at t = 0, restart_time[0] is {first}", remake)
+    if restarts.size not in (jams.size, jams.size + 1):
+        _fail(path, f"{restarts.size} restarts for {jams.size} jams: each flow interval starts at "
+                    f"a restart and all but the last end in a jam", remake)
+    for k in range(jams.size):
+        if jams[k] < restarts[k]:
+            x, y = _fmt(jams[k], restarts[k])
+            _fail(path, f"jam {k} at {x} s is before the restart of its flow interval at {y} s", remake)
+        if k + 1 < restarts.size and restarts[k + 1] < jams[k]:
+            x, y = _fmt(restarts[k + 1], jams[k])
+            _fail(path, f"restart {k + 1} at {x} s is before the jam {k} it follows at {y} s", remake)
+
+    # Outcome.
+    emptied = _int_scalar(ds, "emptied", path, remake)
+    if emptied not in (0, 1):
+        _fail(path, f"emptied is {emptied}, expected 0 or 1", remake)
+    if bool(emptied) != (status == "emptied"):
+        _fail(path, f"emptied is {emptied} but the status is {status!r}", remake)
+    empty = float(ds.empty_time)
+    if status == "emptied":
+        if not np.isfinite(empty):
+            _fail(path, f"an emptied run has empty_time {empty}", remake)
+        if empty < 0 or empty > end:
+            x, y = _fmt(empty, end)
+            _fail(path, f"empty_time {x} s is outside the run, [0, {y}] s", remake)
+        if jams.size and empty < jams[-1]:
+            x, y = _fmt(empty, jams[-1])
+            _fail(path, f"empty_time {x} s is before the last jam at {y} s", remake)
+        if empty < restarts[-1]:
+            x, y = _fmt(empty, restarts[-1])
+            _fail(path, f"empty_time {x} s is before the last restart at {y} s", remake)
+    elif not np.isnan(empty):
+        _fail(path, f"a run with status {status!r} has empty_time {_fmt(empty)[0]} s, expected NaN "
+                    f"(not emptied)", remake)
+
+    if "time" in ds.variables:
+        _times(ds, "time", end, path, remake, "frame")
+
+
+def _flatten(node, prefix=""):
+    """Nested dict -> {dotted key: value}, in the dict's order."""
+    out = {}
+    for k, v in node.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _is_number(v):
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _same(a, b):
+    if _is_number(a) and _is_number(b):
+        a, b = float(a), float(b)
+        return a == b or (np.isnan(a) and np.isnan(b))
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        fa, fb = _flatten(a), _flatten(b)
+        return fa.keys() == fb.keys() and all(_same(fa[k], fb[k]) for k in fa)
+    return type(a) is type(b) and a == b
+
+
+def _show(v) -> str:
+    if _is_number(v):
+        return _fmt(v)[0]
+    if isinstance(v, str):
+        return repr(v)
+    if isinstance(v, (list, tuple, dict)):
+        return yaml.safe_dump(v, default_flow_style=True, width=10**6).strip()
+    return str(v)
+
+
+def check_scene_matches(ds, expected: dict, path, ignore=("threads",), remake=None):
+    """Refuse a run whose embedded scene differs from the resolved scene the config asks for,
+    naming the first differing dotted key with both values (numbers compared as floats; a key
+    missing on either side differs). Keys in ``ignore`` (and below them) are not compared."""
+    from .netcdf import scene_of
+
+    try:
+        found = scene_of(ds)
+    except (KeyError, yaml.YAMLError, TypeError, AttributeError):
+        found = None
+    if not isinstance(found, dict):
+        _fail(path, "the run has no readable embedded scene", remake)
+    have, want = _flatten(found), _flatten(expected)
+    skip = tuple(ignore)
+
+    def ignored(key):
+        return any(key == i or key.startswith(i + ".") for i in skip)
+
+    for key in list(want) + [k for k in have if k not in want]:
+        if ignored(key):
+            continue
+        if key not in have:
+            _fail(path, f"scene key {key} is missing in the file but {_show(want[key])} in the config",
+                  remake)
+        if key not in want:
+            _fail(path, f"scene key {key} is {_show(have[key])} in the file but missing in the config",
+                  remake)
+        if not _same(have[key], want[key]):
+            a, b = have[key], want[key]
+            sa, sb = (_fmt(a, b) if _is_number(a) and _is_number(b) else (_show(a), _show(b)))
+            _fail(path, f"scene key {key} is {sa} in the file but {sb} in the config", remake)
