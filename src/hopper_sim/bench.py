@@ -10,11 +10,15 @@ import numpy as np
 
 from .collide import calibrated
 from .engine.simulation import ContactModel, Engine
+from .errors import ParameterError
 from .scene.fill import draw_radii, place_in_rows, settle
 from .scene.geometry import box_walls
 
 THESIS_DIAMETERS = (0.00770, 0.00602)
 THESIS_FRACTIONS = (0.38, 0.62)
+# The box is 0.43 m x sqrt(n / 8750) wide: below this many particles it cannot hold two of the
+# largest beads side by side (one bead in a narrower box overlaps both walls and blows up).
+MIN_PARTICLES = math.ceil(8750 * (2 * max(THESIS_DIAMETERS) / 0.43) ** 2)
 
 
 def bed(n, model="plastic", friction=0.5, dt=2e-5, threads=None, seed=0, settle_time=3.0):
@@ -48,9 +52,27 @@ def time_steps(eng, steps):
     return eng.alive.size * steps / wall, wall
 
 
+def _check_int(name, value, lo, hi=None, why=""):
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+    if not ok or value < lo or (hi is not None and value > hi):
+        upto = f" to {hi}" if hi is not None else " or more"
+        raise ParameterError(f"{name} = {value!r} is out of range: allowed an integer, {lo}{upto}{why}")
+    return int(value)
+
+
+def check_arguments(particles, steps, threads):
+    """The benchmark's sizes, refused before anything is built (threads: None = numba's count)."""
+    _check_int("particles", particles, MIN_PARTICLES, why=" (the box must hold two of the largest beads side by side)")
+    _check_int("steps", steps, 1)
+    if threads is not None:
+        top = numba.config.NUMBA_NUM_THREADS
+        _check_int("threads", threads, 1, top, why=" on this machine (numba.config.NUMBA_NUM_THREADS)")
+
+
 def run_bench(particles=8750, steps=2000, threads=None, dt=2e-5, model="plastic", friction=0.5,
               settle_time=3.0):
-    threads = threads or numba.get_num_threads()
+    check_arguments(particles, steps, threads)
+    threads = numba.get_num_threads() if threads is None else int(threads)
     eng = bed(particles, model, friction, dt, threads, settle_time=settle_time)
     rate, wall = time_steps(eng, steps)
     return {

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
+import warnings
 
 from .errors import ParameterError, SimulationError
 
@@ -55,51 +57,142 @@ def emit(result: dict, as_json: bool):
             print(f"{k:28s} {v}")
 
 
-def _positive(name):
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help ends with its default, unless the help already says it (options whose
+    default is None describe what None means themselves)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, argparse.SUPPRESS) or action.required:
+            return text
+        return super()._get_help_string(action)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the project's help format and one-line errors (exit code 2)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message):
+        # "argument --threads: --threads = 5 is ..." says the option's name twice.
+        message = re.sub(r"^argument (\S+): (?=\1 = )", "", message)
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _type(name, convert, lo=None, what="a finite number", hint=""):
+    """An argparse type: text -> convert(text), finite and, if ``lo`` is given, above it (ints:
+    at least it). ``what`` says what is allowed."""
     def conv(text):
         try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}")
-        if not v > 0 or not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"{name} = {text} is out of range: allowed (0, inf)")
+            v = convert(text)
+        except (ValueError, OverflowError):
+            v = None
+        ok = v is not None and math.isfinite(v)
+        if ok and lo is not None:
+            ok = v >= lo if isinstance(v, int) else v > lo
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{name} = {text} is invalid; allowed: {what}{hint}")
         return v
     return conv
 
 
-def build_parser():
-    p = argparse.ArgumentParser(prog="hopper-sim", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+def _integer(text):
+    """An integer, also written as an integral float (1e3, 300.0), as in the scene config."""
+    try:
+        return int(text)
+    except ValueError:
+        v = float(text)
+        if not v.is_integer():
+            raise ValueError(text)
+        return int(v)
 
-    c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine")
+
+def finite(name, hint=""):
+    return _type(name, float, hint=hint)
+
+
+def _positive(name):
+    return _type(name, float, 0.0, what="a finite number > 0")
+
+
+def integer_at_least(name, lo):
+    return _type(name, _integer, lo, what=f"an integer >= {lo}")
+
+
+def thread_count(name="--threads"):
+    """1 to the most threads numba allows here (numba.config.NUMBA_NUM_THREADS)."""
+    def conv(text):
+        from .scene.config import check_threads
+
+        v = _type(name, _integer, what="an integer")(text)  # 0 and 5 (of 2) go on to the range
+        try:
+            return check_threads(v, name)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc))
+    return conv
+
+
+# bench.MIN_PARTICLES, repeated so that building the parser does not import the engine (a test
+# checks they agree).
+BENCH_MIN_PARTICLES = 12
+
+
+def build_parser():
+    from . import __version__
+
+    p = Parser(prog="hopper-sim", description=__doc__)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench}")
+
+    c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
+                       description="One binary (or particle-wall) impact on the real engine; the "
+                                   "law's parameters are checked before anything runs.")
     c.add_argument("--speed", type=_positive("--speed"), default=0.5, help="relative speed, m/s")
-    c.add_argument("--angle", type=float, default=0.0, help="impact angle from the normal, degrees")
+    c.add_argument("--angle", type=finite("--angle"), default=0.0,
+                   help="impact angle from the normal, degrees, 0 <= angle < 90")
     c.add_argument("--wall", action="store_true", help="particle on a flat wall instead of a pair")
-    c.add_argument("--model", choices=["elastic", "plastic"], default="plastic")
+    c.add_argument("--model", choices=["elastic", "plastic"], default="plastic",
+                   help="contact law: Hertz + dashpot or Thornton & Ning")
     c.add_argument("--diameter", type=_positive("--diameter"), default=0.00602, help="m")
-    c.add_argument("--diameter2", type=_positive("--diameter2"), default=None, help="m (default: same)")
-    c.add_argument("--youngs", type=float, default=4.8e6, help="Pa")
-    c.add_argument("--poisson", type=float, default=0.5)
-    c.add_argument("--density", type=float, default=1035.0, help="kg/m^3")
-    c.add_argument("--wall-youngs", type=float, default=math.inf, help="Pa (default: rigid)")
-    c.add_argument("--wall-poisson", type=float, default=0.0)
-    c.add_argument("--friction", type=float, default=0.0, help="mu (particle-particle and wall)")
-    c.add_argument("--damping", type=float, default=None, help="beta of the elastic law, kg/(m s)")
-    c.add_argument("--yield-force", type=float, default=None, help="F_y of the plastic law, N")
-    c.add_argument("--dt", type=_positive("--dt"), default=None, help="s (default: automatic)")
-    c.add_argument("--target-restitution", type=float, default=None)
-    c.add_argument("--at-speed", type=_positive("--at-speed"), default=None, help="m/s")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--diameter2", type=_positive("--diameter2"), default=None,
+                   help="m, of the second particle (default: --diameter)")
+    c.add_argument("--youngs", type=finite("--youngs"), default=4.8e6, help="Young's modulus, Pa")
+    c.add_argument("--poisson", type=finite("--poisson"), default=0.5, help="Poisson's ratio, -1 < nu <= 0.5")
+    c.add_argument("--density", type=finite("--density"), default=1035.0, help="kg/m^3")
+    c.add_argument("--wall-youngs", type=finite("--wall-youngs", hint=" (leave it out for a rigid wall)"),
+                   default=math.inf,
+                   help="Young's modulus of the wall, Pa (default: rigid)")
+    c.add_argument("--wall-poisson", type=finite("--wall-poisson"), default=0.0, help="Poisson's ratio of the wall")
+    c.add_argument("--friction", type=finite("--friction"), default=0.0,
+                   help="mu, particle-particle and particle-wall")
+    c.add_argument("--damping", type=finite("--damping"), default=None,
+                   help="beta of the elastic law, kg/(m s) (default: calibrated to e = 0.7 at 0.5 m/s)")
+    c.add_argument("--yield-force", type=finite("--yield-force"), default=None,
+                   help="F_y of the plastic law, N (default: calibrated to e = 0.7 at 0.5 m/s)")
+    c.add_argument("--dt", type=_positive("--dt"), default=None, help="time step, s (default: automatic)")
+    c.add_argument("--target-restitution", type=finite("--target-restitution"), default=None,
+                   help="calibrate beta or F_y to this restitution at --at-speed (default: 0.7 at 0.5 m/s "
+                        "when --damping / --yield-force is not given)")
+    c.add_argument("--at-speed", type=_positive("--at-speed"), default=None,
+                   help="m/s, the speed of --target-restitution (default: none; required with it)")
+    c.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     c.set_defaults(func=_collide)
 
-    b = sub.add_parser("bench", help="throughput on a settled dense bed of the thesis mixture")
-    b.add_argument("--particles", type=int, default=8750)
-    b.add_argument("--steps", type=int, default=2000)
-    b.add_argument("--threads", type=int, default=None)
-    b.add_argument("--dt", type=_positive("--dt"), default=2e-5)
-    b.add_argument("--model", choices=["elastic", "plastic"], default="plastic")
-    b.add_argument("--friction", type=float, default=0.5)
-    b.add_argument("--json", action="store_true")
+    b = sub.add_parser("bench", help="throughput on a settled dense bed of the thesis mixture",
+                       description="Throughput (particle-steps per second) on a settled dense bed of "
+                                   "the thesis mixture in a closed box.")
+    b.add_argument("--particles", type=integer_at_least("--particles", BENCH_MIN_PARTICLES), default=8750,
+                   help=f"particles in the bed, at least {BENCH_MIN_PARTICLES} (the box, 0.43 m x sqrt(N/8750) "
+                        f"wide, must hold two of the largest beads side by side)")
+    b.add_argument("--steps", type=integer_at_least("--steps", 1), default=2000, help="time steps timed")
+    b.add_argument("--threads", type=thread_count("--threads"), default=None,
+                   help="numba threads, 1 to numba.config.NUMBA_NUM_THREADS (default: numba's current count)")
+    b.add_argument("--dt", type=_positive("--dt"), default=2e-5, help="time step, s")
+    b.add_argument("--model", choices=["elastic", "plastic"], default="plastic", help="contact law")
+    b.add_argument("--friction", type=finite("--friction"), default=0.5, help="mu, particles and walls")
+    b.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     b.set_defaults(func=_bench)
 
     from .scene import commands  # run | validate, defined beside the scene
@@ -107,13 +200,34 @@ def build_parser():
     return p
 
 
+def _show_warnings():
+    """A warnings.showwarning that prints each distinct warning once, on one line."""
+    seen = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if text not in seen:
+            seen.add(text)
+            print(f"hopper-sim: warning: {text}", file=sys.stderr)
+    return show
+
+
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    """Exit codes: 0 done, 2 bad input (one line on stderr, before any computation) or a run that
+    blew up, 130 interrupted (Ctrl-C)."""
+    prog = "hopper-sim"
     try:
-        args.func(args)
+        args = build_parser().parse_args(argv)
+        prog = f"hopper-sim {args.command}"
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warnings()
+            args.func(args)
     except (ParameterError, SimulationError) as exc:
-        print(f"hopper-sim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {' '.join(str(exc).splitlines())}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

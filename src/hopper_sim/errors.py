@@ -19,19 +19,24 @@ class ParameterError(ValueError):
     """A bad parameter: names it, its value and the allowed range."""
 
 
-def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
-    """Raise ParameterError unless lo < value <= hi (openness per flag); None means unbounded."""
+def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False, allow_inf=False):
+    """Raise ParameterError unless lo < value <= hi (openness per flag); None means unbounded.
+
+    NaN is always refused, and so is infinity unless ``allow_inf`` (for an internal value such as
+    a rigid wall's modulus or an infinite yield force, never for a user's input); even then it
+    must lie on an unbounded side."""
     ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
-    # NaN fails every comparison below; +inf passes only where there is no upper bound.
-    ok = ok and (math.isfinite(value) or (hi is None and value > 0))
+    if ok and not math.isfinite(value):  # NaN, or +-inf where not allowed or bounded
+        ok = allow_inf and not math.isnan(value) and (hi is None if value > 0 else lo is None)
     if ok and lo is not None:
         ok = value > lo if lo_open else value >= lo
     if ok and hi is not None:
         ok = value < hi if hi_open else value <= hi
     if not ok:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
+        left = "(" if lo_open or lo is None else "["
+        right = ")" if hi_open or hi is None else "]"
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
-        raise ParameterError(f"{name} = {value!r} is out of range: allowed {left}{lo_s}, {hi_s}{right}")
+        finite = "a finite number in " if not allow_inf else ""
+        raise ParameterError(f"{name} = {value!r} is out of range: allowed {finite}{left}{lo_s}, {hi_s}{right}")
     return value

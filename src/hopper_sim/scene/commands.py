@@ -2,6 +2,33 @@
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
+from ..errors import ParameterError
+
+
+def check_out(out):
+    """Refuse an --out that cannot be written, before anything is computed: a directory, or a
+    path whose folder neither exists as a writable directory nor can be created."""
+    path = Path(out)
+    if path.is_dir():
+        raise ParameterError(f"--out = {str(out)!r} is a directory; allowed: a file path")
+    folder = path.absolute().parent
+    existing = folder
+    while not existing.exists():  # the folder will be created: its nearest existing ancestor
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ParameterError(f"--out = {str(out)!r}: its folder cannot be created, {existing} is not a "
+                             f"directory; allowed: a path in a writable directory")
+    try:  # a real write, not os.access: it also sees read-only file systems and root's rights
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        what = "written to" if existing == folder else "created"
+        raise ParameterError(f"--out = {str(out)!r}: the folder {folder} cannot be {what} "
+                             f"({exc.strerror or exc}); allowed: a path in a writable directory") from None
+    return path  # an old file there, even read-only, is replaced by the final rename
 
 
 def _run(args):
@@ -17,6 +44,7 @@ def _run(args):
     if args.threads is not None:
         overrides.append(f"threads={args.threads}")
     cfg = config.load(args.scene, overrides)
+    check_out(args.out)
     rec = run_discharge(cfg)
     ds = to_dataset(rec)
     rate = steady_mass_rate(ds)
@@ -41,14 +69,30 @@ def _validate(args):
 
 
 def add_parsers(sub):
-    r = sub.add_parser("run", help="simulate one discharge into a netCDF file")
-    r.add_argument("scene", help="scene config (YAML); empty file = the thesis scene")
-    r.add_argument("--out", required=True, help="netCDF file to write")
-    r.add_argument("--seed", type=int, default=None)
-    r.add_argument("--threads", type=int, default=None)
-    r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key")
+    from ..cli import integer_at_least, thread_count
+
+    r = sub.add_parser("run", help="simulate one discharge into a netCDF file",
+                       description="Simulate one discharge into a netCDF file. The scene, the "
+                                   "overrides and --out are checked before anything runs.")
+    r.add_argument("scene", help="scene config (YAML); an empty file is the thesis scene")
+    r.add_argument("--out", required=True,
+                   help="netCDF file to write (required); its folder is created if missing")
+    r.add_argument("--seed", type=integer_at_least("--seed", 0), default=None,
+                   help="seed, >= 0 (default: the scene's seed key, 0 if unset)")
+    r.add_argument("--threads", type=thread_count("--threads"), default=None,
+                   help="numba threads, 1 to numba.config.NUMBA_NUM_THREADS (default: the scene's "
+                        "threads key, 1 if unset)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scene key, value in YAML, e.g. hopper.opening=0.035; repeatable "
+                        "(default: none)")
+    r.add_argument("--resume", action="store_true",
+                   help="continue from the checkpoint OUT.checkpoint left by an interrupted run of the "
+                        "same scene, if there is one; the result is bit-identical to an "
+                        "uninterrupted run")
     r.set_defaults(func=_run)
-    v = sub.add_parser("validate", help="check a scene config")
-    v.add_argument("scene")
-    v.add_argument("--set", action="append", metavar="KEY=VALUE")
+    v = sub.add_parser("validate", help="check a scene config",
+                       description="Check a scene config with the checks of run, without running it.")
+    v.add_argument("scene", help="scene config (YAML); an empty file is the thesis scene")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scene key, value in YAML; repeatable (default: none)")
     v.set_defaults(func=_validate)

@@ -1,4 +1,7 @@
 # The scene config (SI units). Defaults are the thesis scene (SPEC.md section 1).
+# Checked by hopper_sim.scene.config.resolve before anything runs (hopper-sim validate, run and the
+# workflow): every number must be finite (.nan, .inf refused, also in lists); an integer key takes
+# an integral float too (300.0, 1e3), stored as an int; further rules are in the descriptions.
 $schema: "https://json-schema.org/draft/2020-12/schema"
 type: object
 additionalProperties: false
@@ -17,17 +20,20 @@ properties:
     properties:
       angle: {type: number, minimum: 0, maximum: 80, default: 60.0,
               description: "degrees between each inclined wall and the horizontal; 0 = flat bottom"}
-      opening: {type: number, exclusiveMinimum: 0, default: 0.045, description: "m, outlet width D"}
+      opening: {type: number, exclusiveMinimum: 0, default: 0.045,
+                description: "m, outlet width D, below container.width; below the smallest (largest) particle diameter it is warned about: nothing (the large mode) can leave"}
     default: {}
   particles:
     type: object
     additionalProperties: false
     properties:
-      count: {type: integer, minimum: 1, default: 8750}
+      count: {type: integer, minimum: 1, default: 8750,
+              description: "number of particles; the settled fill (packing 0.82) must fit in the container"}
       diameters: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1,
                   default: [0.0077, 0.00602], description: "m, one per mode"}
       fractions: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1,
-                  default: [0.38, 0.62], description: "number fractions, one per diameter"}
+                  default: [0.38, 0.62],
+                  description: "number fractions, one per diameter; must sum to 1 within 1e-6 (refused otherwise, never renormalised silently)"}
       spread: {type: number, minimum: 0, maximum: 0.3, default: 0.0,
                description: "relative standard deviation of the diameter inside each mode (uniform)"}
       density: {type: [number, "null"], exclusiveMinimum: 0, default: 1035.0, description: "kg m-3"}
@@ -76,9 +82,10 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      dt: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "s; null: automatic"}
-      safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.2,
-               description: "dt = safety * min(Hertz contact time, Rayleigh time)"}
+      dt: {type: [number, "null"], exclusiveMinimum: 0, default: null,
+           description: "s; null: automatic. A given dt above the engine's stability limit, 0.5 * min(Hertz contact time, Rayleigh time), is refused, one above twice the automatic step warned about"}
+      safety: {type: number, exclusiveMinimum: 0, maximum: 0.4, default: 0.2,
+               description: "dt = safety * min(Hertz contact time, Rayleigh time). At most 0.4: the largest fraction the work-precision study (snakemake verify, safeties 0.025-0.4) runs, and there stable on the binary collision (errors up to 3 %, against 0.65 % at the default) and on the small hopper's discharge; larger ones are untested and near the 0.5 stability limit of a user dt (1.0 blows up). 0.2 is the cheapest meeting the 1 % accuracy criterion"}
       impact_speed: {type: number, exclusiveMinimum: 0, default: 1.0,
                      description: "m s-1, largest expected impact speed for the Hertz time"}
       integrator: {enum: [verlet, verlet_predicted, euler], default: verlet,
@@ -157,7 +164,8 @@ properties:
       limit: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9,
               description: "overlap / smaller radius at which any contact stops the run: the particles would pass through each other or the wall"}
     default: {}
-  seed: {type: integer, minimum: 0, default: 0}
-  threads: {type: integer, minimum: 1, default: 1}
+  seed: {type: integer, minimum: 0, default: 0, description: "seed of the fill's random draws"}
+  threads: {type: integer, minimum: 1, default: 1,
+            description: "numba threads; validate and run also refuse more than numba allows on the machine (numba.config.NUMBA_NUM_THREADS)"}
   chunks: {type: integer, minimum: 1, maximum: 256, default: 4,
            description: "fixed work split of the force loop: results depend on it, never on the thread count; more threads than chunks stay idle (each chunk costs one force buffer: 4 cost ~5 % on one thread against 1)"}
