@@ -162,12 +162,17 @@ def test_neighbour_list_forces_equal_brute_force():
 def test_threads_do_not_change_the_result_for_a_fixed_chunk_count():
     pos, radius, vel = random_gas(seed=7)
     c = ContactModel(model="plastic", yield_force=0.02, friction=0.5)
-    runs = []
-    for _ in range(2):
-        eng = Engine(pos, radius, c, vel=vel, gravity=(0, -9.81), threads=2)
+    runs = {}
+    for threads in (1, 2, 2):
+        eng = Engine(pos, radius, c, vel=vel, gravity=(0, -9.81), threads=threads, chunks=4)
         eng.run(500)
-        runs.append(eng.pos.copy())
-    np.testing.assert_array_equal(runs[0], runs[1])
+        runs.setdefault(threads, []).append(np.concatenate([eng.pos.ravel(), eng.vel.ravel(), eng.omega]))
+    np.testing.assert_array_equal(runs[1][0], runs[2][0])
+    np.testing.assert_array_equal(runs[2][0], runs[2][1])
+    # The chunk count is what fixes the summation order: another one rounds differently.
+    eng = Engine(pos, radius, c, vel=vel, gravity=(0, -9.81), threads=1, chunks=3)
+    eng.run(500)
+    assert not np.array_equal(runs[1][0], np.concatenate([eng.pos.ravel(), eng.vel.ravel(), eng.omega]))
 
 
 def test_disk_shape_mass_and_inertia():

@@ -11,6 +11,7 @@ import copy
 import itertools
 import math
 
+from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint, scene_hash  # noqa: F401 (workflow)
 from .scene import config as scene_config
 
 # Throughput of one core on a discharge run, fill included (particle-steps per second),
@@ -38,8 +39,26 @@ def runs(cfg) -> list[dict]:
     return [dict(angle=a, opening=d, model=m, seed=s) for a, d, m, s in out]
 
 
-def run_path(r, root="results/runs") -> str:
-    return f"{root}/angle~{fmt(r['angle'])}/opening~{fmt(r['opening'])}/model~{r['model']}/seed~{int(r['seed'])}.nc"
+def results_root(cfg) -> str:
+    """Each preset writes under its own folder: results/<preset.name>."""
+    return f"results/{cfg['preset']['name']}"
+
+
+def run_path(r, root, scene_hash) -> str:
+    """A run lives at a path that names its grid values and the hash of its resolved scene, so
+    that a run of another scene can never be taken for it."""
+    return (f"{root}/runs/angle~{fmt(r['angle'])}/opening~{fmt(r['opening'])}/model~{r['model']}/"
+            f"seed~{int(r['seed'])}/scene~{scene_hash}.nc")
+
+
+def run_files(cfg) -> dict:
+    """{path: resolved scene} of every run the workflow config asks for."""
+    root = results_root(cfg)
+    out = {}
+    for r in runs(cfg):
+        scene = scene_for(cfg, **r)
+        out[run_path(r, root, scene_hash(scene))] = scene
+    return out
 
 
 def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
@@ -110,5 +129,3 @@ def memory_mb(scene) -> int:
     frames = scene["output"]["frames_per_second"] * (1.0 + 2.0 * expected_discharge_time(scene))
     return int(1000 + n * frames * 5 * 4 * 2 / 1e6 + n * 0.01)
 
-
-from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint  # noqa: E402,F401 (the workflow uses them here)

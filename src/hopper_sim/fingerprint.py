@@ -34,14 +34,30 @@ PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "io")
 ANALYSIS = ("analysis", "io")
 
 
+# Scene keys that change how a run goes, never what it gives: left out of its identity.
+NOT_RESULT_KEYS = (("threads",), ("output", "checkpoint_interval"))
+
+
+def result_scene(cfg: dict) -> dict:
+    """The scene as it decides the result: without the keys of NOT_RESULT_KEYS."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
+    for path in NOT_RESULT_KEYS:
+        node = out
+        for key in path[:-1]:
+            node = node.get(key, {})
+        node.pop(path[-1], None)
+    return out
+
+
 def scene_hash(cfg: dict) -> str:
     """Content hash of a resolved scene (defaults filled): the identity of a run.
 
-    The thread count is left out: results do not depend on it (fixed work split). What the
+    The thread count (results do not depend on it: fixed work split) and the checkpoint
+    interval are left out (NOT_RESULT_KEYS). What the
     engine derives from the scene (β or F_y from the restitution target, the automatic dt)
     follows from it and from the physics code, whose own fingerprint is recorded beside it.
     """
-    canonical = json.dumps(_numbers_as_floats({k: v for k, v in cfg.items() if k != "threads"}),
+    canonical = json.dumps(_numbers_as_floats(result_scene(cfg)),
                            sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:12]
 

@@ -2,23 +2,24 @@ rule tables:
     input:
         RUN_FILES,
     output:
-        runs="results/tables/runs.csv",
-        intervals="results/tables/intervals.csv",
+        runs=f"{ROOT}/tables/runs.csv",
+        intervals=f"{ROOT}/tables/intervals.csv",
     log:
-        "logs/analyse/tables.log",
+        f"{LOGS}/analyse/tables.log",
     params:
         code=ANALYSIS_CODE,
+        scenes=RUN_SCENES,  # what each run must have been made with: checked against the file
     script:
         "../scripts/tables.py"
 
 
 rule beverloo:
     input:
-        runs="results/tables/runs.csv",
+        runs=f"{ROOT}/tables/runs.csv",
     output:
-        "results/tables/beverloo.csv",
+        f"{ROOT}/tables/beverloo.csv",
     log:
-        "logs/analyse/beverloo.log",
+        f"{LOGS}/analyse/beverloo.log",
     params:
         code=ANALYSIS_CODE,
     script:
@@ -27,15 +28,15 @@ rule beverloo:
 
 rule survival:
     input:
-        intervals="results/tables/intervals.csv",
-        beverloo="results/tables/beverloo.csv",
-        runs="results/tables/runs.csv",
+        intervals=f"{ROOT}/tables/intervals.csv",
+        beverloo=f"{ROOT}/tables/beverloo.csv",
+        runs=f"{ROOT}/tables/runs.csv",
     output:
-        curve="results/tables/survival.csv",
-        tau="results/tables/tau.csv",
-        law="results/tables/tau_law.csv",
+        curve=f"{ROOT}/tables/survival.csv",
+        tau=f"{ROOT}/tables/tau.csv",
+        law=f"{ROOT}/tables/tau_law.csv",
     log:
-        "logs/analyse/survival.log",
+        f"{LOGS}/analyse/survival.log",
     params:
         code=ANALYSIS_CODE,
         studies=config.get("survival", []),

@@ -2,10 +2,10 @@ rule figure_snapshot:
     input:
         snapshot_run(),
     output:
-        png=report("results/figures/snapshot.png", caption="../report/snapshot.rst", category="Configuration snapshot"),
-        pdf="results/figures/snapshot.pdf",
+        png=report(f"{ROOT}/figures/snapshot.png", caption="../report/snapshot.rst", category="Configuration snapshot"),
+        pdf=f"{ROOT}/figures/snapshot.pdf",
     log:
-        "logs/figures/snapshot.log",
+        f"{LOGS}/figures/snapshot.log",
     params:
         figure="snapshot",
         code=ANALYSIS_CODE,
@@ -15,12 +15,12 @@ rule figure_snapshot:
 
 rule figure_empty_time:
     input:
-        "results/tables/runs.csv",
+        f"{ROOT}/tables/runs.csv",
     output:
-        png=report("results/figures/empty_time.png", caption="../report/empty_time.rst", category="Empty time"),
-        pdf="results/figures/empty_time.pdf",
+        png=report(f"{ROOT}/figures/empty_time.png", caption="../report/empty_time.rst", category="Empty time"),
+        pdf=f"{ROOT}/figures/empty_time.pdf",
     log:
-        "logs/figures/empty_time.log",
+        f"{LOGS}/figures/empty_time.log",
     params:
         figure="empty_time",
         code=ANALYSIS_CODE,
@@ -30,12 +30,12 @@ rule figure_empty_time:
 
 rule figure_beverloo:
     input:
-        runs="results/tables/runs.csv", fit="results/tables/beverloo.csv",
+        runs=f"{ROOT}/tables/runs.csv", fit=f"{ROOT}/tables/beverloo.csv",
     output:
-        png=report("results/figures/beverloo.png", caption="../report/beverloo.rst", category="Beverloo"),
-        pdf="results/figures/beverloo.pdf",
+        png=report(f"{ROOT}/figures/beverloo.png", caption="../report/beverloo.rst", category="Beverloo"),
+        pdf=f"{ROOT}/figures/beverloo.pdf",
     log:
-        "logs/figures/beverloo.log",
+        f"{LOGS}/figures/beverloo.log",
     params:
         figure="beverloo",
         code=ANALYSIS_CODE,
@@ -45,12 +45,12 @@ rule figure_beverloo:
 
 rule figure_survival:
     input:
-        curve="results/tables/survival.csv", tau="results/tables/tau.csv",
+        curve=f"{ROOT}/tables/survival.csv", tau=f"{ROOT}/tables/tau.csv",
     output:
-        png=report("results/figures/survival.png", caption="../report/survival.rst", category="Survival"),
-        pdf="results/figures/survival.pdf",
+        png=report(f"{ROOT}/figures/survival.png", caption="../report/survival.rst", category="Survival"),
+        pdf=f"{ROOT}/figures/survival.pdf",
     log:
-        "logs/figures/survival.log",
+        f"{LOGS}/figures/survival.log",
     params:
         figure="survival",
         code=ANALYSIS_CODE,
@@ -60,12 +60,12 @@ rule figure_survival:
 
 rule figure_tau:
     input:
-        tau="results/tables/tau.csv", law="results/tables/tau_law.csv",
+        tau=f"{ROOT}/tables/tau.csv", law=f"{ROOT}/tables/tau_law.csv",
     output:
-        png=report("results/figures/tau.png", caption="../report/tau.rst", category="Survival"),
-        pdf="results/figures/tau.pdf",
+        png=report(f"{ROOT}/figures/tau.png", caption="../report/tau.rst", category="Survival"),
+        pdf=f"{ROOT}/figures/tau.pdf",
     log:
-        "logs/figures/tau.log",
+        f"{LOGS}/figures/tau.log",
     params:
         figure="tau",
         code=ANALYSIS_CODE,
@@ -75,12 +75,12 @@ rule figure_tau:
 
 rule figure_force_chains:
     input:
-        runs=lambda wc: [campaign.run_path(r) for r in RUNS],
+        runs=RUN_FILES,
     output:
-        png=report("results/figures/force_chains.png", caption="../report/force_chains.rst", category="Force chains"),
-        pdf="results/figures/force_chains.pdf",
+        png=report(f"{ROOT}/figures/force_chains.png", caption="../report/force_chains.rst", category="Force chains"),
+        pdf=f"{ROOT}/figures/force_chains.pdf",
     log:
-        "logs/figures/force_chains.log",
+        f"{LOGS}/figures/force_chains.log",
     params:
         figure="force_chains",
         code=ANALYSIS_CODE,
@@ -92,10 +92,10 @@ rule figure_velocity_field:
     input:
         snapshot_run(),
     output:
-        png=report("results/figures/velocity_field.png", caption="../report/velocity_field.rst", category="Velocity field"),
-        pdf="results/figures/velocity_field.pdf",
+        png=report(f"{ROOT}/figures/velocity_field.png", caption="../report/velocity_field.rst", category="Velocity field"),
+        pdf=f"{ROOT}/figures/velocity_field.pdf",
     log:
-        "logs/figures/velocity_field.log",
+        f"{LOGS}/figures/velocity_field.log",
     params:
         figure="velocity_field",
         code=ANALYSIS_CODE,

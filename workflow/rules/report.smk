@@ -1,16 +1,16 @@
 rule report:
     input:
-        runs="results/tables/runs.csv",
-        intervals="results/tables/intervals.csv",
-        beverloo="results/tables/beverloo.csv",
-        tau="results/tables/tau.csv",
-        law="results/tables/tau_law.csv",
-        figures=expand("results/figures/{fig}.png", fig=FIGURES),
+        runs=f"{ROOT}/tables/runs.csv",
+        intervals=f"{ROOT}/tables/intervals.csv",
+        beverloo=f"{ROOT}/tables/beverloo.csv",
+        tau=f"{ROOT}/tables/tau.csv",
+        law=f"{ROOT}/tables/tau_law.csv",
+        figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES),
         thesis_config=THESIS_CONFIG,
     output:
-        "results/report.md",
+        f"{ROOT}/report.md",
     log:
-        "logs/report.log",
+        f"{LOGS}/report.log",
     params:
         config=config,
         code=ANALYSIS_CODE,

@@ -1,8 +1,8 @@
 rule simulate:
     output:
-        "results/runs/angle~{angle}/opening~{opening}/model~{model}/seed~{seed}.nc",
+        f"{ROOT}/runs/angle~{{angle}}/opening~{{opening}}/model~{{model}}/seed~{{seed}}/scene~{{scene_hash}}.nc",
     log:
-        "logs/simulate/angle~{angle}/opening~{opening}/model~{model}/seed~{seed}.log",
+        f"{LOGS}/simulate/angle~{{angle}}/opening~{{opening}}/model~{{model}}/seed~{{seed}}/scene~{{scene_hash}}.log",
     params:
         scene=lambda wc, threads: run_scene(wc, threads),
         code=PHYSICS_CODE,  # rerun when the physics code changes

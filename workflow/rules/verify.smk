@@ -3,10 +3,10 @@ from hopper_sim import stability
 
 VERIFY = config["verify"]
 VERIFY_RUNS = [
-    f"results/verify/discharge/integrator~{i}/safety~{campaign.fmt(s)}/seed~{seed}.json"
+    f"{ROOT}/verify/discharge/integrator~{i}/safety~{campaign.fmt(s)}/seed~{seed}.json"
     for i in VERIFY["integrators"] for s in VERIFY["safeties"] for seed in VERIFY["seeds"]
 ] + [
-    f"results/verify/discharge/integrator~verlet/safety~{campaign.fmt(VERIFY['reference_safety'])}/seed~{seed}.json"
+    f"{ROOT}/verify/discharge/integrator~verlet/safety~{campaign.fmt(VERIFY['reference_safety'])}/seed~{seed}.json"
     for seed in VERIFY["seeds"]
 ]
 STABILITY_CASES = VERIFY["stability_cases"] or list(stability.SLUGS)
@@ -14,15 +14,15 @@ STABILITY_CASES = VERIFY["stability_cases"] or list(stability.SLUGS)
 
 rule verify:
     input:
-        "results/verification.md",
-        "results/verify/work_precision.png",
+        f"{ROOT}/verification.md",
+        f"{ROOT}/verify/work_precision.png",
 
 
 rule verify_collisions:
     output:
-        "results/verify/collisions.csv",
+        f"{ROOT}/verify/collisions.csv",
     log:
-        "logs/verify/collisions.log",
+        f"{LOGS}/verify/collisions.log",
     params:
         integrators=VERIFY["integrators"],
         safeties=VERIFY["safeties"],
@@ -34,9 +34,9 @@ rule verify_collisions:
 
 rule verify_discharge_run:
     output:
-        "results/verify/discharge/integrator~{integrator}/safety~{safety}/seed~{seed}.json",
+        f"{ROOT}/verify/discharge/integrator~{{integrator}}/safety~{{safety}}/seed~{{seed}}.json",
     log:
-        "logs/verify/discharge/integrator~{integrator}/safety~{safety}/seed~{seed}.log",
+        f"{LOGS}/verify/discharge/integrator~{{integrator}}/safety~{{safety}}/seed~{{seed}}.log",
     params:
         scene=VERIFY["scene"],
         code=PHYSICS_CODE,
@@ -48,10 +48,10 @@ rule verify_discharge:
     input:
         VERIFY_RUNS,
     output:
-        runs="results/verify/discharge_runs.csv",
-        errors="results/verify/discharge.csv",
+        runs=f"{ROOT}/verify/discharge_runs.csv",
+        errors=f"{ROOT}/verify/discharge.csv",
     log:
-        "logs/verify/discharge.log",
+        f"{LOGS}/verify/discharge.log",
     params:
         reference=VERIFY["reference_safety"],
         code=ANALYSIS_CODE,
@@ -61,9 +61,9 @@ rule verify_discharge:
 
 rule verify_stability_case:
     output:
-        "results/verify/stability/{case}.json",
+        f"{ROOT}/verify/stability/{{case}}.json",
     log:
-        "logs/verify/stability/{case}.log",
+        f"{LOGS}/verify/stability/{{case}}.log",
     params:
         code=PHYSICS_CODE,
     script:
@@ -72,27 +72,27 @@ rule verify_stability_case:
 
 rule verify_stability:
     input:
-        expand("results/verify/stability/{case}.json", case=STABILITY_CASES),
+        expand(f"{ROOT}/verify/stability/{{case}}.json", case=STABILITY_CASES),
     output:
-        "results/verify/stability.csv",
+        f"{ROOT}/verify/stability.csv",
     log:
-        "logs/verify/stability.log",
+        f"{LOGS}/verify/stability.log",
     script:
         "../scripts/verify.py"
 
 
 rule verify_report:
     input:
-        collisions="results/verify/collisions.csv",
-        discharge="results/verify/discharge.csv",
-        stability="results/verify/stability.csv",
+        collisions=f"{ROOT}/verify/collisions.csv",
+        discharge=f"{ROOT}/verify/discharge.csv",
+        stability=f"{ROOT}/verify/stability.csv",
     output:
-        report="results/verification.md",
-        png=report("results/verify/work_precision.png", caption="../report/work_precision.rst",
+        report=f"{ROOT}/verification.md",
+        png=report(f"{ROOT}/verify/work_precision.png", caption="../report/work_precision.rst",
                    category="Verification"),
-        pdf="results/verify/work_precision.pdf",
+        pdf=f"{ROOT}/verify/work_precision.pdf",
     log:
-        "logs/verify/report.log",
+        f"{LOGS}/verify/report.log",
     params:
         code=ANALYSIS_CODE,
     script:

@@ -8,7 +8,8 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      name: {type: string, default: preset}
+      name: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$", default: preset,
+             description: "the preset's results folder, results/<name>, and the report's title"}
       quick: {type: boolean, default: false}
       description: {type: string, default: ""}
       leaves_out: {type: string, default: ""}

@@ -20,13 +20,13 @@ import xarray as xr
 import yaml
 
 from .. import __version__
-from ..fingerprint import PHYSICS, code_fingerprint, scene_hash
+from ..fingerprint import PHYSICS, code_fingerprint, result_scene, scene_hash
 
 COMPRESS = {"zlib": True, "complevel": 4, "shuffle": True}
 FRAME_BLOCK = 64  # frames written per block when streaming from the spool
 # Attributes that differ between two runs of the same scene (when and how fast it ran).
 TIMING_ATTRS = ("created", "wall_time_s", "particle_steps_per_second", "threads", "resumed",
-                "git_commit")
+                "checkpoint_interval", "git_commit")
 TIMING_VARS = ("wall_time", "particle_steps_per_second")
 # name: (dims, spool field, units, long name)
 FRAME_VARS = {
@@ -144,7 +144,11 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
     ds.attrs.update(provenance())
     ds.attrs.update({
         "title": "hopper_sim discharge run",
-        "scene": yaml.safe_dump(rec.cfg, sort_keys=False),
+        # The scene as it decides the result (threads and checkpoint interval are attributes of
+        # their own), keys sorted: one text per scene, however it was given.
+        "scene": yaml.safe_dump(result_scene(rec.cfg), sort_keys=True),
+        "checkpoint_interval": -1.0 if rec.cfg["output"]["checkpoint_interval"] is None
+        else rec.cfg["output"]["checkpoint_interval"],
         "scene_hash": scene_hash(rec.cfg),
         "physics_code": code_fingerprint(*PHYSICS),
         "resumed": rec.resumed,

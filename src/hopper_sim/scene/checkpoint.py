@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ..fingerprint import PHYSICS, code_fingerprint
+from ..fingerprint import PHYSICS, code_fingerprint, result_scene
 
 CHECKPOINT_FILE = "checkpoint.pkl"
 
@@ -59,9 +59,6 @@ def restore_engine(eng, state):
     eng.walls.active[:] = state["walls_active"]
 
 
-def _comparable(cfg):
-    """The scene as it decides the result: the thread count does not (fixed work split)."""
-    return {k: v for k, v in cfg.items() if k != "threads"}
 
 
 def save(directory, state: dict):
@@ -97,8 +94,8 @@ def load(directory, cfg) -> dict | None:
     if state["physics_code"] != code_fingerprint(*PHYSICS):
         raise StaleCheckpoint(f"checkpoint {path} was made by other physics code; delete it to "
                              f"start afresh")
-    if _comparable(state["cfg"]) != _comparable(cfg):
-        key = _first_difference(_comparable(state["cfg"]), _comparable(cfg))
+    if result_scene(state["cfg"]) != result_scene(cfg):
+        key = _first_difference(result_scene(state["cfg"]), result_scene(cfg))
         raise StaleCheckpoint(f"checkpoint {path} is of another scene ({key} differs); delete it "
                              f"to start afresh")
     return state

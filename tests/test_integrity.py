@@ -1,0 +1,159 @@
+"""A run is what its config says, on any thread count, interrupted or not; deep quasi-static
+overlaps are the contact law's answer, not a blow-up."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hopper_sim import materials as mat
+from hopper_sim.engine.simulation import ContactModel, Engine, SimulationError, Walls
+from hopper_sim.io.netcdf import TIMING_ATTRS, TIMING_VARS, read_run
+from hopper_sim.run_file import checkpoint_dir, simulate_to_file
+from hopper_sim.scene import config
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "tests" / "data" / "tiny.yaml"
+# A tiny hopper that jams and is kicked: the checkpoint must carry the kick RNG and the monitor.
+SETS = ["hopper.opening=0.02", "particles.count=200", "jam.window=0.1", "jam.max_failed_kicks=4",
+        "time.max_time=3.0"]
+
+
+def comparable(path):
+    """A run file without what says when and how fast it ran."""
+    ds = read_run(path)
+    for k in TIMING_ATTRS:
+        ds.attrs.pop(k, None)
+    return ds.drop_vars([v for v in TIMING_VARS if v in ds])
+
+
+def hopper_sim(*args, env=None, **kw):
+    cmd = [sys.executable, "-m", "hopper_sim.cli", *map(str, args)]
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600, **kw)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run.nc"
+    rec = simulate_to_file(config.load(TINY, SETS), out, progress=False)
+    assert rec.kick_time, "the reference must exercise kicks"
+    return out
+
+
+def test_one_two_and_four_threads_give_identical_files(reference, tmp_path):
+    env = dict(os.environ, NUMBA_NUM_THREADS="4")  # more threads than this machine's cores
+    for threads in (1, 2, 4):
+        out = tmp_path / f"t{threads}.nc"
+        res = hopper_sim("run", TINY, "--out", out, "--threads", threads,
+                         *[a for s in SETS for a in ("--set", s)], env=env)
+        assert res.returncode == 0, res.stderr
+        assert read_run(out).attrs["threads"] == threads
+        assert comparable(out).identical(comparable(reference)), threads
+
+
+def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):
+    out = tmp_path / "run.nc"
+    args = ["run", TINY, "--out", out, *[a for s in SETS for a in ("--set", s)],
+            "--set", "output.checkpoint_interval=0.05"]
+    proc = subprocess.Popen([sys.executable, "-m", "hopper_sim.cli", *map(str, args)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = checkpoint_dir(out) / "checkpoint.pkl"
+    deadline = time.monotonic() + 300
+    seen = 0
+    while proc.poll() is None and time.monotonic() < deadline:
+        if ckpt.exists():
+            seen += 1
+            if seen > 20:  # a few checkpoints in: well into the discharge
+                break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not out.exists() and ckpt.exists()
+    res = hopper_sim(*args, "--resume")
+    assert res.returncode == 0, res.stderr
+    back = read_run(out)
+    assert back.attrs["resumed"] == 1
+    assert comparable(out).identical(comparable(reference))
+    assert not checkpoint_dir(out).exists()
+    assert (out.stat().st_mode & 0o777) == 0o666 & ~_umask()
+
+
+def _umask():
+    m = os.umask(0)
+    os.umask(m)
+    return m
+
+
+def test_resume_refuses_a_checkpoint_of_another_scene(tmp_path):
+    from hopper_sim.scene.checkpoint import StaleCheckpoint
+    from hopper_sim.scene.discharge import Discharge
+
+    cfg = config.load(TINY, SETS + ["output.checkpoint_interval=1e-9"])
+    work = checkpoint_dir(tmp_path / "run.nc")
+    d = Discharge(cfg, progress=False, workdir=work)
+    d.save_checkpoint()
+    other = config.load(TINY, SETS + ["output.checkpoint_interval=1e-9", "friction.particle=0.3"])
+    with pytest.raises(StaleCheckpoint, match="friction.particle"):
+        Discharge(other, progress=False, workdir=work, resume=True)
+    # another thread count is the same scene: it resumes
+    same = config.load(TINY, SETS + ["output.checkpoint_interval=1e-9", "threads=2"])
+    assert Discharge(same, progress=False, workdir=work, resume=True).rec.resumed == 1
+
+
+# Deep overlap under a slowly growing load ------------------------------------------------
+R, F_Y = 0.00301, 0.0152  # the thesis' small bead and yield force
+
+
+def loaded_sphere(load, ramp_s=0.05, hold_s=0.02, **engine_kw):
+    """A plastic sphere on a rigid floor pressed by a load that grows over ramp_s (as a bead at
+    the foot of an incline is loaded by the bed settling on it), damped by a background drag."""
+    c = ContactModel(model="plastic", yield_force=F_Y, friction=0.0, wall_friction=0.0)
+    walls = Walls()
+    walls.add("floor", (-0.05, 0.0), (0.05, 0.0), False, False)
+    eng = Engine([[0.0, R]], [R], c, walls=walls, gravity=(0.0, 0.0), **engine_kw)
+    eng.set_drag(3000.0)
+    g = load / eng.mass[0]
+    ramp = 100
+    for k in range(ramp):
+        eng.set_gravity((0.0, -g * (k + 1) / ramp))
+        eng.run(max(1, int(ramp_s / ramp / eng.dt)))
+    eng.run(int(hold_s / eng.dt))
+    return eng
+
+
+def thornton_ning_static_overlap(load):
+    """Overlap of a sphere on a rigid flat under a load past yield, on the plastic branch."""
+    kn = 4.0 / 3.0 * mat.effective_modulus(4.8e6, 0.5, math.inf, 0.0) * math.sqrt(R)
+    alpha_y = (F_Y / kn) ** (2.0 / 3.0)
+    return alpha_y + (load - F_Y) / (1.5 * F_Y / alpha_y)
+
+
+def test_slow_plastic_flattening_past_the_check_depth_is_recorded_not_an_abort():
+    load = 2.5  # N: the plastic branch sinks to ~0.37 of the radius, past overlap.check = 0.3
+    eng = loaded_sphere(load)
+    alpha = R - eng.pos[0, 1]
+    assert alpha / R > eng.overlap_check
+    assert alpha == pytest.approx(thornton_ning_static_overlap(load), rel=0.02)
+    assert eng.max_overlap_seen >= alpha / R and eng.deep_contacts == 1
+    assert eng.max_overlap_particle == 0
+
+
+def test_an_overlap_past_the_geometric_limit_stops_the_run():
+    with pytest.raises(SimulationError, match="pass through"):
+        loaded_sphere(8.0)  # ~1.2 radii on the plastic branch
+
+
+def test_a_violent_impact_past_the_check_depth_is_a_runaway():
+    c = ContactModel(model="elastic", damping=0.0, friction=0.0, wall_friction=0.0)
+    walls = Walls()
+    walls.add("floor", (-0.05, 0.0), (0.05, 0.0), False, False)
+    eng = Engine([[0.0, R * 1.01]], [R], c, walls=walls, vel=[[0.0, -40.0]], gravity=(0.0, 0.0))
+    with pytest.raises(SimulationError, match="runaway overlap"):
+        eng.run(2000)
