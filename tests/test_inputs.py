@@ -34,8 +34,9 @@ def no_simulation(monkeypatch):
     def stop(cfg, *a, **k):
         seen["cfg"] = cfg
         raise KeyboardInterrupt
-    monkeypatch.setattr("hopper_sim.scene.discharge.run_discharge", stop)
+    # run_file first: importing it while run_discharge is patched would bind the stub for good.
     monkeypatch.setattr("hopper_sim.run_file.simulate_to_file", stop)  # run's way to a file
+    monkeypatch.setattr("hopper_sim.scene.discharge.run_discharge", stop)
     return seen
 
 
