@@ -8,6 +8,7 @@ import pytest
 from hopper_sim.analysis.flux import steady_area_rate
 from hopper_sim.cli import main
 from hopper_sim.engine.simulation import ContactModel, Engine, ParameterError, Walls
+from hopper_sim.fingerprint import result_scene, scene_hash
 from hopper_sim.io.netcdf import read_run, to_dataset, write_atomic
 from hopper_sim.scene import config
 from hopper_sim.scene.discharge import run_discharge
@@ -95,7 +96,11 @@ def test_netcdf_round_trip(steep_run, tmp_path):
     np.testing.assert_array_equal(back.coordinates.values, ds.coordinates.values)
     assert float(back.empty_time) == steep_run.empty_time
     assert back.attrs["status"] == "emptied" and back.attrs["seed"] == 0
-    assert config.load_yaml(back.attrs["scene"]) == steep_run.cfg
+    # The stored scene is the one that decides the result; threads and checkpoint interval are
+    # attributes of their own.
+    assert config.load_yaml(back.attrs["scene"]) == result_scene(steep_run.cfg)
+    assert back.attrs["scene_hash"] == scene_hash(steep_run.cfg)
+    assert back.attrs["threads"] == steep_run.cfg["threads"]
     for name, var in back.variables.items():
         assert "units" in var.attrs and "long_name" in var.attrs, name
     assert back.coordinates.encoding.get("zlib") or back.coordinates.encoding.get("compression")

@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from hopper_sim import campaign
+from hopper_sim.fingerprint import scene_hash
 
 ROOT = Path(__file__).resolve().parents[1]
 MICRO = ROOT / "tests" / "data" / "micro.yaml"
@@ -73,13 +74,14 @@ def micro(tmp_path_factory):
 
 
 def test_micro_campaign_writes_every_output(micro):
-    res = micro / "results"
+    res = micro / "results" / "micro"  # the preset's own root
     runs = pd.read_csv(res / "tables" / "runs.csv")
     cfg = yaml.safe_load(MICRO.read_text())
     assert len(runs) == len(campaign.runs(cfg))
-    for r in campaign.runs(cfg):
-        with netCDF4.Dataset(micro / campaign.run_path(r)) as nc:
+    for path, scene in campaign.run_files(cfg).items():
+        with netCDF4.Dataset(micro / path) as nc:
             assert nc.variables["exit_time"].units == "s"
+            assert nc.getncattr("scene_hash") == scene_hash(scene) and scene_hash(scene) in path
     for fig in ("snapshot", "empty_time", "beverloo", "survival", "tau", "force_chains", "velocity_field"):
         assert (res / "figures" / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (res / "figures" / f"{fig}.pdf").read_bytes()[:5] == b"%PDF-"
@@ -93,9 +95,58 @@ def test_micro_campaign_writes_every_output(micro):
 
 
 def test_micro_campaign_html_report(micro):
-    snakemake(micro, "--configfile", str(MICRO), "--report", "results/report.html")
-    html = (micro / "results" / "report.html").read_text(errors="replace")
+    snakemake(micro, "--configfile", str(MICRO), "--report", "results/micro/report.html")
+    html = (micro / "results" / "micro" / "report.html").read_text(errors="replace")
     assert "<html" in html.lower() and "force_chains" in html
+
+
+def variant(tmp_path, edit):
+    cfg = yaml.safe_load(MICRO.read_text())
+    edit(cfg)
+    path = tmp_path / "variant.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_a_scene_change_reruns_every_run_it_touches_and_nothing_else(micro, tmp_path):
+    n_runs = len(campaign.runs(yaml.safe_load(MICRO.read_text())))
+    # A key of every run's scene: every simulation is rerun (none of the old files matches).
+    changed = variant(tmp_path, lambda c: c["scene"].setdefault("friction", {}).update(particle=0.1))
+    assert job_counts(snakemake(micro, "-n", "--configfile", str(changed)).stdout)["simulate"] == n_runs
+    # One more grid value: only its runs.
+    wider = variant(tmp_path, lambda c: c["grid"]["openings"].append(0.036))
+    counts = job_counts(snakemake(micro, "-n", "--configfile", str(wider)).stdout)
+    assert counts["simulate"] == 1 and counts["tables"] == 1
+    # The thread count is no part of a run's identity: no simulation to rerun (the report,
+    # which prints the config, is remade).
+    threads = variant(tmp_path, lambda c: c.update(threads_per_run=2))
+    res = snakemake(micro, "-n", "--configfile", str(threads)).stdout
+    assert "Nothing to be done" in res or "simulate" not in job_counts(res)
+
+
+def test_another_presets_runs_are_never_taken_for_this_ones(micro, tmp_path):
+    other = variant(tmp_path, lambda c: c["preset"].update(name="other"))
+    counts = job_counts(snakemake(micro, "-n", "--configfile", str(other)).stdout)
+    assert counts["simulate"] == len(campaign.runs(yaml.safe_load(MICRO.read_text())))
+
+
+def test_a_run_file_of_another_scene_is_refused_by_the_analysis(micro, tmp_path):
+    import shutil
+
+    files = campaign.run_files(yaml.safe_load(MICRO.read_text()))
+    paths = sorted(files)
+    target, intruder = micro / paths[0], micro / paths[1]
+    keep = tmp_path / "keep.nc"
+    shutil.copy2(target, keep)
+    try:
+        shutil.copy(intruder, target)  # newer than runs.csv: the tables rule reruns on it
+        res = snakemake(micro, "-j1", "--configfile", str(MICRO), check=False)
+        out = res.stdout + res.stderr
+        assert res.returncode != 0
+        assert f"{paths[0]}: scene key" in out and "in the file but" in out
+    finally:
+        shutil.copy2(keep, target)
+        snakemake(micro, "-j2", "--configfile", str(MICRO))  # remakes the refused tables
 
 
 def test_adding_a_seed_reruns_only_the_new_run_and_aggregates(micro, tmp_path):

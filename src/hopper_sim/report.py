@@ -1,7 +1,8 @@
-"""results/report.md: what was run, what came out, beside the experiment and the thesis."""
+"""results/<preset>/report.md: what was run, what came out, beside the experiment and the thesis."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import pandas as pd
 import yaml
 
 from . import campaign
+from . import materials as mat
 from .analysis.reference import empty_time_reference, thesis_values
 from .analysis.tables import THESIS_PARTICLES
 
@@ -36,6 +38,51 @@ def full_study_cost(thesis_cfg: dict, throughput: float) -> dict:
         total += campaign.expected_particle_steps(scene, campaign.scene_dt(scene))
         n_runs += 1
     return {"runs": n_runs, "particle_steps": total, "core_hours": total / throughput / 3600}
+
+
+def plastic_overlap_depths(scene, yield_force, depths=(0.1, 0.3)):
+    """Loads (N) at which a pair of the smallest particles, pressed quasi-statically, sinks to
+    each depth (fraction of the radius) on the Thornton & Ning plastic branch; and alpha_y/r."""
+    m = scene["material"]
+    r = min(scene["particles"]["diameters"]) / 2
+    kn = 4.0 / 3.0 * mat.effective_modulus(m["youngs"], m["poisson"], m["youngs"], m["poisson"]) \
+        * math.sqrt(r / 2)
+    alpha_y = (yield_force / kn) ** (2.0 / 3.0)
+    k_y = 1.5 * yield_force / alpha_y
+    return alpha_y / r, {d: yield_force + k_y * (d * r - alpha_y) for d in depths}
+
+
+def deep_overlap_section(runs: pd.DataFrame, scene: dict) -> list[str]:
+    """How deep the contacts went, per model, and what that says about the plastic law's F_y."""
+    lines = ["## How deep the contacts go\n",
+             "Overlap over the smaller radius: the deepest of each run (fill included), and the most "
+             "contacts deeper than 10 % at one step. A run stops only on numerical runaway (a deep "
+             "contact still closing by a tenth of a radius per contact time) or past 0.9 of a radius; "
+             "a contact that flattens slowly under the bed's weight is the law's own answer.\n"]
+    cols = {"max_overlap_ratio": ["max", "median"], "deep_contacts_max": ["max", "median"]}
+    if "deep_contacts_max" not in runs:
+        cols.pop("deep_contacts_max")
+    table = runs.groupby("model").agg(cols)
+    table.columns = [f"{a} ({b})" for a, b in table.columns]
+    lines.append(_md(table.reset_index(), floatfmt=".3g"))
+    plastic = runs[runs.model == "plastic"]
+    if len(plastic) and "yield_force" in plastic and np.isfinite(plastic.yield_force).any():
+        fy = float(plastic.yield_force.dropna().iloc[0])
+        ratio_y, loads = plastic_overlap_depths(scene, fy)
+        heaviest = ""
+        if "max_contact_force" in plastic and np.isfinite(plastic.max_contact_force).any():
+            heaviest = (f" The heaviest contact in these runs' force snapshots carried "
+                        f"{plastic.max_contact_force.max():.2g} N.")
+        lines.append(
+            f"What it means for the plastic law: F_y = {fy:.3g} N (from the restitution target) yields "
+            f"at an overlap of {100 * ratio_y:.2g} % of the small radius; past it the law's plastic "
+            f"branch is soft (k_y = 1.5 F_y/α_y), so a pair of small beads carrying "
+            f"{loads[0.1]:.2g} N sinks to 10 % of its radius and one carrying {loads[0.3]:.2g} N to "
+            f"30 %.{heaviest} Much of the bed's weight then rests on contacts outside the "
+            f"small-strain range that Hertz and Thornton & Ning assume (α ≪ R). A yield force chosen to give e = 0.7 at 0.5 m/s "
+            f"says nothing about static loads: the thesis' F_y makes the bed plastically flattened "
+            f"wherever it is loaded, not only where grains collide.\n")
+    return lines
 
 
 def write_report(inputs, config: dict, out):
@@ -121,6 +168,8 @@ def write_report(inputs, config: dict, out):
     lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
                  "![velocity field](figures/velocity_field.png)\n")
 
+    lines.extend(deep_overlap_section(runs, scene))
+
     lines.append("## Run costs\n")
     cost = runs[["model", "angle", "opening", "seed", "particles", "dt", "steps", "threads", "wall_time",
                  "particle_steps_per_second", "max_overlap_ratio"]].copy()
@@ -140,14 +189,14 @@ def write_report(inputs, config: dict, out):
                      "doubled for jams; see `hopper_sim.campaign`).\n")
     lines.append("The numerical checks (error against run time for each integrator and time step, and the "
                  "stability matrix) are a target of their own: `snakemake -j2 verify` writes them to "
-                 "`results/verification.md`.\n")
+                 f"`{campaign.results_root(config)}/verification.md`.\n")
     lines.append("## What this preset leaves out\n")
     lines.append(preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n")
     Path(out).write_text("\n".join(lines))
 
 
 def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stability: pd.DataFrame, out):
-    """results/verification.md: the work-precision tables, the chosen safety, the stability matrix."""
+    """results/<preset>/verification.md: the work-precision tables, the chosen safety, the stability matrix."""
     from .engine.timestep import DEFAULT_SAFETY
     from .verification import choose_safety
 

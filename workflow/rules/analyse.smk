@@ -8,7 +8,9 @@ rule tables:
         f"{LOGS}/analyse/tables.log",
     params:
         code=ANALYSIS_CODE,
-        scenes=RUN_SCENES,  # what each run must have been made with: checked against the file
+        # What each run must have been made with, checked against the file; as sorted JSON, so
+        # that the order of keys in a config file does not count as a change.
+        scenes=json.dumps(RUN_SCENES, sort_keys=True),
     script:
         "../scripts/tables.py"
 

@@ -6,6 +6,7 @@ from snakemake.utils import validate
 validate(config, schema="../schemas/config.schema.yaml")
 campaign.check_all(config)  # every run's scene is valid before any job starts
 
+import json
 from pathlib import Path
 
 THESIS_CONFIG = str(Path(workflow.basedir) / "config" / "thesis.yaml")

@@ -57,7 +57,7 @@ properties:
     properties:
       integrators: {type: array, minItems: 2, items: {enum: [verlet, verlet_predicted, euler]},
                     default: [verlet, verlet_predicted, euler]}
-      safeties: {type: array, minItems: 5, items: {type: number, exclusiveMinimum: 0, maximum: 1},
+      safeties: {type: array, minItems: 5, items: {type: number, exclusiveMinimum: 0, maximum: 0.4},
                  default: [0.025, 0.05, 0.1, 0.2, 0.4]}
       reference_safety: {type: number, exclusiveMinimum: 0, default: 0.0125,
                          description: "the converged fine-dt reference (velocity Verlet)"}

@@ -6,6 +6,7 @@ from _log import logged  # noqa: E402
 with logged(snakemake):
     import numba
 
+    from hopper_sim.io.run_checks import check_run
     from hopper_sim.run_file import simulate_to_file
     from hopper_sim.scene.checkpoint import StaleCheckpoint
 
@@ -13,10 +14,10 @@ with logged(snakemake):
     scene = dict(snakemake.params.scene)
     out = snakemake.output[0]
     try:  # a job restarted after a kill or a cluster time limit continues where it was
-        rec = simulate_to_file(scene, out, resume=True, progress=False)
+        rec = simulate_to_file(scene, out, resume=True, progress=False, check=check_run)
     except StaleCheckpoint as exc:
         print(f"{exc}: starting afresh")
-        rec = simulate_to_file(scene, out, resume=False, progress=False)
+        rec = simulate_to_file(scene, out, resume=False, progress=False, check=check_run)
     resumed = f", resumed {rec.resumed} time(s)" if rec.resumed else ""
     print(f"{rec.status}: empty time {rec.empty_time} s, {len(rec.jam_time)} jams, "
           f"{rec.wall_time:.1f} s wall{resumed}")

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ..io.netcdf import scene_of
-from ..io.run_checks import RunFileError, check_run, open_run
+from ..io.run_checks import RunFileError, check_run, check_scene_matches, open_run
 from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate
 
 THESIS_PARTICLES = 8750
@@ -19,6 +19,10 @@ def jam_class(n):
         if n >= lo and (hi is None or n <= hi):
             return colour
     raise ValueError(n)
+
+
+def _scalar(ds, name):
+    return float(ds[name]) if name in ds else np.nan
 
 
 def run_row(ds) -> dict:
@@ -48,11 +52,20 @@ def run_row(ds) -> dict:
         if np.isfinite(empty) and empty > 0 else np.nan,
         "fill_time": float(ds.fill_time),
         "dt": float(ds.attrs["dt"]),
+        "damping": float(ds.attrs["damping"]),
+        "yield_force": float(ds.attrs["yield_force"]) if float(ds.attrs["yield_force"]) > 0 else np.nan,
         "steps": int(ds.attrs["steps"]),
         "threads": int(ds.attrs["threads"]),
         "wall_time": float(ds.wall_time),
         "particle_steps_per_second": float(ds.particle_steps_per_second),
         "max_overlap_ratio": float(ds.max_overlap_ratio),
+        # where the contact law was pushed furthest (NaN for files written before these existed)
+        "max_overlap_time": _scalar(ds, "max_overlap_time"),
+        "max_overlap_x": _scalar(ds, "max_overlap_x"),
+        "max_overlap_y": _scalar(ds, "max_overlap_y"),
+        "deep_contacts_max": _scalar(ds, "deep_contacts_max"),
+        "max_contact_force": float(ds.contact_fn.max()) if "contact_fn" in ds and ds.contact_fn.size else np.nan,
+        "scene_hash": ds.attrs.get("scene_hash", ""),
         "mean_diameter": float(2 * ds.radius.mean()),
     }
 
@@ -83,17 +96,20 @@ def flow_intervals(ds, path=None) -> pd.DataFrame:
     return df
 
 
-def tables(paths, remake=None):
+def tables(paths, remake=None, scenes=None):
     """(runs, intervals) data frames for a set of run files.
 
     Each file is opened and checked first (``io.run_checks``): one that does not open, or is not
-    a complete, consistent record, is refused with one line naming it (RunFileError).
-    ``remake(path)``, if given, is the command that remakes a file, for that message."""
+    a complete, consistent record, is refused with one line naming it (RunFileError); so is one
+    whose embedded scene is not ``scenes[path]`` (the scene the campaign asks for), naming the
+    first key that differs. ``remake(path)``, if given, is the command that remakes a file."""
     runs, intervals = [], []
     for p in paths:
         cmd = remake(p) if remake is not None else None
         ds = open_run(p, remake=cmd)
         check_run(ds, p, remake=cmd)
+        if scenes is not None:
+            check_scene_matches(ds, scenes[str(p)], p, remake=cmd)
         row = run_row(ds)
         runs.append(row)
         iv = flow_intervals(ds, p)

@@ -301,6 +301,14 @@ class Engine:
                 f"load is more than this material can carry (raise material.youngs or, for the "
                 f"plastic law, material.yield_force); with dt = {self.dt:.3g} s ({times}) it is "
                 f"not a time-step problem unless dt is above {safe:.3g} s")
+        if status == K.OVERLAP_RUNAWAY and self.dt <= self.dt_report.dt:
+            # The automatic dt resolves the contact: the impact itself is beyond the law's range.
+            raise SimulationError(
+                f"{where} has a runaway overlap ({ratio:.3g} of the smaller radius and still closing "
+                f"by more than a tenth of it per contact time) although dt = {self.dt:.3g} s resolves "
+                f"the contact ({times}): the impact is too violent for the contact law at this "
+                f"stiffness; a smaller dt (safe: {safe:.3g} s) will not change that, a stiffer "
+                f"material (material.youngs) or slower impacts will")
         what = {K.NON_FINITE: "non-finite velocity",
                 K.OVERLAP_RUNAWAY: f"runaway overlap ({ratio:.3g} of the smaller radius and still "
                                    f"closing by more than a tenth of it per contact time)",

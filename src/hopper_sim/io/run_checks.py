@@ -332,6 +332,7 @@ def check_scene_matches(ds, expected: dict, path, ignore=("threads",), remake=No
     """Refuse a run whose embedded scene differs from the resolved scene the config asks for,
     naming the first differing dotted key with both values (numbers compared as floats; a key
     missing on either side differs). Keys in ``ignore`` (and below them) are not compared."""
+    from ..fingerprint import result_scene
     from .netcdf import scene_of
 
     try:
@@ -340,7 +341,8 @@ def check_scene_matches(ds, expected: dict, path, ignore=("threads",), remake=No
         found = None
     if not isinstance(found, dict):
         _fail(path, "the run has no readable embedded scene", remake)
-    have, want = _flatten(found), _flatten(expected)
+    # Keys that never change a result (threads, checkpoint interval) are not stored in a run.
+    have, want = _flatten(result_scene(found)), _flatten(result_scene(expected))
     skip = tuple(ignore)
 
     def ignored(key):

@@ -34,9 +34,9 @@ def check_out(out):
 def _run(args):
     from ..analysis.flux import steady_mass_rate
     from ..cli import emit
-    from ..io.netcdf import to_dataset, write_atomic
+    from ..io.netcdf import to_dataset
+    from ..run_file import simulate_to_file
     from . import config
-    from .discharge import run_discharge
 
     overrides = list(args.set or [])
     if args.seed is not None:
@@ -45,18 +45,16 @@ def _run(args):
         overrides.append(f"threads={args.threads}")
     cfg = config.load(args.scene, overrides)
     check_out(args.out)
-    rec = run_discharge(cfg)
-    ds = to_dataset(rec)
+    rec = simulate_to_file(cfg, args.out, resume=args.resume)
+    ds = to_dataset(rec, frames=False)
     rate = steady_mass_rate(ds)
-    ds["steady_mass_rate"] = ((), rate, {"units": "kg s-1",
-                                         "long_name": "steady discharge rate from exit times"})
-    write_atomic(ds, args.out)
     summary = {
         "status": rec.status, "empty_time_s": rec.empty_time,
         "jams": len(rec.jam_time), "kicks": len(rec.kick_time), "residual": rec.residual,
         "steady_rate_g_per_s": rate * 1e3, "mass_discharged_g": float(ds.mass_discharged) * 1e3,
         "wall_time_s": rec.wall_time, "particle_steps_per_s": float(ds.particle_steps_per_second),
-        "dt_s": rec.dt, "fill_time_s": rec.fill_time, "out": str(args.out)}
+        "dt_s": rec.dt, "fill_time_s": rec.fill_time, "max_overlap_ratio": rec.max_overlap,
+        "deep_contacts_max": rec.deep_contacts_max, "resumed": rec.resumed, "out": str(args.out)}
     emit(summary, as_json=True)
 
 
