@@ -16,7 +16,7 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 
 results: $(VENV)/.installed
 	$(BIN)/snakemake -j2
-	$(BIN)/snakemake --report results/report.html
+	$(BIN)/snakemake --report results/quick/report.html
 
 test: $(VENV)/.installed
 	$(BIN)/python -m pytest -q
