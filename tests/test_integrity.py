@@ -57,6 +57,16 @@ def test_one_two_and_four_threads_give_identical_files(reference, tmp_path):
         assert comparable(out).identical(comparable(reference)), threads
 
 
+def test_the_skin_changes_how_often_lists_are_rebuilt_never_the_result(reference, tmp_path):
+    # Every contact is in the list whatever the skin, and particles that leave are parked, so
+    # the rebuild schedule must not show in the result.
+    for skin in (0.05, 0.6):
+        out = tmp_path / f"skin{skin}.nc"
+        rec = simulate_to_file(config.load(TINY, SETS + [f"neighbor.skin={skin}"]), out, progress=False)
+        assert rec.rebuilds["discharge"] > 0
+        assert comparable(out).identical(comparable(reference)), skin
+
+
 def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):
     out = tmp_path / "run.nc"
     args = ["run", TINY, "--out", out, *[a for s in SETS for a in ("--set", s)],
@@ -65,13 +75,9 @@ def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = checkpoint_dir(out) / "checkpoint.pkl"
     deadline = time.monotonic() + 300
-    seen = 0
-    while proc.poll() is None and time.monotonic() < deadline:
-        if ckpt.exists():
-            seen += 1
-            if seen > 20:  # a few checkpoints in: well into the discharge
-                break
-        time.sleep(0.05)
+    while proc.poll() is None and time.monotonic() < deadline and not ckpt.exists():
+        time.sleep(0.02)
+    time.sleep(0.3)  # a few checkpoints into the discharge (it lasts over a second here)
     assert proc.poll() is None, "the run ended before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait()

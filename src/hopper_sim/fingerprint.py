@@ -35,7 +35,9 @@ ANALYSIS = ("analysis", "io")
 
 
 # Scene keys that change how a run goes, never what it gives: left out of its identity.
-NOT_RESULT_KEYS = (("threads",), ("output", "checkpoint_interval"))
+# The skin is among them: it decides how often the lists are rebuilt, and a rebuild changes
+# nothing (every contact is in the list either way, and particles that leave are parked).
+NOT_RESULT_KEYS = (("threads",), ("output", "checkpoint_interval"), ("neighbor", "skin"))
 
 
 def result_scene(cfg: dict) -> dict:

@@ -13,7 +13,7 @@ from .neighbors import segment_contact
 
 
 @njit(cache=True)
-def _pair_forces(pos, vel, radius, alive, nb_start, nb_j, nb_xi, nb_pl, walls, corners,
+def _pair_forces(pos, vel, radius, alive, nb_count, nb_j, nb_xi, nb_pl, walls, corners,
                  wn_idx, wn_xi, wn_pl, prm, iprm):
     plastic = iprm[K.NORMAL_MODEL] == PLASTIC
     hist = np.zeros((1, 3))
@@ -24,7 +24,8 @@ def _pair_forces(pos, vel, radius, alive, nb_start, nb_j, nb_xi, nb_pl, walls, c
     m = 0
     for k in range(alive.size):
         i = alive[k]
-        for e in range(nb_start[i], nb_start[i + 1]):
+        cap = nb_j.size // pos.shape[0]
+        for e in range(i * cap, i * cap + nb_count[i]):
             j = nb_j[e]
             dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]
             d = math.sqrt(dx * dx + dy * dy)

@@ -60,12 +60,19 @@ def _chunk(c, nchunk, n):
 
 
 @njit(cache=True, parallel=True)
-def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
-                   walls, corners, wn_idx, wn_xi, wn_pl, fbuf, force, torque, prm, iprm,
+def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
+                   walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
                    worst):
-    """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst."""
+    """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst.
+
+    Chunk c accumulates into fbuf[c] and records in ftouch[c] the range of particle indices it
+    wrote. The reduction reads (and zeroes again) only those ranges: with the fill's row-wise
+    numbering a chunk's partners are its own particles' neighbours in index, so the cost of the
+    fixed work split does not grow with the number of chunks. Every buffer is zero between calls.
+    """
     nchunk = fbuf.shape[0]
     n = alive.size
+    cap = nb_j.size // pos.shape[0]
     dt = prm[DT]
     plastic = iprm[NORMAL_MODEL] == PLASTIC
     tmodel = iprm[TANGENTIAL_MODEL]
@@ -79,12 +86,8 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
     has_walls = walls.shape[0] > 0
     for c in prange(nchunk):
         buf = fbuf[c]
-        for k in range(n):
-            i = alive[k]
-            buf[i, 0] = 0.0
-            buf[i, 1] = 0.0
-            buf[i, 2] = 0.0
         lo, hi = _chunk(c, nchunk, n)
+        t_lo, t_hi = pos.shape[0], -1
         w_ratio, w_part = 0.0, -1.0
         n_deep = 0
         bad, bad_kind = -1.0, 0.0
@@ -93,7 +96,8 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
             xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
             vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
             fxi = fyi = ti = 0.0
-            for e in range(nb_start[i], nb_start[i + 1]):
+            t_lo, t_hi = min(t_lo, i), max(t_hi, i)
+            for e in range(i * cap, i * cap + nb_count[i]):
                 j = nb_j[e]
                 rj = radius[j]
                 dx = pos[j, 0] - xi_
@@ -112,6 +116,7 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
                 alpha = rsum - d
                 nx, ny = dx / d, dy / d
                 dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
+                t_lo, t_hi = min(t_lo, j), max(t_hi, j)
                 r_star = ri * rj / rsum
                 kn = kn_pp0 * math.sqrt(r_star)
                 if plastic:
@@ -193,15 +198,21 @@ def compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
         worst[c, W_DEEP] = n_deep
         worst[c, W_BAD] = bad
         worst[c, W_BAD_KIND] = bad_kind
+        ftouch[c, 0] = t_lo
+        ftouch[c, 1] = t_hi
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
             i = alive[k]
             fx = fy_ = tq = 0.0
-            for b in range(nchunk):
-                fx += fbuf[b, i, 0]
-                fy_ += fbuf[b, i, 1]
-                tq += fbuf[b, i, 2]
+            for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
+                if ftouch[b, 0] <= i <= ftouch[b, 1]:
+                    fx += fbuf[b, i, 0]
+                    fy_ += fbuf[b, i, 1]
+                    tq += fbuf[b, i, 2]
+                    fbuf[b, i, 0] = 0.0
+                    fbuf[b, i, 1] = 0.0
+                    fbuf[b, i, 2] = 0.0
             force[i, 0] = fx
             force[i, 1] = fy_
             torque[i] = tq
@@ -269,10 +280,11 @@ def _health(vel, alive, v_limit):
 
 @njit(cache=True)
 def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive, pos_ref,
-            nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
-            fbuf, prm, iprm, nsteps, resume_mid_step, worst):
+            nb_count, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
+            fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
     its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
+    ``where`` gets (step within the call, x, y) of the deepest overlap when it is reached.
 
     The first half of a step is kick + drift; a drift past half the skin returns NEED_REBUILD
     with the step half done, and the caller resumes it (resume_mid_step) after the rebuild.
@@ -306,9 +318,9 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
             torque_old[:] = torque
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
                   rotate)
-        compute_forces(pos, vel, omega, radius, alive, nb_start, nb_j, nb_xi, nb_pl,
-                       walls, corners, wn_idx, wn_xi, wn_pl, fbuf, force, torque, prm, iprm,
-                       worst)
+        compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
+                       walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
+                       iprm, worst)
         if predicted:
             # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
             _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,
@@ -319,6 +331,9 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
             if worst[c, W_RATIO] > worst_ratio:
                 worst_ratio = worst[c, W_RATIO]
                 worst_part = int(worst[c, W_PART])
+                where[0] = s
+                where[1] = pos[worst_part, 0]
+                where[2] = pos[worst_part, 1]
         deep_max = max(deep_max, deep)
         for c in range(nchunk):
             if worst[c, W_BAD] >= 0.0:

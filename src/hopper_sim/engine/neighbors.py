@@ -1,8 +1,11 @@
 """O(N) neighbour search: cell binning into a half Verlet list with a skin.
 
-The list is CSR (``start[i]:start[i+1]`` holds the partners j > i, sorted), and every entry
-owns the history of its contact. A rebuild merges the old and new sorted rows, so a contact's
-history survives the rebuild exactly once (tests/test_neighbors.py proves it).
+The list is padded rows: row i holds ``count[i]`` partners j > i, sorted, at ``i*cap ...``, and
+every entry owns the history of its contact. A rebuild writes into the spare set of buffers of
+the same shape (no allocation, no zero-fill: each new entry either inherits its contact's
+history from the old sorted row by a merge or is set to zero) and the two sets swap. Rows are
+built in parallel, each from the cell grid and its own old row only. A row longer than ``cap``
+is detected after the pass; the caller doubles ``cap`` and builds again.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 @njit(cache=True)
@@ -48,14 +51,21 @@ def _bin_particles(pos, alive, cell):
     return xmin, ymin, cell, ncx, ncy, counts, members
 
 
-@njit(cache=True)
-def _scan_pairs(pos, radius, alive, skin, cell_geom, start, out_j, fill_pass):
-    xmin, ymin, cell, ncx, ncy, counts, members = cell_geom
-    for k in range(alive.size):
+@njit(cache=True, parallel=True)
+def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl,
+                count, nj, xi, pl, has_plastic):
+    xmin, ymin, cell, ncx, ncy, counts, members = geom
+    n = radius.size
+    cap = nj.size // n
+    old_cap = old_j.size // n if old_j.size else 0
+    keep_pl = has_plastic and old_pl.shape[0] > 0
+    for k in prange(alive.size):
         i = alive[k]
-        cx = int((pos[i, 0] - xmin) / cell)
-        cy = int((pos[i, 1] - ymin) / cell)
-        m = start[i] if fill_pass else 0
+        xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
+        cx = int((xi_ - xmin) / cell)
+        cy = int((yi_ - ymin) / cell)
+        lo = i * cap
+        m = 0
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             for ox in range(max(cx - 1, 0), min(cx + 2, ncx)):
                 c = oy * ncx + ox
@@ -63,46 +73,27 @@ def _scan_pairs(pos, radius, alive, skin, cell_geom, start, out_j, fill_pass):
                     j = members[q]
                     if j <= i:
                         continue
-                    dx = pos[j, 0] - pos[i, 0]
-                    dy = pos[j, 1] - pos[i, 1]
-                    cut = radius[i] + radius[j] + skin
+                    dx = pos[j, 0] - xi_
+                    dy = pos[j, 1] - yi_
+                    cut = ri + radius[j] + skin
                     if dx * dx + dy * dy < cut * cut:
-                        if fill_pass:
-                            out_j[m] = j
+                        if m < cap:
+                            nj[lo + m] = j
                         m += 1
-        if fill_pass:
-            # Sorted rows let a rebuild carry history by a merge (insertion sort: rows are short).
-            lo = start[i]
-            for a in range(lo + 1, m):
-                v = out_j[a]
-                b = a - 1
-                while b >= lo and out_j[b] > v:
-                    out_j[b + 1] = out_j[b]
-                    b -= 1
-                out_j[b + 1] = v
-        else:
-            start[i + 1] = m
-
-
-@njit(cache=True)
-def build_pair_list(pos, radius, alive, skin, old_start, old_j, old_xi, old_pl, has_plastic):
-    """New half list for the alive particles, carrying tangential (xi) and plastic history."""
-    n = radius.size
-    cell = 2.0 * radius.max() + skin
-    geom = _bin_particles(pos, alive, cell)
-    start = np.zeros(n + 1, np.int64)
-    dummy = np.empty(0, np.int64)
-    _scan_pairs(pos, radius, alive, skin, geom, start, dummy, False)
-    for i in range(n):
-        start[i + 1] += start[i]
-    nj = np.empty(start[n], np.int64)
-    _scan_pairs(pos, radius, alive, skin, geom, start, nj, True)
-    xi = np.zeros(nj.size)
-    pl = np.zeros((nj.size if has_plastic else 0, old_pl.shape[1]))
-    keep_pl = has_plastic and old_pl.shape[0] > 0
-    for i in range(n):
-        a, a_end = old_start[i], old_start[i + 1]
-        for e in range(start[i], start[i + 1]):
+        count[i] = m
+        if m > cap:
+            continue  # the caller grows cap and builds again
+        # Sorted rows let the history be carried by a merge (insertion sort: rows are short).
+        for a in range(lo + 1, lo + m):
+            v = nj[a]
+            b = a - 1
+            while b >= lo and nj[b] > v:
+                nj[b + 1] = nj[b]
+                b -= 1
+            nj[b + 1] = v
+        a = i * old_cap
+        a_end = a + (old_count[i] if old_cap else 0)
+        for e in range(lo, lo + m):
             j = nj[e]
             while a < a_end and old_j[a] < j:
                 a += 1
@@ -111,7 +102,33 @@ def build_pair_list(pos, radius, alive, skin, old_start, old_j, old_xi, old_pl, 
                 if keep_pl:
                     for h in range(pl.shape[1]):
                         pl[e, h] = old_pl[a, h]
-    return start, nj, xi, pl
+            else:
+                xi[e] = 0.0
+                if has_plastic:
+                    for h in range(pl.shape[1]):
+                        pl[e, h] = 0.0
+
+
+def empty_pair_list(n, cap, history, has_plastic):
+    """Buffers for a padded half list of n rows of cap entries (count, j, xi, plastic history)."""
+    return (np.zeros(n, np.int64), np.zeros(n * cap, np.int64), np.zeros(n * cap),
+            np.zeros((n * cap if has_plastic else 0, history)))
+
+
+def build_pair_list(pos, radius, alive, skin, old, spare, has_plastic):
+    """The half list at the current positions, written into ``spare`` (or new, larger buffers if
+    a row does not fit), with the tangential (xi) and plastic history carried from ``old``."""
+    n = radius.size
+    cell = 2.0 * radius.max() + skin
+    geom = _bin_particles(pos, alive, cell)
+    out = spare
+    while True:
+        _build_rows(pos, radius, alive, skin, geom, *old, *out, has_plastic)
+        longest = int(out[0][alive].max()) if alive.size else 0
+        cap = out[1].size // max(n, 1)
+        if longest <= cap:
+            return out
+        out = empty_pair_list(n, max(2 * cap, longest + 4), old[3].shape[1], has_plastic)
 
 
 @njit(cache=True, inline="always")
@@ -133,18 +150,16 @@ def segment_contact(px, py, seg, corner):
     return math.sqrt((px - qx) ** 2 + (py - qy) ** 2), qx, qy
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, old_xi, old_pl,
-                    has_plastic):
-    """Per-particle slots of the active walls within reach, carrying each slot's history.
-
-    Returns the new (idx, xi, pl) and -1 on success or the particle that had too many walls.
-    """
-    n, slots = old_idx.shape
-    idx = -np.ones((n, slots), np.int64)
-    xi = np.zeros((n, slots))
-    pl = np.zeros((n if has_plastic else 0, slots, old_pl.shape[2]))
-    for k in range(alive.size):
+                    idx, xi, pl, has_plastic):
+    """Per-particle slots of the active walls within reach, written into (idx, xi, pl), each
+    slot carrying its contact's history from the old slots. Returns -1, or a particle that had
+    more walls within reach than there are slots."""
+    slots = idx.shape[1]
+    keep_pl = has_plastic and old_pl.shape[0] > 0
+    bad = np.full(1, -1, np.int64)  # any offender will do: written without a reduction
+    for k in prange(alive.size):
         i = alive[k]
         m = 0
         for w in range(walls.shape[0]):
@@ -153,13 +168,20 @@ def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, o
             d, qx, qy = segment_contact(pos[i, 0], pos[i, 1], walls[w], corners[w])
             if d < radius[i] + skin:
                 if m == slots:
-                    return idx, xi, pl, i
+                    bad[0] = i
+                    break
                 idx[i, m] = w
+                xi[i, m] = 0.0
+                if has_plastic:
+                    for h in range(pl.shape[2]):
+                        pl[i, m, h] = 0.0
                 for s in range(slots):
                     if old_idx[i, s] == w:
                         xi[i, m] = old_xi[i, s]
-                        if has_plastic and old_pl.shape[0] > 0:
+                        if keep_pl:
                             for h in range(pl.shape[2]):
                                 pl[i, m, h] = old_pl[i, s, h]
                 m += 1
-    return idx, xi, pl, -1
+        for s in range(m, slots):
+            idx[i, s] = -1
+    return bad[0]

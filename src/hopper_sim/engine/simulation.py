@@ -13,10 +13,13 @@ from .. import materials as mat
 from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
 from ..contact.laws import ELASTIC, PLASTIC, PLASTIC_HISTORY, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN
 from . import kernel as K
-from .neighbors import build_pair_list, build_wall_list
+import time as _time
+
+from .neighbors import build_pair_list, build_wall_list, empty_pair_list
 from .timestep import DEFAULT_SAFETY, auto_time_step
 
 WALL_SLOTS = 6
+PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
 INTEGRATORS = {"verlet": K.VERLET, "verlet_predicted": K.VERLET_PREDICTED, "euler": K.EXPLICIT_EULER}
 # A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
 # Hertz contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
@@ -143,7 +146,9 @@ class Engine:
         numba.set_num_threads(self.threads)
         # The work split is fixed by the scene, not by the threads: same result on any machine.
         self.chunks = int(check_range("chunks", chunks, 1, 256, lo_open=False))
-        self.fbuf = np.zeros((self.chunks, n, 3))
+        self.fbuf = np.zeros((self.chunks, n, 3))  # zero between force calls (see the kernel)
+        self.ftouch = np.zeros((self.chunks, 2), np.int64)
+        self._where = np.zeros(3)  # step, x, y of the deepest overlap within one kernel call
         self.worst = np.zeros((self.chunks, K.N_WORST))
         self.plastic = contact.model == "plastic"
         self.overlap_record = check_range("overlap.record", overlap_record, 0.0, 1.0)
@@ -151,11 +156,14 @@ class Engine:
         self.overlap_limit = check_range("overlap.limit", overlap_limit, 0.0, 1.0)
         self.speed_limit = speed_limit if speed_limit is not None else 100.0
         self._set_params()
-        hist = PLASTIC_HISTORY
-        self.nb = (np.zeros(n + 1, np.int64), np.zeros(0, np.int64), np.zeros(0),
-                   np.zeros((0, hist)))
-        self.wn = (-np.ones((n, WALL_SLOTS), np.int64), np.zeros((n, WALL_SLOTS)),
-                   np.zeros((n if self.plastic else 0, WALL_SLOTS, hist)))
+        # Two sets of list buffers: a rebuild writes into the spare set and the sets swap.
+        self.nb = empty_pair_list(n, 8, PLASTIC_HISTORY, self.plastic)
+        self._nb_spare = empty_pair_list(n, 8, PLASTIC_HISTORY, self.plastic)
+        self.wn = self._empty_wall_list(n)
+        self._wn_spare = self._empty_wall_list(n)
+        self.time_kernel = 0.0   # wall seconds in the compiled steps
+        self.time_rebuild = 0.0  # wall seconds rebuilding the lists
+        self.forced_rebuilds = 0 # rebuilds asked for by a change by hand (walls, kicks)
         self.pos_ref = self.pos.copy()
         self.t = 0.0
         self.step = 0
@@ -226,23 +234,37 @@ class Engine:
     def n(self):
         return self.pos.shape[0]
 
+    def _empty_wall_list(self, n):
+        return (-np.ones((n, WALL_SLOTS), np.int64), np.zeros((n, WALL_SLOTS)),
+                np.zeros((n if self.plastic else 0, WALL_SLOTS, PLASTIC_HISTORY)))
+
     def rebuild(self):
         """Rebuild the pair and wall lists at the current positions, carrying contact history."""
-        self.nb = build_pair_list(self.pos, self.radius, self.alive, self.skin, *self.nb,
-                                  self.plastic)
-        idx, xi, pl, bad = build_wall_list(self.pos, self.radius, self.alive, self.skin,
-                                           self.walls.segments, self.walls.corners,
-                                           self.walls.active, *self.wn, self.plastic)
+        started = _time.perf_counter()
+        new = build_pair_list(self.pos, self.radius, self.alive, self.skin, self.nb,
+                              self._nb_spare, self.plastic)
+        self._nb_spare = self.nb if new[1].size == self.nb[1].size else \
+            empty_pair_list(self.n, new[1].size // max(self.n, 1), PLASTIC_HISTORY, self.plastic)
+        self.nb = new
+        bad = build_wall_list(self.pos, self.radius, self.alive, self.skin, self.walls.segments,
+                              self.walls.corners, self.walls.active, *self.wn, *self._wn_spare,
+                              self.plastic)
         if bad >= 0:
             raise SimulationError(f"particle {bad} touches more than {WALL_SLOTS} walls at once")
-        self.wn = (idx, xi, pl)
+        self.wn, self._wn_spare = self._wn_spare, self.wn
         self.pos_ref[:] = self.pos
         self.rebuilds += 1
+        self.time_rebuild += _time.perf_counter() - started
+
+    def pair_entries(self):
+        """Number of pairs in the neighbour list."""
+        return int(self.nb[0][self.alive].sum())
 
     def invalidate(self):
         """Call after changing state by hand (velocities, walls, removals)."""
         if self._resume:
             raise RuntimeError("cannot change the state in the middle of a step")
+        self.forced_rebuilds += 1
         self.rebuild()
         self._forces_valid = False
 
@@ -253,7 +275,7 @@ class Engine:
         prm[K.DT] = 0.0
         K.compute_forces(self.pos, self.vel, self.omega, self.radius, self.alive, *self.nb,
                          self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
-                         self.force, self.torque, prm, self.iprm, self.worst)
+                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst)
         self._forces_valid = True
 
     def run(self, nsteps):
@@ -264,16 +286,18 @@ class Engine:
         inv_i = 1.0 / self.inertia
         left = nsteps
         while left > 0:
+            started = _time.perf_counter()
             done, status, bad, ratio, ratio_part, deep_max, deep = K.advance(
                 self.pos, self.vel, self.omega, self.force, self.torque, self.radius, inv_m,
                 inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
-                self.walls.corners, *self.wn, self.fbuf, self.prm, self.iprm, left,
-                self._resume, self.worst)
+                self.walls.corners, *self.wn, self.fbuf, self.ftouch, self.prm, self.iprm, left,
+                self._resume, self.worst, self._where)
+            self.time_kernel += _time.perf_counter() - started
             if ratio > self.max_overlap_seen:
                 self.max_overlap_seen = ratio
                 self.max_overlap_particle = ratio_part
-                self.max_overlap_time = (self.step + done) * self.dt
-                self.max_overlap_position = (float(self.pos[ratio_part, 0]), float(self.pos[ratio_part, 1]))
+                self.max_overlap_time = (self.step + int(self._where[0]) + 1) * self.dt
+                self.max_overlap_position = (float(self._where[1]), float(self._where[2]))
             self.deep_contacts_max = max(self.deep_contacts_max, deep_max)
             self.deep_contacts = deep
             self.step += done
@@ -317,11 +341,25 @@ class Engine:
                               f"{safe:.3g} s or less ({times})")
 
     def remove(self, indices):
-        """Particles that leave the simulation: no work is done for them from now on."""
+        """Particles that leave the simulation: no work is done for them from now on.
+
+        They are dropped from ``alive`` at once and parked at rest far from everything (each
+        10 m from the next), so the list entries that still name them are open contacts until
+        the next ordinary rebuild drops them: leaving costs neither a rebuild nor a force pass,
+        and the result does not depend on when the next rebuild comes (so not on the skin).
+        Their neighbours feel the forces of the step before they left once more, as in any
+        explicit step.
+        """
+        idx = np.asarray(indices, np.int64)
         keep = np.ones(self.n, bool)
-        keep[np.asarray(indices, np.int64)] = False
+        keep[idx] = False
         self.alive = self.alive[keep[self.alive]]
-        self.invalidate()
+        self.pos[idx, 0] = PARKING[0] + 10.0 * idx
+        self.pos[idx, 1] = PARKING[1]
+        self.vel[idx] = 0.0
+        self.omega[idx] = 0.0
+        self.force[idx] = 0.0
+        self.torque[idx] = 0.0
 
     # Observables -----------------------------------------------------------------------
     def kinetic_energy(self, idx=None):

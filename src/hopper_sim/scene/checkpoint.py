@@ -33,7 +33,8 @@ FORMAT = 1
 ENGINE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "alive", "pos_ref", "prm")
 ENGINE_SCALARS = ("t", "step", "rebuilds", "max_overlap_seen", "max_overlap_particle",
                   "max_overlap_time", "max_overlap_position", "deep_contacts_max",
-                  "deep_contacts", "_forces_valid", "_resume")
+                  "deep_contacts", "skin", "_forces_valid", "_resume",
+                  "time_kernel", "time_rebuild", "forced_rebuilds")  # timers go on after a resume
 
 
 def engine_state(eng) -> dict:

@@ -69,6 +69,10 @@ class RunRecord:
     max_overlap_position: tuple = (math.nan, math.nan)
     deep_contacts_max: int = 0         # most contacts beyond overlap.record at one step
     resumed: int = 0                   # times this run was resumed from a checkpoint
+    # Where the wall time went (s): settle (the fill, all of it), and in the discharge the
+    # compiled steps, the list rebuilds and the rest (checks, frames, snapshots, kicks).
+    phase_seconds: dict = field(default_factory=dict)
+    rebuilds: dict = field(default_factory=dict)  # counts: settle, discharge, forced
 
     def __getattr__(self, name):
         # jam_time, restart_time, kick_time, ... live in the monitor
@@ -146,7 +150,8 @@ def _frame(rec, eng, t):
 
 def _positions(eng):
     pos = np.full((eng.n, 2), np.nan, np.float32)
-    pos[eng.alive] = eng.pos[eng.alive]
+    a = eng.alive
+    pos[a] = eng.pos[a]
     return pos
 
 
@@ -187,6 +192,9 @@ class Discharge:
                                progress=lambda t, ke: fill_bar.status(t=f"{t:.2f}s", ke=f"{ke:.2g}J"))
         fill_bar.close()
         self.fill_steps = eng.step
+        self.fill_wall = _time.perf_counter() - self.started
+        self.fill_kernel, self.fill_rebuild = eng.time_kernel, eng.time_rebuild
+        self.fill_rebuilds = eng.rebuilds
         eng.walls.active[self.scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
         eng.invalidate()
         self.t_start = eng.t
@@ -198,7 +206,8 @@ class Discharge:
             _frame(rec, eng, 0.0)
             self.next_frame = 1.0 / out["frames_per_second"]
 
-    LOOP_STATE = ("fill_steps", "t_start", "force_times", "jam_snapshots", "next_frame")
+    LOOP_STATE = ("fill_steps", "t_start", "force_times", "jam_snapshots", "next_frame",
+                  "fill_wall", "fill_kernel", "fill_rebuild", "fill_rebuilds")
 
     def _restore(self, state):
         checkpoint.restore_engine(self.eng, state["engine"])
@@ -324,6 +333,12 @@ class Discharge:
         rec.max_overlap_time = eng.max_overlap_time - self.t_start
         rec.max_overlap_position = eng.max_overlap_position
         rec.deep_contacts_max = eng.deep_contacts_max
+        kernel = eng.time_kernel - self.fill_kernel
+        rebuild = eng.time_rebuild - self.fill_rebuild
+        rec.phase_seconds = {"settle": self.fill_wall, "kernel": kernel, "rebuild": rebuild,
+                             "bookkeeping": rec.wall_time - self.fill_wall - kernel - rebuild}
+        rec.rebuilds = {"settle": self.fill_rebuilds, "discharge": eng.rebuilds - self.fill_rebuilds,
+                        "forced": eng.forced_rebuilds}
         return rec
 
 
