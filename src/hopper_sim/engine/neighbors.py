@@ -17,8 +17,10 @@ from numba import njit, prange
 
 
 @njit(cache=True)
-def _bin_particles(pos, alive, cell):
-    """Counting sort of alive particles into square cells; returns geometry and CSR cells."""
+def _bin_particles(pos, radius, alive, cell):
+    """Counting sort of alive particles into square cells, row by row: returns the grid, the
+    cell of each particle, and the members with their coordinates and radii in cell order (so
+    that a row of three cells is one contiguous stretch of memory to scan)."""
     n = alive.size
     xmin = ymin = np.inf
     xmax = ymax = -np.inf
@@ -31,30 +33,31 @@ def _bin_particles(pos, alive, cell):
         cell *= 2.0
     ncx = int((xmax - xmin) / cell) + 1
     ncy = int((ymax - ymin) / cell) + 1
-    cell_of = np.empty(n, np.int64)
+    cell_of = np.empty(pos.shape[0], np.int64)
     counts = np.zeros(ncx * ncy + 1, np.int64)
     for k in range(n):
         i = alive[k]
-        cx = int((pos[i, 0] - xmin) / cell)
-        cy = int((pos[i, 1] - ymin) / cell)
-        c = cy * ncx + cx
-        cell_of[k] = c
+        c = int((pos[i, 1] - ymin) / cell) * ncx + int((pos[i, 0] - xmin) / cell)
+        cell_of[i] = c
         counts[c + 1] += 1
     for c in range(ncx * ncy):
         counts[c + 1] += counts[c]
     fill = counts[:-1].copy()
     members = np.empty(n, np.int64)
+    mxyr = np.empty((n, 3))
     for k in range(n):
-        c = cell_of[k]
-        members[fill[c]] = alive[k]
-        fill[c] += 1
-    return xmin, ymin, cell, ncx, ncy, counts, members
+        i = alive[k]
+        q = fill[cell_of[i]]
+        members[q] = i
+        mxyr[q, 0], mxyr[q, 1], mxyr[q, 2] = pos[i, 0], pos[i, 1], radius[i]
+        fill[cell_of[i]] += 1
+    return ncx, ncy, counts, members, mxyr, cell_of
 
 
 @njit(cache=True, parallel=True)
 def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl,
                 count, nj, xi, pl, has_plastic):
-    xmin, ymin, cell, ncx, ncy, counts, members = geom
+    ncx, ncy, counts, members, mxyr, cell_of = geom
     n = radius.size
     cap = nj.size // n
     old_cap = old_j.size // n if old_j.size else 0
@@ -62,21 +65,19 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
     for k in prange(alive.size):
         i = alive[k]
         xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
-        cx = int((xi_ - xmin) / cell)
-        cy = int((yi_ - ymin) / cell)
+        cy, cx = cell_of[i] // ncx, cell_of[i] % ncx
+        x_lo, x_hi = max(cx - 1, 0), min(cx + 1, ncx - 1)
         lo = i * cap
         m = 0
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-            for ox in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                c = oy * ncx + ox
-                for q in range(counts[c], counts[c + 1]):
+            # the three cells of a row are adjacent in the sorted members
+            for q in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
+                dx = mxyr[q, 0] - xi_
+                dy = mxyr[q, 1] - yi_
+                cut = ri + mxyr[q, 2] + skin
+                if dx * dx + dy * dy < cut * cut:
                     j = members[q]
-                    if j <= i:
-                        continue
-                    dx = pos[j, 0] - xi_
-                    dy = pos[j, 1] - yi_
-                    cut = ri + radius[j] + skin
-                    if dx * dx + dy * dy < cut * cut:
+                    if j > i:
                         if m < cap:
                             nj[lo + m] = j
                         m += 1
@@ -120,7 +121,7 @@ def build_pair_list(pos, radius, alive, skin, old, spare, has_plastic):
     a row does not fit), with the tangential (xi) and plastic history carried from ``old``."""
     n = radius.size
     cell = 2.0 * radius.max() + skin
-    geom = _bin_particles(pos, alive, cell)
+    geom = _bin_particles(pos, radius, alive, cell)
     out = spare
     while True:
         _build_rows(pos, radius, alive, skin, geom, *old, *out, has_plastic)

@@ -141,7 +141,7 @@ class Engine:
         else:
             self.dt = check_range("dt", dt, 0.0, None)
             self._check_user_dt()
-        self.skin = 0.15 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
+        self.skin = 0.5 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
         self.threads = numba.get_num_threads() if threads is None else int(threads)
         numba.set_num_threads(self.threads)
         # The work split is fixed by the scene, not by the threads: same result on any machine.

@@ -151,7 +151,8 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      skin: {type: number, exclusiveMinimum: 0, default: 0.15, description: "fraction of the smallest diameter"}
+      skin: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.5,
+             description: "neighbour-list skin, fraction of the smallest diameter; only a matter of speed, never of the result. 0.5 was the fastest of 0.15-1.0 on the thesis case (benchmarks/whole_run.py)"}
     default: {}
   overlap:
     type: object
