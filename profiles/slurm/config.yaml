@@ -8,7 +8,9 @@
 executor: slurm
 jobs: 200
 latency-wait: 60
-retries: 1
+# A job killed by a time limit or a node failure is resubmitted and resumes from its
+# checkpoint (scene.output.checkpoint_interval), so a retry continues rather than restarts.
+retries: 2
 default-resources:
   mem_mb: 2000
   runtime: 30

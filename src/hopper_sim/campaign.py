@@ -124,8 +124,11 @@ def runtime_minutes(scene, dt, threads, throughput=PARTICLE_STEPS_PER_CORE_S) ->
 
 
 def memory_mb(scene) -> int:
-    """Frames dominate: positions, velocities, spins in float32 for every frame, plus slack."""
+    """Frames stream to disk, so memory does not grow with the run: the interpreter and numba
+    (~1 GB with slack), the state, two sets of lists with history and the chunks' force
+    buffers (~2 kB per particle), and the force snapshots held for the file."""
     n = scene["particles"]["count"]
-    frames = scene["output"]["frames_per_second"] * (1.0 + 2.0 * expected_discharge_time(scene))
-    return int(1000 + n * frames * 5 * 4 * 2 / 1e6 + n * 0.01)
+    out = scene["output"]
+    snapshots = len(out["force_times"]) + (50 if out["forces_at_jams"] is None else out["forces_at_jams"])
+    return int(1000 + n * 2e-3 + snapshots * n * 3 * 100 / 1e6)
 
