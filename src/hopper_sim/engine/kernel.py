@@ -59,6 +59,17 @@ def _chunk(c, nchunk, n):
     return c * n // nchunk, (c + 1) * n // nchunk
 
 
+@njit(cache=True, inline="always")
+def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
+    """For a contact past the check depth: OVERLAP past the limit, OVERLAP_RUNAWAY while it is
+    still closing by ``rate`` radii per second, else OK (the law's quasi-static answer)."""
+    if ratio > limit:
+        return OVERLAP
+    if closing_speed > rate * r_min:
+        return OVERLAP_RUNAWAY
+    return OK
+
+
 @njit(cache=True, parallel=True)
 def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
@@ -130,10 +141,9 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                 if ratio > rec_thr:
                     n_deep += 1
                     if ratio > check_thr and bad < 0.0:
-                        if ratio > limit_thr:
-                            bad, bad_kind = float(i), float(OVERLAP)
-                        elif dvx * nx + dvy * ny > rate * r_min:
-                            bad, bad_kind = float(i), float(OVERLAP_RUNAWAY)
+                        kind = _deep_overlap(ratio, dvx * nx + dvy * ny, r_min, limit_thr, rate)
+                        if kind != OK:
+                            bad, bad_kind = float(i), float(kind)
                 fx, fy_ = -fn * nx, -fn * ny
                 if mu_pp > 0.0:
                     # t = z x n. Lever arms to the contact point split the centre distance in
@@ -177,10 +187,9 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                     if ratio > rec_thr:
                         n_deep += 1
                         if ratio > check_thr and bad < 0.0:
-                            if ratio > limit_thr:
-                                bad, bad_kind = float(i), float(OVERLAP)
-                            elif vxi * nx + vyi * ny > rate * ri:
-                                bad, bad_kind = float(i), float(OVERLAP_RUNAWAY)
+                            kind = _deep_overlap(ratio, vxi * nx + vyi * ny, ri, limit_thr, rate)
+                            if kind != OK:
+                                bad, bad_kind = float(i), float(kind)
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if mu_pw > 0.0:
