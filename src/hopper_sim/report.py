@@ -69,6 +69,13 @@ def deep_overlap_section(runs: pd.DataFrame, scene: dict) -> list[str]:
     if len(plastic) and "yield_force" in plastic and np.isfinite(plastic.yield_force).any():
         fy = float(plastic.yield_force.dropna().iloc[0])
         ratio_y, loads = plastic_overlap_depths(scene, fy)
+        deep = int(np.nanmax(plastic.deep_contacts_max)) if "deep_contacts_max" in plastic else 0
+        p = scene["particles"]
+        weights = ""
+        if p["density"] is not None and p["shape"] == "sphere":
+            bead = 4.0 / 3.0 * math.pi * (min(p["diameters"]) / 2) ** 3 * p["density"] * 9.81
+            weights = (f" Any contact carrying more than F_y, the weight of about {fy / bead:.0f} "
+                       f"small beads, is on the plastic branch.")
         heaviest = ""
         if "max_contact_force" in plastic and np.isfinite(plastic.max_contact_force).any():
             heaviest = (f" The heaviest contact in these runs' force snapshots carried "
@@ -78,8 +85,10 @@ def deep_overlap_section(runs: pd.DataFrame, scene: dict) -> list[str]:
             f"at an overlap of {100 * ratio_y:.2g} % of the small radius; past it the law's plastic "
             f"branch is soft (k_y = 1.5 F_y/α_y), so a pair of small beads carrying "
             f"{loads[0.1]:.2g} N sinks to 10 % of its radius and one carrying {loads[0.3]:.2g} N to "
-            f"30 %.{heaviest} Much of the bed's weight then rests on contacts outside the "
-            f"small-strain range that Hertz and Thornton & Ning assume (α ≪ R). A yield force chosen to give e = 0.7 at 0.5 m/s "
+            f"30 %.{heaviest} In these runs up to {deep} contacts at a time were deeper than "
+            f"10 %, outside the small-strain range that Hertz and Thornton & Ning assume "
+            f"(α ≪ R); a taller bed loads its contacts more (the full-size thesis bed has "
+            f"hundreds: README, `benchmarks/thesis_cases.py`).{weights} A yield force chosen to give e = 0.7 at 0.5 m/s "
             f"says nothing about static loads: the thesis' F_y makes the bed plastically flattened "
             f"wherever it is loaded, not only where grains collide.\n")
     return lines
