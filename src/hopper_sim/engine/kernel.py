@@ -228,18 +228,51 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
 
 
 @njit(cache=True, parallel=True)
-def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate):
+def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate, vmax2):
+    """v += h a for the alive particles; vmax2[c] = the largest v^2 of chunk c after it (NaN or
+    inf if any is not finite), so that the step's health check costs no pass of its own."""
     gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
+        m = 0.0
         for k in range(lo, hi):
             i = alive[k]
             # drag: background viscosity used only to settle a fill (0 during measurements)
+            vx = vel[i, 0] + h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
+            vy = vel[i, 1] + h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
+            vel[i, 0] = vx
+            vel[i, 1] = vy
+            if rotate:
+                omega[i] += h * torque[i] * inv_inertia[i]
+            v2 = vx * vx + vy * vy
+            if v2 > m or v2 != v2:
+                m = v2
+        vmax2[c] = m
+
+
+@njit(cache=True, parallel=True)
+def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, alive, prm, h,
+                dt, nchunk, rotate, disp):
+    """The first half of a Verlet step in one pass: v += h a, then x += dt v; disp[c] = the
+    largest squared displacement since the last rebuild in chunk c."""
+    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
+    n = alive.size
+    for c in prange(nchunk):
+        lo, hi = _chunk(c, nchunk, n)
+        m = 0.0
+        for k in range(lo, hi):
+            i = alive[k]
             vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
             vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
             if rotate:
                 omega[i] += h * torque[i] * inv_inertia[i]
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+            ddx = pos[i, 0] - pos_ref[i, 0]
+            ddy = pos[i, 1] - pos_ref[i, 1]
+            m = max(m, ddx * ddx + ddy * ddy)
+        disp[c] = m
 
 
 @njit(cache=True, parallel=True)
@@ -306,6 +339,8 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
     verlet = iprm[INTEGRATOR] == VERLET or predicted
     rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0
     disp = np.zeros(nchunk)
+    vmax2 = np.zeros(nchunk)
+    v2lim = prm[V_LIMIT] * prm[V_LIMIT]
     worst_ratio, worst_part = 0.0, -1
     deep_max, deep = 0, 0
     force_old = np.empty_like(force) if predicted else np.empty((0, 2))
@@ -313,20 +348,19 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
     for s in range(nsteps):
         if not (resume_mid_step and s == 0):
             if verlet:
-                _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
-                      nchunk, rotate)
-                _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
+                _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref,
+                            alive, prm, 0.5 * dt, dt, nchunk, rotate, disp)
             else:  # explicit Euler: position and velocity both from the state at step n
                 _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
                 _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, dt, nchunk,
-                      rotate)
+                      rotate, vmax2)
             if disp.max() > half_skin2:
                 return s, NEED_REBUILD, -1, worst_ratio, worst_part, deep_max, deep
         if predicted:
             force_old[:] = force
             torque_old[:] = torque
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
-                  rotate)
+                  rotate, vmax2)
         compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
                        iprm, worst)
@@ -350,8 +384,14 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
                         deep_max, deep)
         if verlet and not predicted:
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
-                  nchunk, rotate)
-        status, bad = _health(vel, alive, prm[V_LIMIT])
-        if status != OK:
-            return s, status, bad, worst_ratio, worst_part, deep_max, deep
+                  nchunk, rotate, vmax2)
+            healthy = True
+            for c in range(nchunk):
+                healthy = healthy and vmax2[c] <= v2lim  # False for NaN too
+        else:
+            healthy = False  # the other integrators end on another update: look at every one
+        if not healthy:
+            status, bad = _health(vel, alive, prm[V_LIMIT])
+            if status != OK:
+                return s, status, bad, worst_ratio, worst_part, deep_max, deep
     return nsteps, OK, -1, worst_ratio, worst_part, deep_max, deep
