@@ -22,9 +22,9 @@ def _pair_forces(pos, vel, radius, alive, nb_count, nb_j, nb_xi, nb_pl, walls, c
     out_j = np.empty(n_max, np.int64)
     out = np.empty((n_max, 4))  # fn, ft, contact x, contact y
     m = 0
+    cap = nb_j.size // pos.shape[0]
     for k in range(alive.size):
         i = alive[k]
-        cap = nb_j.size // pos.shape[0]
         for e in range(i * cap, i * cap + nb_count[i]):
             j = nb_j[e]
             dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]

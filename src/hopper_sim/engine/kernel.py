@@ -227,6 +227,27 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
             torque[i] = tq
 
 
+@njit(cache=True, inline="always")
+def _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate):
+    """v += h a for particle i; returns its new v^2."""
+    # drag: background viscosity used only to settle a fill (0 during measurements)
+    vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
+    vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
+    if rotate:
+        omega[i] += h * torque[i] * inv_inertia[i]
+    return vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]
+
+
+@njit(cache=True, inline="always")
+def _drift_one(pos, vel, pos_ref, i, dt):
+    """x += dt v for particle i; returns its squared displacement since the last rebuild."""
+    pos[i, 0] += dt * vel[i, 0]
+    pos[i, 1] += dt * vel[i, 1]
+    ddx = pos[i, 0] - pos_ref[i, 0]
+    ddy = pos[i, 1] - pos_ref[i, 1]
+    return ddx * ddx + ddy * ddy
+
+
 @njit(cache=True, parallel=True)
 def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate, vmax2):
     """v += h a for the alive particles; vmax2[c] = the largest v^2 of chunk c after it (NaN or
@@ -237,15 +258,8 @@ def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchun
         lo, hi = _chunk(c, nchunk, n)
         m = 0.0
         for k in range(lo, hi):
-            i = alive[k]
-            # drag: background viscosity used only to settle a fill (0 during measurements)
-            vx = vel[i, 0] + h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
-            vy = vel[i, 1] + h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
-            vel[i, 0] = vx
-            vel[i, 1] = vy
-            if rotate:
-                omega[i] += h * torque[i] * inv_inertia[i]
-            v2 = vx * vx + vy * vy
+            v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, alive[k], h, gx, gy,
+                           drag, rotate)
             if v2 > m or v2 != v2:
                 m = v2
         vmax2[c] = m
@@ -263,15 +277,8 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
         m = 0.0
         for k in range(lo, hi):
             i = alive[k]
-            vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
-            vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
-            if rotate:
-                omega[i] += h * torque[i] * inv_inertia[i]
-            pos[i, 0] += dt * vel[i, 0]
-            pos[i, 1] += dt * vel[i, 1]
-            ddx = pos[i, 0] - pos_ref[i, 0]
-            ddy = pos[i, 1] - pos_ref[i, 1]
-            m = max(m, ddx * ddx + ddy * ddy)
+            _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
+            m = max(m, _drift_one(pos, vel, pos_ref, i, dt))
         disp[c] = m
 
 
@@ -282,12 +289,7 @@ def _drift(pos, vel, pos_ref, alive, dt, nchunk, disp):
         lo, hi = _chunk(c, nchunk, n)
         m = 0.0
         for k in range(lo, hi):
-            i = alive[k]
-            pos[i, 0] += dt * vel[i, 0]
-            pos[i, 1] += dt * vel[i, 1]
-            ddx = pos[i, 0] - pos_ref[i, 0]
-            ddy = pos[i, 1] - pos_ref[i, 1]
-            m = max(m, ddx * ddx + ddy * ddy)
+            m = max(m, _drift_one(pos, vel, pos_ref, alive[k], dt))
         disp[c] = m
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time as _time
 import warnings
 from dataclasses import dataclass, field
 
@@ -13,8 +14,6 @@ from .. import materials as mat
 from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
 from ..contact.laws import ELASTIC, PLASTIC, PLASTIC_HISTORY, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN
 from . import kernel as K
-import time as _time
-
 from .neighbors import build_pair_list, build_wall_list, empty_pair_list
 from .timestep import DEFAULT_SAFETY, auto_time_step
 
