@@ -290,13 +290,13 @@ def _check_run(ds, path, remake):
         _times(ds, "time", end, path, remake, "frame")
 
 
-def _flatten(node, prefix=""):
+def flatten_keys(node, prefix=""):
     """Nested dict -> {dotted key: value}, in the dict's order."""
     out = {}
     for k, v in node.items():
         key = f"{prefix}{k}"
         if isinstance(v, dict) and v:
-            out.update(_flatten(v, key + "."))
+            out.update(flatten_keys(v, key + "."))
         else:
             out[key] = v
     return out
@@ -313,7 +313,7 @@ def _same(a, b):
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
     if isinstance(a, dict) and isinstance(b, dict):
-        fa, fb = _flatten(a), _flatten(b)
+        fa, fb = flatten_keys(a), flatten_keys(b)
         return fa.keys() == fb.keys() and all(_same(fa[k], fb[k]) for k in fa)
     return type(a) is type(b) and a == b
 
@@ -342,7 +342,7 @@ def check_scene_matches(ds, expected: dict, path, ignore=("threads",), remake=No
     if not isinstance(found, dict):
         _fail(path, "the run has no readable embedded scene", remake)
     # Keys that never change a result (threads, checkpoint interval) are not stored in a run.
-    have, want = _flatten(result_scene(found)), _flatten(result_scene(expected))
+    have, want = flatten_keys(result_scene(found)), flatten_keys(result_scene(expected))
     skip = tuple(ignore)
 
     def ignored(key):

@@ -16,19 +16,13 @@ import pickle
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import ParameterError
 from ..fingerprint import PHYSICS, code_fingerprint, result_scene
+from ..io.run_checks import flatten_keys
 
 CHECKPOINT_FILE = "checkpoint.pkl"
-
-
-class StaleCheckpoint(ParameterError):
-    """A checkpoint that cannot continue this run: unreadable, or of another scene or code."""
-
-
 FORMAT = 1
+_MISSING = object()
 # Engine attributes that decide the future of a run (scratch buffers are not among them).
 ENGINE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "alive", "pos_ref", "prm")
 ENGINE_SCALARS = ("t", "step", "rebuilds", "max_overlap_seen", "max_overlap_particle",
@@ -60,6 +54,8 @@ def restore_engine(eng, state):
     eng.walls.active[:] = state["walls_active"]
 
 
+class StaleCheckpoint(ParameterError):
+    """A checkpoint that cannot continue this run: unreadable, or of another scene or code."""
 
 
 def save(directory, state: dict):
@@ -91,24 +87,14 @@ def load(directory, cfg) -> dict | None:
         raise StaleCheckpoint(f"checkpoint {path} is unreadable ({exc}); delete it to start afresh")
     if state.get("format") != FORMAT:
         raise StaleCheckpoint(f"checkpoint {path} has format {state.get('format')}, this version "
-                             f"reads {FORMAT}; delete it to start afresh")
+                              f"reads {FORMAT}; delete it to start afresh")
     if state["physics_code"] != code_fingerprint(*PHYSICS):
         raise StaleCheckpoint(f"checkpoint {path} was made by other physics code; delete it to "
-                             f"start afresh")
-    if result_scene(state["cfg"]) != result_scene(cfg):
-        key = _first_difference(result_scene(state["cfg"]), result_scene(cfg))
+                              f"start afresh")
+    had, want = flatten_keys(result_scene(state["cfg"])), flatten_keys(result_scene(cfg))
+    key = next((k for k in sorted(had.keys() | want.keys())
+                if had.get(k, _MISSING) != want.get(k, _MISSING)), None)
+    if key is not None:
         raise StaleCheckpoint(f"checkpoint {path} is of another scene ({key} differs); delete it "
-                             f"to start afresh")
+                              f"to start afresh")
     return state
-
-
-def _first_difference(a, b, prefix=""):
-    for k in sorted(set(a) | set(b), key=str):
-        va, vb = a.get(k, np.nan), b.get(k, np.nan)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            sub = _first_difference(va, vb, f"{prefix}{k}.")
-            if sub:
-                return sub
-        elif va != vb:
-            return f"{prefix}{k}"
-    return ""
