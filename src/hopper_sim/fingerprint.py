@@ -1,5 +1,6 @@
-"""Hashes of the package's own code: a change in the physics reruns simulations (and voids their
-checkpoints), a change in the analysis reruns tables and figures."""
+"""Hashes that say what a run is: of the package's own code (a change in the physics reruns
+simulations and voids their checkpoints, a change in the analysis reruns tables and figures)
+and of a resolved scene (a run's identity, less the keys that never change a result)."""
 
 from __future__ import annotations
 
@@ -54,9 +55,8 @@ def result_scene(cfg: dict) -> dict:
 def scene_hash(cfg: dict) -> str:
     """Content hash of a resolved scene (defaults filled): the identity of a run.
 
-    The thread count (results do not depend on it: fixed work split) and the checkpoint
-    interval are left out (NOT_RESULT_KEYS). What the
-    engine derives from the scene (β or F_y from the restitution target, the automatic dt)
+    The keys of NOT_RESULT_KEYS are left out (thread count, checkpoint interval, skin). What
+    the engine derives from the scene (β or F_y from the restitution target, the automatic dt)
     follows from it and from the physics code, whose own fingerprint is recorded beside it.
     """
     canonical = json.dumps(_numbers_as_floats(result_scene(cfg)),

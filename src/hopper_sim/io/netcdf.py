@@ -144,8 +144,9 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
     ds.attrs.update(provenance())
     ds.attrs.update({
         "title": "hopper_sim discharge run",
-        # The scene as it decides the result (threads and checkpoint interval are attributes of
-        # their own), keys sorted: one text per scene, however it was given.
+        # The scene as it decides the result, without the keys that never change one
+        # (fingerprint.NOT_RESULT_KEYS; threads and checkpoint interval are attributes of their
+        # own), keys sorted: one text per scene, however it was given.
         "scene": yaml.safe_dump(result_scene(rec.cfg), sort_keys=True),
         "checkpoint_interval": -1.0 if rec.cfg["output"]["checkpoint_interval"] is None
         else rec.cfg["output"]["checkpoint_interval"],
