@@ -34,20 +34,16 @@ from hopper_sim.bench import bed
 from hopper_sim.collide import collide
 from hopper_sim.engine.simulation import particle_mass_inertia
 
-LMP_INPUT = """units si
+# The same bed, integrator and run in both inputs; only the contact law differs.
+LMP_HEAD = """units si
 dimension 2
 atom_style sphere
 boundary f f p
 comm_modify vel yes
 read_data bed.data
 include masses.in
-pair_style granular
-pair_coeff * * hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji
-neighbor 0.001 bin
-neigh_modify delay 0 every 1 check yes
-fix walls all wall/gran granular hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji xplane 0.0 {W}
-fix floor all wall/gran granular hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji yplane 0.0 NULL
-fix 1 all nve/sphere
+"""
+LMP_TAIL = """fix 1 all nve/sphere
 fix 2 all gravity 9.81 vector 0 -1 0
 fix 3 all enforce2d
 timestep {dt}
@@ -55,6 +51,14 @@ thermo 1000
 run 200
 run {steps}
 """
+
+LMP_INPUT = LMP_HEAD + """pair_style granular
+pair_coeff * * hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji
+neighbor 0.001 bin
+neigh_modify delay 0 every 1 check yes
+fix walls all wall/gran granular hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji xplane 0.0 {W}
+fix floor all wall/gran granular hertz/material {E} {e} {nu} tangential mindlin NULL 1.0 {mu} damping tsuji yplane 0.0 NULL
+""" + LMP_TAIL
 
 # pair_style gran/hertz/history Kn Kt gamma_n gamma_t xmu dampflag, mapped from our elastic law:
 #   F_n (LAMMPS)  = sqrt(R* d) (Kn d - m* gamma_n v_n)        F_n (ours) = k_n d^3/2 + beta d v_n,
@@ -71,27 +75,13 @@ run {steps}
 #   6.02 mm spheres (our calibration pair) has our restitution (0.7), and the wall's gamma_n so that
 #   a 6.02 mm sphere hitting the wall at 0.5 m/s has the restitution our law gives it;
 # - limit_damping: no attractive normal force, as our law clamps F_n at zero.
-HERTZ_HISTORY_INPUT = """units si
-dimension 2
-atom_style sphere
-boundary f f p
-comm_modify vel yes
-read_data bed.data
-include masses.in
-pair_style gran/hertz/history {kn} {kt} {gn} 0.0 {mu} 0 limit_damping
+HERTZ_HISTORY_INPUT = LMP_HEAD + """pair_style gran/hertz/history {kn} {kt} {gn} 0.0 {mu} 0 limit_damping
 pair_coeff * *
 neighbor 0.001 bin
 neigh_modify delay 0 every 1 check yes
 fix walls all wall/gran hertz/history {kn_w} {kt_w} {gn_w} 0.0 {mu_w} 0 limit_damping xplane 0.0 {W}
 fix floor all wall/gran hertz/history {kn_w} {kt_w} {gn_w} 0.0 {mu_w} 0 limit_damping yplane 0.0 NULL
-fix 1 all nve/sphere
-fix 2 all gravity 9.81 vector 0 -1 0
-fix 3 all enforce2d
-timestep {dt}
-thermo 1000
-run 200
-run {steps}
-"""
+""" + LMP_TAIL
 
 CAL_DIAMETER, CAL_SPEED = 0.00602, 0.5
 
