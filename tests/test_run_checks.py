@@ -27,12 +27,17 @@ def _with_jam(ds):
     exits = ds.exit_time.values
     jam = float(exits[exits.size // 3])
     kick = jam + 0.15
-    out = ds.drop_vars(["jam_time", "jam_detected", "restart_time", "kick_time", "kick_released"])
+    out = ds.drop_vars(["jam_time", "jam_detected", "restart_time", "kick_time", "kick_released",
+                        "kick_speed", "kick_impulse", "kick_energy", "kick_energy_fraction"])
     out["jam_time"] = ("jam", [jam])
     out["jam_detected"] = ("jam", [kick])
     out["restart_time"] = ("restart", [0.0, kick])
     out["kick_time"] = ("kick", [kick])
     out["kick_released"] = ("kick", np.array([1], np.int8))
+    out["kick_speed"] = ("kick", [0.05])
+    out["kick_impulse"] = (("kick", "spatial"), [[0.0, 0.0]])
+    out["kick_energy"] = ("kick", [1e-4])
+    out["kick_energy_fraction"] = ("kick", [0.01])
     out["n_jams"] = ((), 1)
     out["n_kicks"] = ((), 1)
     return out

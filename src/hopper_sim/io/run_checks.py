@@ -41,7 +41,8 @@ VARIABLES = {
     "exit_time": ("exit",), "exit_particle": ("exit",),
     "jam_time": ("jam",), "jam_detected": ("jam",),
     "restart_time": ("restart",),
-    "kick_time": ("kick",), "kick_released": ("kick",),
+    "kick_time": ("kick",), "kick_released": ("kick",), "kick_speed": ("kick",),
+    "kick_impulse": ("kick", "spatial"), "kick_energy": ("kick",), "kick_energy_fraction": ("kick",),
     "empty_time": (), "end_time": (), "emptied": (), "n_jams": (), "n_kicks": (),
     "residual_particles": (), "discharged_particles": (),
 }

@@ -38,6 +38,7 @@ from . import checkpoint
 from .build import build
 from .events import END, KICK, FlowMonitor
 from .fill import settle
+from .jam_release import NONE, ReleasePolicy
 
 FRAMES_DIR = "frames"
 
@@ -52,6 +53,11 @@ class RunRecord:
     yield_force: float
     monitor: FlowMonitor
     fill_time: float = 0.0
+    release: str = "kick"                             # jam.release of the scene
+    kick_speed: list = field(default_factory=list)    # per kick or tap: m/s given
+    kick_impulse: list = field(default_factory=list)  # (px, py) kg m/s given
+    kick_energy: list = field(default_factory=list)   # J of kinetic energy added
+    kick_energy_fraction: list = field(default_factory=list)  # that, over M g d of the bed left
     exit_time: list = field(default_factory=list)
     exit_particle: list = field(default_factory=list)
     frame_time: list = field(default_factory=list)
@@ -174,13 +180,15 @@ class Discharge:
         if state is None:
             monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
             self.rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt,
-                                 self.scene.contact.damping, self.scene.contact.yield_force, monitor)
+                                 self.scene.contact.damping, self.scene.contact.yield_force, monitor,
+                                 release=jam["release"])
             frames_dir = None if self.workdir is None else self.workdir / FRAMES_DIR
             self.rec.frames = FrameSpool(eng.n, frames_dir)
             self.wall_before = 0.0
             self._fill()
         else:
             self._restore(state)
+        self.release = ReleasePolicy.from_config(jam, math.hypot(*eng.gravity))
         self.last_checkpoint = _time.perf_counter()
 
     # Set-up -------------------------------------------------------------------------------
@@ -300,24 +308,35 @@ class Discharge:
                         rec.status = "jammed"
                     break
                 if action == KICK:
+                    if self.release.kind == NONE:
+                        self._jam_snapshot(t)
+                        rec.status = "jammed"  # no release: the run ends at its first jam
+                        break
                     self._kick(t, a, near)
         finally:
             bar.close()
         return self._finish()
 
-    def _kick(self, t, a, near):
-        eng, rec, jam, monitor = self.eng, self.rec, self.cfg["jam"], self.rec.monitor
-        if monitor.jam_is_new and self.jam_snapshots > 0:
+    def _jam_snapshot(self, t):
+        eng, rec = self.eng, self.rec
+        if rec.monitor.jam_is_new and self.jam_snapshots > 0:
             rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
             self.jam_snapshots -= 1
-        kicked = a if jam["kick"] == "all" else near
-        # A kick that released nothing is followed by a harder one, as a tap would be.
-        speed = min(jam["kick_speed"] * jam["kick_growth"] ** monitor.failed_kicks,
-                    max(jam["kick_speed_max"], jam["kick_speed"]))
-        phi = self.rng.uniform(0.0, 2 * math.pi, kicked.size)
-        eng.vel[kicked, 0] += speed * np.cos(phi)
-        eng.vel[kicked, 1] += speed * np.sin(phi)
+
+    def _kick(self, t, a, near):
+        """Release a stopped flow: a tap moves every particle, a kick those of ``jam.kick``."""
+        eng, rec, monitor = self.eng, self.rec, self.rec.monitor
+        self._jam_snapshot(t)
+        moved = near if self.release.kind == "kick" and self.cfg["jam"]["kick"] == "outlet" else a
+        vel = eng.vel[moved]
+        scale = self.release.energy_scale(eng.mass[a], eng.radius[a])
+        done = self.release.apply(vel, eng.mass[moved], monitor.failed_kicks, self.rng, scale)
+        eng.vel[moved] = vel
         eng.invalidate()
+        rec.kick_speed.append(done.speed)
+        rec.kick_impulse.append(done.impulse)
+        rec.kick_energy.append(done.energy)
+        rec.kick_energy_fraction.append(done.energy_fraction)
         monitor.kicked(t)
 
     def _finish(self) -> RunRecord:
