@@ -1,4 +1,5 @@
-"""The campaign's fits as tables: Beverloo per model beside the references, survival and tau."""
+"""The campaign's fits as tables: Beverloo per model beside the references, survival and tau,
+and the maximum-likelihood laws of tau(D) and <s>(D) with their comparison."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import numpy as np
 import pandas as pd
 
 from .beverloo import fit_beverloo
+from .flow_laws import compare, constant_mean, fit_exponential, fit_power, pool_cases
 from .reference import beverloo_reference
 from .survival import exponential_tau, fit_tau_law, kaplan_meier
 
@@ -46,8 +48,19 @@ def beverloo_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def _tau_row(iv, **key):
     est = exponential_tau(iv.duration, iv.observed.astype(bool))
-    return dict(**key, jams=est.jams, flow_time=est.flow_time, intervals=len(iv), tau=est.tau,
-                tau_lo=est.low, tau_hi=est.high)
+    row = dict(**key, jams=est.jams, flow_time=est.flow_time, intervals=len(iv), tau=est.tau,
+               tau_lo=est.low, tau_hi=est.high)
+    if "particles" in iv:  # <s>, the mean avalanche, geometric with a profile interval
+        s, lo, hi = constant_mean(pool_cases(np.zeros(len(iv)), iv.particles, iv.observed.astype(bool),
+                                             "count"))
+        row.update(particles=int(iv.particles.sum()), s_mean=s, s_lo=lo, s_hi=hi)
+    return row
+
+
+def _kd(beverloo, model):
+    """The Beverloo kd of a model's area-rate fit (0 where there is none), as the tau law uses."""
+    fit = beverloo[(beverloo.source == "ours") & (beverloo.model == model) & (beverloo.quantity == "area_rate")]
+    return float(fit.kd.dropna().iloc[0]) if fit.kd.notna().any() else 0.0
 
 
 def survival_tables(intervals: pd.DataFrame, runs: pd.DataFrame, beverloo: pd.DataFrame, studies):
@@ -69,8 +82,7 @@ def survival_tables(intervals: pd.DataFrame, runs: pd.DataFrame, beverloo: pd.Da
     grid = tau[tau.study == ""]
     d_mean = float(runs.mean_diameter.mean()) if len(runs) else np.nan
     for (a, m), g in grid.groupby(["angle", "model"]):
-        fit = beverloo[(beverloo.source == "ours") & (beverloo.model == m) & (beverloo.quantity == "area_rate")]
-        kd = float(fit.kd.dropna().iloc[0]) if fit.kd.notna().any() else 0.0
+        kd = _kd(beverloo, m)
         try:
             law = fit_tau_law(g.opening, g.tau, kd, d_mean)
             laws.append(dict(angle=a, model=m, alpha=law.alpha, alpha_lo=law.alpha_ci[0],
@@ -83,3 +95,54 @@ def survival_tables(intervals: pd.DataFrame, runs: pd.DataFrame, beverloo: pd.Da
     law_df = pd.DataFrame(laws, columns=["angle", "model", "alpha", "alpha_lo", "alpha_hi", "prefactor",
                                          "kd", "d", "n", "note"])
     return curve, tau, law_df
+
+
+QUANTITIES = {"tau": ("duration", "time"), "s": ("particles", "count")}
+LAW_PARAMS = ["A", "alpha", "mu0", "C", "k"]
+
+
+def _law_fits(cases, kd, d):
+    """Power law, exponential with k = 2 and with k free: (fits, notes of those that failed)."""
+    fits, notes = [], {}
+    for name, fit in (("power", lambda: fit_power(cases, kd, d)),
+                      ("exponential k=2", lambda: fit_exponential(cases, d, 2.0)),
+                      ("exponential k free", lambda: fit_exponential(cases, d, None))):
+        try:
+            fits.append(fit())
+        except ValueError as exc:
+            notes[name] = str(exc)
+    return fits, notes
+
+
+def flow_law_table(intervals: pd.DataFrame, runs: pd.DataFrame, beverloo: pd.DataFrame) -> pd.DataFrame:
+    """Both laws of tau(D) (flow time) and <s>(D) (particles) between jams, per angle and model,
+    by maximum likelihood on the pooled intervals (censored ones included), with profile 95 %
+    intervals and the comparison (AIC, Akaike weights; likelihood ratio of k free against 2)."""
+    rows = []
+    d = float(runs.mean_diameter.mean()) if len(runs) else np.nan
+    if len(intervals):
+        for (a, m), g in intervals.groupby(["angle", "model"]):
+            kd = _kd(beverloo, m)
+            for quantity, (column, family) in QUANTITIES.items():
+                if column not in g:
+                    continue
+                cases = pool_cases(g.opening, g[column], g.observed.astype(bool), family)
+                fits, notes = _law_fits(cases, kd, d)
+                table = compare(fits).set_index("law")
+                for f in fits:
+                    row = dict(quantity=quantity, angle=a, model=m, law=f.law, kd=kd, d=d,
+                               openings=f.n_cases, jams=f.jams, note="")
+                    for p in LAW_PARAMS:
+                        lo, hi = f.intervals.get(p, (np.nan, np.nan))
+                        row.update({p: f.values.get(p, np.nan), f"{p}_lo": lo, f"{p}_hi": hi})
+                    row.update(table.loc[f.law, ["loglik", "n_params", "aic", "delta_aic", "weight",
+                                                 "lr_statistic", "lr_p_value"]].to_dict())
+                    rows.append(row)
+                for law, note in notes.items():
+                    rows.append(dict(quantity=quantity, angle=a, model=m, law=law, kd=kd, d=d,
+                                     openings=len(cases.opening), jams=int(cases.jams.sum()), note=note))
+    cols = (["quantity", "angle", "model", "law", "openings", "jams"]
+            + [c for p in LAW_PARAMS for c in (p, f"{p}_lo", f"{p}_hi")]
+            + ["loglik", "n_params", "aic", "delta_aic", "weight", "lr_statistic", "lr_p_value", "kd", "d",
+               "note"])
+    return pd.DataFrame(rows, columns=cols)

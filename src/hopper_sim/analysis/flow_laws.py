@@ -292,9 +292,15 @@ def _max_over_k(best_at, *held):
 
 def law_mean(fit: LawFit, opening):
     """The fitted mean (s, or particles) at the given openings."""
-    if fit.law == "power":
-        return power_law(fit.fixed["kd"], fit.fixed["d"], fit.family).mean(opening, fit.values)
-    return ExponentialLaw(fit.fixed["d"]).mean(opening, fit.values)
+    return mean_of(fit.law, fit.family, fit.values, fit.fixed, opening)
+
+
+def mean_of(law, family, values, fixed, opening):
+    """A law's mean at the given openings from its reported values (a row of a laws table):
+    ``law`` "power" needs A, alpha and fixed kd, d; the exponential ones mu0, C, k and d."""
+    if law == "power":
+        return power_law(fixed["kd"], fixed["d"], family).mean(opening, values)
+    return ExponentialLaw(fixed["d"]).mean(opening, values)
 
 
 def compare(fits) -> pd.DataFrame:
@@ -316,3 +322,22 @@ def compare(fits) -> pd.DataFrame:
         out.loc[row, "lr_statistic"] = lam
         out.loc[row, "lr_p_value"] = stats.chi2.sf(lam, 1)
     return out
+
+
+def constant_mean(cases: Cases, level=0.95):
+    """One mean for all the given intervals (one case): (estimate, low, high), the interval by
+    profile likelihood; (inf, low, inf) when none ended in a jam."""
+    r, total = float(cases.jams.sum()), float(cases.total.sum())
+    pooled = Cases(np.zeros(1), np.array([r]), np.array([total]), cases.family)
+    if r == 0:  # the likelihood grows without bound: only a lower end
+        crit = stats.chi2.ppf(level, 1)
+        low = optimize.brentq(lambda eta: 2 * -_case_terms(np.array([eta]), pooled)[0][0] - crit,
+                              -300.0, 300.0) if total > 0 else 0.0
+        return np.inf, float(np.exp(low)), np.inf
+    if total == 0:
+        return 0.0, 0.0, np.nan
+    design, offset = np.ones((1, 1)), np.zeros(1)
+    beta, ll, hess = _glm_max(design, offset, pooled)
+    lo, hi = _profile_interval(lambda v: _glm_max(design[:, :0], offset + v, pooled)[1], beta[0], ll,
+                               _step(hess, 0), level)
+    return float(np.exp(beta[0])), float(np.exp(lo)), float(np.exp(hi))

@@ -71,10 +71,15 @@ def run_row(ds) -> dict:
 
 
 def flow_intervals(ds, path=None) -> pd.DataFrame:
-    """Each flow interval: from a restart to the next jam (observed), or to the end (censored).
+    """Each flow interval: from a restart to the next jam (observed), or to the end (censored),
+    with ``particles``, the avalanche: the exits after its start up to its end.
 
     A run that ends emptied, or at its maximum time, ends its last interval censored; one that
-    ends in a permanent jam has no censored interval after that jam. A run that passed
+    ends in a permanent jam has no censored interval after that jam. A jam is timed at its last
+    exit and a restart at the kick after which particles left, so every exit of a run belongs to
+    one avalanche, with one exception: a flat-bottomed run's trickle after its end of flow. The
+    censored avalanche of a sloped run that emptied also counts the particles still falling below
+    the outlet after the empty time (the top-most one passed the outlet then). A run that passed
     ``io.run_checks.check_run`` has no negative interval; as a last guard one is refused
     (RunFileError naming ``path``, by default the file the dataset was read from).
     """
@@ -86,6 +91,11 @@ def flow_intervals(ds, path=None) -> pd.DataFrame:
         rows.append((restarts[-1], end, False))
     df = pd.DataFrame(rows, columns=["start", "end", "observed"])
     df["duration"] = df["end"] - df["start"]
+    exits = np.sort(np.asarray(ds.exit_time.values, float))
+    sloped_empty = ds.attrs["status"] == "emptied" and float(scene_of(ds)["hopper"]["angle"]) > 0
+    upto = np.where(df["observed"] | (not sloped_empty), df["end"], np.inf)
+    df["particles"] = (np.searchsorted(exits, upto, side="right")
+                       - np.searchsorted(exits, df["start"].to_numpy(), side="right")).astype(int)
     bad = df.index[~(df["duration"] >= 0)]
     if len(bad):
         r = df.loc[bad[0]]
