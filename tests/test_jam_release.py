@@ -10,6 +10,7 @@ from hopper_sim.io.netcdf import read_run, to_dataset, write_atomic
 from hopper_sim.io.run_checks import check_run
 from hopper_sim.scene import config
 from hopper_sim.scene.discharge import run_discharge
+from hopper_sim.scene.events import flat_end_of_flow, flow_exits
 from hopper_sim.scene.jam_release import ReleasePolicy
 
 G = 9.81
@@ -161,3 +162,25 @@ def test_a_tap_frees_a_jam_and_the_flow_resumes():
     released = [t for t, r in zip(rec.kick_time, rec.kick_released) if r]
     assert rec.restart_time[1:] == released
     assert max(rec.kick_energy_fraction) <= cfg["jam"]["max_energy"] * (1 + 1e-9)
+
+
+# The flat-bottom end of flow with releases (synthetic exit sequences) ---------------------------
+def test_exits_a_tap_shakes_loose_are_not_flow():
+    flow = np.arange(0.01, 10.0 + 1e-9, 0.01)              # the hopper flows until t = 10 s
+    taps = np.arange(10.5, 13.0, 0.5)                      # then every tap frees two particles
+    shaken = np.sort(np.concatenate([taps + 0.1, taps + 0.2]))
+    exits = np.concatenate([flow, shaken])
+    assert flat_end_of_flow(exits, taps, 13.0, window=2.0, trickle=2, wake=0.5) == pytest.approx(10.0)
+    np.testing.assert_array_equal(flow_exits(exits, taps, 0.5), flow)
+    # Were they counted (no wake), the taps alone would keep the flow going for ever.
+    assert flat_end_of_flow(exits, taps, 13.0, window=2.0, trickle=2, wake=0.0) is None
+
+
+def test_a_flow_a_tap_releases_still_counts():
+    """A jam at 10 s, released by the tap at 11 s into 1.5 s of flow: the end is its last exit."""
+    exits = np.concatenate([np.arange(0.01, 10.0 + 1e-9, 0.01), np.arange(11.01, 12.5 + 1e-9, 0.01)])
+    taps = [10.5, 11.0]
+    assert flat_end_of_flow(exits, taps, 13.0, window=2.0, trickle=2, wake=0.5) is None
+    assert flat_end_of_flow(exits, taps, 14.6, window=2.0, trickle=2, wake=0.5) == pytest.approx(12.5)
+    # Exits before any release are flow; exits exactly at a release came before it.
+    np.testing.assert_array_equal(flow_exits([0.1, 11.0, 11.2, 11.6], [11.0], 0.5), [0.1, 11.0, 11.6])

@@ -12,7 +12,7 @@ from hopper_sim.fingerprint import result_scene, scene_hash
 from hopper_sim.io.netcdf import read_run, to_dataset, write_atomic
 from hopper_sim.scene import config
 from hopper_sim.scene.discharge import run_discharge
-from hopper_sim.scene.events import CONTINUE, END, KICK, FlowMonitor
+from hopper_sim.scene.events import CONTINUE, END, KICK, FlowMonitor, flow_exits
 
 TINY = {"container": {"width": 0.10, "height": 0.20}, "hopper": {"angle": 60.0, "opening": 0.04},
         "particles": {"count": 150}, "time": {"max_time": 10.0},
@@ -63,8 +63,10 @@ def test_flat_bottom_ends_by_the_quiet_stretch_rule_and_reports_residual():
     exits = np.asarray(rec.exit_time)
     assert rec.empty_time in exits
     assert rec.end_time - rec.empty_time == pytest.approx(cfg["flat_window"], abs=0.01)
-    # ... in which at most flat_trickle particles rolled out.
-    assert np.count_nonzero(exits > rec.empty_time) <= cfg["flat_trickle"]
+    # ... in which at most flat_trickle particles rolled out, not counting those a kick shook loose.
+    flow = flow_exits(exits, rec.kick_time, cfg["release_wake"])
+    assert rec.empty_time in flow
+    assert np.count_nonzero(flow > rec.empty_time) <= cfg["flat_trickle"]
     assert all(j < rec.empty_time for j in rec.jam_time)  # the end of flow is not a jam
     assert all(r <= rec.empty_time for r in rec.restart_time)
 

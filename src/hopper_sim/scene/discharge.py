@@ -5,20 +5,23 @@ Rules (SPEC 4), with their parameters in the config:
 - the flow has stopped when no particle has left for ``jam.window`` s and the rms speed of the
   particles within ``jam.radius`` of the outlet is below ``jam.speed`` (far from the outlet a
   lone sphere can roll on a flat bottom for ever: the model has no rolling resistance). If a particle left since the last restart, that is a jam, timed
-  at the last exit; either way the particles are kicked (random direction, ``jam.kick_speed``,
-  times ``jam.kick_growth`` for each kick in a row that released nothing, at most
-  ``jam.kick_speed_max``).
-  The first exit after a kick makes that kick the restart of a new flow interval;
+  at the last exit; either way the jam is released by ``jam.release`` (``scene/jam_release.py``):
+  a tap (the same velocity pulse to every particle, a blow on the hopper) or a kick (random
+  directions), ``growth`` times stronger after each one that released nothing, never adding
+  more than ``jam.max_energy`` M g d; with ``release: none`` the run ends at its first jam.
+  The first exit after a release makes it the restart of a new flow interval;
 - empty time, theta > 0: the moment the top-most particle is below the outlet;
 - theta = 0 (particles rest on the flat bottom for ever): once at most
   ``empty.flat_residual_fraction`` of the fill is left, the flow has ended when no more than
   ``empty.flat_trickle`` particles leave in ``empty.flat_window`` s (the model has no rolling
   resistance, so spheres keep rolling out of the dead zones one by one, which the thesis' movie
-  inspection would not call flow); the empty time is the last exit before that quiet stretch and
-  the residual is reported. If instead ``jam.max_failed_kicks`` kicks in a row release nothing,
+  inspection would not call flow); exits within ``empty.release_wake`` s after a kick or tap are
+  that release's doing and never count as flow. The empty time is the last flow exit before that
+  quiet stretch and the residual is reported. If instead ``jam.max_failed_kicks`` kicks in a row release nothing,
   the run is emptied (empty time: the last exit) when the residual is at most that fraction,
   else jammed;
-- theta > 0 and ``max_failed_kicks`` failed kicks: a permanent jam, not emptied (censored);
+- theta > 0 and ``max_failed_kicks`` failed releases in a row: a permanent jam, not emptied
+  (censored);
 - ``time.max_time`` reached: not emptied (censored). None of these is an error.
 """
 
@@ -36,7 +39,7 @@ from ..engine.contacts import contact_forces
 from ..io.frames import FrameSpool
 from . import checkpoint
 from .build import build
-from .events import END, KICK, FlowMonitor
+from .events import END, KICK, FlowMonitor, flat_end_of_flow, flow_exits
 from .fill import settle
 from .jam_release import NONE, ReleasePolicy
 
@@ -283,11 +286,10 @@ class Discharge:
                 # theta = 0 and only a dead-zone-sized residual left: the flat-bottom end rules
                 flat_end = flat and bool(rec.exit_time) and a.size <= empty["flat_residual_fraction"] * eng.n
                 if flat_end:
-                    quiet_since = t - empty["flat_window"]
-                    exits = np.asarray(rec.exit_time)
-                    before = exits[exits <= quiet_since]
-                    if before.size and exits.size - before.size <= empty["flat_trickle"]:
-                        rec.empty_time = float(before[-1])  # the end of flow: a trickle is not flow
+                    end = flat_end_of_flow(rec.exit_time, monitor.kick_time, t, empty["flat_window"],
+                                           empty["flat_trickle"], empty["release_wake"])
+                    if end is not None:
+                        rec.empty_time = end  # the end of flow: a trickle is not flow
                         rec.status = "emptied"
                         monitor.end_of_flow(rec.empty_time)
                         break
@@ -301,7 +303,8 @@ class Discharge:
                 action = monitor.check(t, rms)
                 if action == END:
                     if flat_end:
-                        rec.empty_time = rec.exit_time[-1]
+                        flow = flow_exits(rec.exit_time, monitor.kick_time, empty["release_wake"])
+                        rec.empty_time = float(flow[-1]) if flow.size else rec.exit_time[-1]
                         rec.status = "emptied"
                         monitor.end_of_flow(rec.empty_time)
                     else:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 CONTINUE, KICK, END = "continue", "kick", "end"
 
 
@@ -72,3 +74,27 @@ class FlowMonitor:
             self.jam_detected.pop()
         while len(self.restart_time) > 1 and self.restart_time[-1] > t_end:
             self.restart_time.pop()
+
+
+def flow_exits(exits, releases, wake):
+    """The exits that are flow: those more than ``wake`` s after the last kick or tap before them
+    (the few particles a release shakes loose at once are its doing, not the hopper's)."""
+    exits = np.asarray(exits, float)
+    releases = np.sort(np.asarray(releases, float))
+    if releases.size == 0:
+        return exits
+    k = np.searchsorted(releases, exits, side="left") - 1  # the last release strictly before
+    since = np.where(k >= 0, exits - releases[np.maximum(k, 0)], np.inf)
+    return exits[since > wake]
+
+
+def flat_end_of_flow(exits, releases, t, window, trickle, wake):
+    """A flat-bottomed hopper (SPEC 4): the flow has ended at time t if at most ``trickle`` flow
+    exits (``flow_exits``) fell in the last ``window`` s; the end of flow is then the last flow
+    exit before that quiet stretch. Returns that time, or None while the flow goes on."""
+    flow = flow_exits(exits, releases, wake)
+    quiet_since = t - window
+    before = flow[flow <= quiet_since]
+    if before.size and flow.size - before.size <= trickle:
+        return float(before[-1])
+    return None

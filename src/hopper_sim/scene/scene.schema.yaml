@@ -144,6 +144,8 @@ properties:
                     description: "theta = 0: s of quiet (at most flat_trickle exits) that end the flow"}
       flat_trickle: {type: integer, minimum: 0, default: 2,
                      description: "theta = 0: exits allowed in a quiet stretch (spheres roll out one by one)"}
+      release_wake: {type: number, minimum: 0, default: 0.5,
+                     description: "theta = 0: s after a kick or tap in which exits are its doing, not flow, for the quiet-stretch rule"}
     default: {}
   output:
     type: object
