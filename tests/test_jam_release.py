@@ -132,7 +132,8 @@ def test_taps_escalate_to_the_bound_then_the_run_ends_jammed(tmp_path):
     assert rec.kick_energy_fraction[-1] == pytest.approx(0.3, rel=1e-9)
     m = rec.mass.sum()
     for (px, py), s in zip(rec.kick_impulse, rec.kick_speed):
-        assert px == pytest.approx(0.0, abs=1e-12) and py == pytest.approx(m * s, rel=1e-12)
+        # the default tap is horizontal, towards +x: a blow on the hopper's side
+        assert px == pytest.approx(m * s, rel=1e-12) and py == pytest.approx(0.0, abs=1e-12)
     # The file holds what each tap did.
     path = tmp_path / "run.nc"
     write_atomic(to_dataset(rec), path)

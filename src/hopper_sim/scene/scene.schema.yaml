@@ -112,7 +112,7 @@ properties:
       window: {type: number, exclusiveMinimum: 0, default: 0.3, description: "s without an exit"}
       speed: {type: number, exclusiveMinimum: 0, default: 0.01,
               description: "m s-1: rms speed near the outlet below which the flow has stopped"}
-      release: {enum: [kick, tap, none], default: kick,
+      release: {enum: [kick, tap, none], default: tap,
                 description: "how a jam is released: kick (random velocities), tap (the same velocity pulse to every particle, a blow on the hopper), none (the run ends at its first jam)"}
       kick_speed: {type: number, exclusiveMinimum: 0, default: 0.05, description: "m s-1, first kick of a jam"}
       kick_growth: {type: number, minimum: 1, default: 1.5,
@@ -123,13 +123,13 @@ properties:
       tap_growth: {type: number, minimum: 1, default: 1.5,
                    description: "factor on the tap speed after each tap that released nothing"}
       tap_speed_max: {type: number, exclusiveMinimum: 0, default: 0.3, description: "m s-1"}
-      tap_angle: {type: number, minimum: -180, maximum: 180, default: 0.0,
+      tap_angle: {type: number, minimum: -180, maximum: 180, default: 90.0,
                   description: "degrees from the upward vertical towards +x of the pulse the grains get relative to the walls (180: down, as a blow from below on the hopper gives)"}
       max_energy: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5,
                    description: "cap on the kinetic energy a kick or tap adds, in units of M g d (the energy that lifts the remaining bed by one mean diameter)"}
       radius: {type: number, exclusiveMinimum: 0, default: 0.1,
                description: "m from the outlet centre: the region whose rms speed says the flow stopped, and that kick = outlet kicks"}
-      max_failed_kicks: {type: integer, minimum: 1, default: 10,
+      max_failed_kicks: {type: integer, minimum: 1, default: 20,
                          description: "consecutive kicks or taps that release nothing before the run ends as a permanent jam"}
     default: {}
   empty:
