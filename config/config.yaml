@@ -29,3 +29,16 @@ grid:
 survival:
   - {angle: 30, opening: 0.029, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]}
 snapshot: {angle: 60, opening: 0.045, model: plastic, seed: 0}
+# J(D/d), the chance that a discharge jams before it empties: small monodisperse disk hoppers
+# (snakemake -j2 jamming, or part of the default target). jam.release: none ends a run at its
+# first jam, which is all J needs.
+jamming:
+  scene:
+    container: {width: 0.10, height: 0.25}
+    particles: {count: 250, shape: disk, diameters: [0.006], fractions: [1.0]}
+    jam: {release: none}
+    time: {max_time: 30.0}
+    output: {frames_per_second: 0, force_times: [], forces_at_jams: 0}
+  angles: [30, 60]
+  openings_over_d: [2.5, 3.0, 3.5, 4.0, 4.5]
+  seeds: 12

@@ -25,3 +25,15 @@ survival:
   - {angle: 30, opening: 0.035, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]}
   - {angle: 15, opening: 0.035, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]}
 snapshot: {angle: 60, opening: 0.045, model: plastic, seed: 0}
+# J(D/d) of small monodisperse disk hoppers, 40 discharges per point, each ending at its first
+# jam (jam.release: none); about a core-hour in all.
+jamming:
+  scene:
+    container: {width: 0.10, height: 0.25}
+    particles: {count: 250, shape: disk, diameters: [0.006], fractions: [1.0]}
+    jam: {release: none}
+    time: {max_time: 30.0}
+    output: {frames_per_second: 0, force_times: [], forces_at_jams: 0}
+  angles: [0, 30, 60]
+  openings_over_d: [2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0]
+  seeds: 40

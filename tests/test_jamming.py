@@ -39,9 +39,9 @@ def test_the_geometric_tail_fit_recovers_its_mean_and_covers():
     mean, hits, n = 40.0, 0, 200
     for _ in range(n):
         s = rng.geometric(1 / (1 + mean), 60) - 1
-        cut = rng.uniform(0, 1, s.size) < 0.2  # a fifth are censored at a uniform fraction of their size
-        size = np.where(cut, np.floor(s * rng.uniform(0, 1, s.size)), s)
-        fit = tail_fit(size, ~cut)
+        supply = rng.integers(0, 400, s.size)  # independent censoring: the supply runs out first
+        size, observed = np.minimum(s, supply), s < supply
+        fit = tail_fit(size, observed)
         hits += fit["mean_excess_lo"] <= mean <= fit["mean_excess_hi"]  # memoryless: excess = mean
     from scipy import stats
     assert stats.binom.ppf(5e-4, n, 0.95) <= hits <= stats.binom.isf(5e-4, n, 0.95)

@@ -31,21 +31,28 @@ def job_counts(output):
     return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", table, re.M)}
 
 
+FIGURES = ("snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
+           "force_chains", "velocity_field")
+
+
 @pytest.mark.parametrize("preset", ["config.yaml", "thesis.yaml"])
 def test_presets_dry_run(preset, tmp_path):
     cfg = yaml.safe_load((ROOT / "config" / preset).read_text())
     res = snakemake(tmp_path, "-n", "--configfile", str(ROOT / "config" / preset))
     counts = job_counts(res.stdout)
-    assert counts["simulate"] == len(campaign.runs(cfg))
-    assert counts["report"] == 1 and counts["beverloo"] == 1
-    assert all(counts[f"figure_{f}"] == 1 for f in
-               ("snapshot", "empty_time", "beverloo", "survival", "tau", "force_chains", "velocity_field"))
+    jamming = campaign.jamming_run_files(cfg)
+    assert jamming  # both presets carry a jam-probability study
+    assert counts["simulate"] == len(set(campaign.run_files(cfg)) | set(jamming))
+    assert counts["report"] == 1 and counts["beverloo"] == 1 and counts["flow_laws"] == 1
+    assert counts["jam_probability"] == 1 and counts["figure_jam_probability"] == 1
+    assert all(counts[f"figure_{f}"] == 1 for f in FIGURES)
 
 
 def test_slurm_profile_dry_run(tmp_path):
     res = snakemake(tmp_path, "-n", "--profile", str(ROOT / "profiles" / "slurm"), "--configfile",
                     str(ROOT / "config" / "thesis.yaml"))
-    assert job_counts(res.stdout)["simulate"] == 128
+    cfg = yaml.safe_load((ROOT / "config" / "thesis.yaml").read_text())
+    assert job_counts(res.stdout)["simulate"] == 128 + len(campaign.jamming_run_files(cfg))
     # Full-size runs ask for more time than the default, estimated from the scene.
     runtimes = [int(x) for x in re.findall(r"runtime=(\d+)", res.stdout)]
     assert max(runtimes) > 30
@@ -64,6 +71,16 @@ def test_bad_workflow_config_fails_before_any_job(tmp_path):
     bad.write_text(yaml.safe_dump(cfg))
     res = snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
     assert res.returncode != 0 and "hopper.opening" in res.stdout + res.stderr
+    cfg = yaml.safe_load(MICRO.read_text())
+    cfg["jamming"] = dict(JAMMING, openings_over_d=[-2.5])
+    bad.write_text(yaml.safe_dump(cfg))
+    res = snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "-2.5" in out and "openings_over_d" in out
+    cfg["jamming"] = dict(JAMMING, openings_over_d=[30])  # 18 cm, wider than the 10 cm container
+    bad.write_text(yaml.safe_dump(cfg))
+    res = snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
+    assert res.returncode != 0 and "jamming run angle=60 D/d=30 seed=0: hopper.opening" in res.stdout + res.stderr
 
 
 @pytest.fixture(scope="module")
@@ -71,6 +88,35 @@ def micro(tmp_path_factory):
     work = tmp_path_factory.mktemp("micro")
     snakemake(work, "-j2", "--configfile", str(MICRO))
     return work
+
+
+# A tiny jam-probability study: 60 disks in the micro container, runs that end at their first jam.
+JAMMING = dict(scene=dict(container=dict(width=0.10, height=0.20),
+                          particles=dict(count=60, shape="disk", diameters=[0.006], fractions=[1.0]),
+                          jam=dict(release="none"), time=dict(max_time=10.0),
+                          output=dict(frames_per_second=0, force_times=[], forces_at_jams=0)),
+               angles=[60], openings_over_d=[2.0, 5.0], seeds=3)
+
+
+def test_the_jamming_target_runs_its_study_and_writes_j_with_intervals(tmp_path):
+    cfg = yaml.safe_load(MICRO.read_text())
+    cfg["jamming"] = JAMMING
+    preset = tmp_path / "jamming.yaml"
+    preset.write_text(yaml.safe_dump(cfg))
+    counts = job_counts(snakemake(tmp_path, "-n", "jamming", "--configfile", str(preset)).stdout)
+    assert counts["simulate"] == 6 and "tables" not in counts  # only the study's runs
+    snakemake(tmp_path, "-j2", "jamming", "--configfile", str(preset))
+    table = pd.read_csv(tmp_path / "results" / "micro" / "tables" / "jam_probability.csv")
+    assert table.D_over_d.tolist() == pytest.approx([2.0, 5.0]) and (table.runs == 3).all()
+    assert ((table.J_lo <= table.J) & (table.J <= table.J_hi)).all()
+    assert (table.jammed + table.emptied + table.undecided == table.runs).all()
+    for path in campaign.jamming_run_files(cfg):  # the campaign's run layout, scene hash in the name
+        assert (tmp_path / path).exists() and "/runs/angle~60/opening~" in path
+    png = tmp_path / "results" / "micro" / "figures" / "jam_probability.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # A preset without a study says so.
+    res = snakemake(tmp_path, "-n", "jamming", "--configfile", str(MICRO), check=False)
+    assert res.returncode != 0 and "no jamming: key" in res.stdout + res.stderr
 
 
 def test_micro_campaign_writes_every_output(micro):
@@ -82,15 +128,20 @@ def test_micro_campaign_writes_every_output(micro):
         with netCDF4.Dataset(micro / path) as nc:
             assert nc.variables["exit_time"].units == "s"
             assert nc.getncattr("scene_hash") == scene_hash(scene) and scene_hash(scene) in path
-    for fig in ("snapshot", "empty_time", "beverloo", "survival", "tau", "force_chains", "velocity_field"):
+    for fig in FIGURES:
         assert (res / "figures" / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (res / "figures" / f"{fig}.pdf").read_bytes()[:5] == b"%PDF-"
     bev = pd.read_csv(res / "tables" / "beverloo.csv")
     assert {"ours", "experiment", "thesis"} <= set(bev.source)
     report = (res / "report.md").read_text()
     for section in ("Empty time and jams", "Beverloo fits", "survival of flow intervals", "Run costs",
-                    "What this preset leaves out", "full thesis preset"):
+                    "What this preset leaves out", "full thesis preset", "power law against the exponential law",
+                    "Avalanche sizes"):
         assert section in report
+    laws = pd.read_csv(res / "tables" / "flow_laws.csv")
+    assert set(laws.quantity) <= {"tau", "s"} and set(laws.law) <= {"power", "exponential k=2", "exponential k free"}
+    intervals = pd.read_csv(res / "tables" / "intervals.csv")
+    assert intervals.particles.sum() <= runs.particles.sum() - runs.residual.sum()  # exits, each counted once
     assert not list(micro.rglob("*.tmp"))
 
 

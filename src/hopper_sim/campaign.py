@@ -61,6 +61,51 @@ def run_files(cfg) -> dict:
     return out
 
 
+def jamming_diameter(scene) -> float:
+    """d of D/d in a jamming study: the number-weighted mean diameter of its scene's modes."""
+    p = scene["particles"]
+    return sum(f * d for f, d in zip(p["fractions"], p["diameters"])) / sum(p["fractions"])
+
+
+def jamming_runs(cfg) -> list[dict]:
+    """Every (angle, opening, model, seed) of the jam-probability study (``jamming:``): its own
+    scene, each angle, each D/d (opening = D/d times the scene's mean diameter), each seed
+    (a count n means seeds 0 to n - 1)."""
+    study = cfg.get("jamming")
+    if not study:
+        return []
+    # d and the model need only these two sections (the container is checked run by run)
+    scene = study.get("scene") or {}
+    base = scene_config.resolve(copy.deepcopy({k: scene[k] for k in ("particles", "material") if k in scene}))
+    d = jamming_diameter(base)
+    seeds = study["seeds"]
+    seeds = range(seeds) if isinstance(seeds, int) else seeds
+    # The opening as its path spells it, so that the path and the scene name the same number.
+    return [dict(angle=fmt(a), opening=fmt(r * d), model=base["material"]["model"], seed=int(s),
+                 opening_m=float(fmt(r * d)), ratio=float(r))
+            for a, r, s in itertools.product(study["angles"], study["openings_over_d"], seeds)]
+
+
+def jamming_scene(cfg, run, threads=1) -> dict:
+    """The resolved scene of one jamming run: the study's scene (not the preset's ``scene:``)
+    with the run's angle, opening and seed."""
+    base = copy.deepcopy(cfg["jamming"].get("scene") or {})
+    base.setdefault("hopper", {}).update(angle=float(run["angle"]), opening=run["opening_m"])
+    base["seed"] = int(run["seed"])
+    base["threads"] = int(threads)
+    return scene_config.resolve(base)
+
+
+def jamming_run_files(cfg) -> dict:
+    """{path: resolved scene} of the jamming study's runs, in the campaign's run layout."""
+    root = results_root(cfg)
+    out = {}
+    for r in jamming_runs(cfg):
+        scene = jamming_scene(cfg, r)
+        out[run_path(r, root, scene_hash(scene))] = scene
+    return out
+
+
 def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
     """The resolved scene of one run: the preset's base scene with the run's grid values."""
     base = copy.deepcopy(cfg.get("scene") or {})
@@ -79,6 +124,18 @@ def check_all(cfg):
         except scene_config.ParameterError as exc:
             raise scene_config.ParameterError(
                 f"run angle={r['angle']} opening={r['opening']} model={r['model']} seed={r['seed']}: {exc}")
+    if not cfg.get("jamming"):
+        return
+    try:
+        study = jamming_runs(cfg)  # resolves the study's particles and material
+    except scene_config.ParameterError as exc:
+        raise scene_config.ParameterError(f"jamming.scene: {exc}")
+    for r in study:
+        try:
+            jamming_scene(cfg, r)
+        except scene_config.ParameterError as exc:
+            raise scene_config.ParameterError(
+                f"jamming run angle={r['angle']} D/d={r['ratio']:g} seed={r['seed']}: {exc}")
 
 
 def scene_dt(scene) -> float:

@@ -94,6 +94,158 @@ def deep_overlap_section(runs: pd.DataFrame, scene: dict) -> list[str]:
     return lines
 
 
+LAW_TEXT = {"power": "A (d/g)^½ [(D − kd)/d]^α", "exponential k=2": "μ0 exp(C (D/d)²)",
+            "exponential k free": "μ0 exp(C (D/d)^k)"}
+QUANTITY_TEXT = {"tau": "τ (s)", "s": "⟨s⟩ (particles)"}
+
+
+def _law_text(law, quantity):
+    text = LAW_TEXT.get(law, law)
+    return text.replace("(d/g)^½ ", "") if quantity == "s" else text  # <s> is a number of particles
+
+
+def _law_parameters(r) -> str:
+    names = ["A", "alpha"] if r.law == "power" else ["mu0", "C"] + (["k"] if r.law == "exponential k free" else [])
+    shown = {"alpha": "α", "mu0": "μ0"}
+    return "; ".join(f"{shown.get(p, p)} = {_ci(r[p], r[p + '_lo'], r[p + '_hi'])}" for p in names)
+
+
+def flow_law_section(laws: pd.DataFrame, tau: pd.DataFrame, heading="### τ(D) and ⟨s⟩(D): the thesis' "
+                     "power law against the exponential law", figure="mean_avalanche",
+                     method=True) -> list[str]:
+    """Both laws of tau(D) and <s>(D) by maximum likelihood, and how they compare (``method``:
+    with the paragraph on how they are fitted)."""
+    lines = [heading + "\n"]
+    method_text = ("Maximum likelihood on the pooled flow intervals of each case (one opening), the "
+                   "censored last interval of each run included: exponential survival of the flow time "
+                   "with mean τ(D), and a geometric number of particles between jams (a constant chance of "
+                   "a clog after each particle) with mean ⟨s⟩(D). Laws: the thesis' eq. 4.5, "
+                   "τ = A (d/g)^½ [(D − kd)/d]^α (for ⟨s⟩ without (d/g)^½; kd from the model's Beverloo "
+                   "fit and d the mean diameter, both fixed), against Thomas & Durian's (2015) "
+                   "μ0 exp(C (D/d)^k) with k = 2, the dimension, and with k free. 95 % intervals are "
+                   "profile-likelihood intervals (∞: the data do not bound that end; a free k is searched "
+                   "within 0.25–8, and with k free only k has an interval: μ0 and C are its best values "
+                   "at k̂). ΔAIC is against the best law of the same quantity, angle and model "
+                   "(kd is not counted as a parameter); the weight is Akaike's; the likelihood ratio tests "
+                   "k = 2 within the free-k law (χ², 1 degree of freedom). Per case, ⟨s⟩ [95 %]: "
+                   "geometric maximum likelihood with a profile interval.\n")
+    if method:
+        lines.append(method_text)
+    grid = tau[tau.study.isna() | (tau.study == "")]
+    if "s_mean" in grid:
+        lines.append(_md(pd.DataFrame({
+            "model": grid.model, "θ (deg)": grid.angle, "D (cm)": 100 * grid.opening, "jams": grid.jams,
+            "particles": grid.particles,
+            "⟨s⟩ [95 %]": [_ci(a, b, c) for a, b, c in zip(grid.s_mean, grid.s_lo, grid.s_hi)]})))
+    fitted = laws[laws.note.fillna("").eq("")]
+    if len(fitted):
+        lines.append(_md(pd.DataFrame({
+            "quantity": fitted.quantity.map(QUANTITY_TEXT), "model": fitted.model, "θ (deg)": fitted.angle,
+            "law": [_law_text(a, q) for a, q in zip(fitted.law, fitted.quantity)], "openings": fitted.openings,
+            "jams": fitted.jams, "parameters [95 %]": [_law_parameters(r) for _, r in fitted.iterrows()],
+            "log L": fitted.loglik.round(2), "ΔAIC": fitted.delta_aic.round(2),
+            "weight": fitted.weight.round(3),
+            "LR vs k = 2 (p)": [f"{a:.2f} ({b:.2g})" if np.isfinite(a) else "" for a, b in
+                                zip(fitted.lr_statistic, fitted.lr_p_value)]})))
+        best = []
+        for (q, a, m), g in fitted.groupby(["quantity", "angle", "model"]):
+            two = g[g.law.isin(["power", "exponential k=2"])]
+            if len(two) == 2:
+                win = two.sort_values("aic").iloc[0]
+                gap = float(two.aic.max() - two.aic.min())
+                strength = "clearly" if gap > 10 else ("somewhat" if gap > 2 else "not distinguishably")
+                best.append(f"{QUANTITY_TEXT[q]} {m} {a:g}°: {_law_text(win.law, q)} is {strength} "
+                            f"better (ΔAIC = {gap:.1f})")
+        if best:
+            lines.append("Power law against exp(C (D/d)²), same number of parameters: " + "; ".join(best) + ".\n")
+    else:
+        lines.append("No law could be fitted on this preset's data.\n")
+    failed = laws[laws.note.fillna("").ne("")]
+    if len(failed):  # one line per reason, not per law
+        lines.append("Not fitted: " + "; ".join(
+            f"{m} {a:g}° ({', '.join(dict.fromkeys(QUANTITY_TEXT.get(q, q) for q in g.quantity))}: "
+            f"{', '.join(dict.fromkeys(g.law))}): {note}"
+            for (m, a, note), g in failed.groupby(["model", "angle", "note"], sort=False)) + ".\n")
+    lines.append(f"![mean avalanche](figures/{figure}.png)\n")
+    return lines
+
+
+def avalanche_section(tail: pd.DataFrame) -> list[str]:
+    """Avalanche-size distributions and their exponential tails."""
+    lines = ["### Avalanche sizes\n",
+             "An avalanche is the number of particles that left from a restart (t = 0, or the kick "
+             "after which particles left again) to the next jam, which is timed at its last exit; "
+             "so every exit belongs to one avalanche. The last avalanche of a run that emptied (with "
+             "the particles still falling below the outlet once the top-most has passed it) or "
+             "reached its maximum time is right-censored. The figure shows Kaplan-Meier's P(S > s) "
+             "per case pooled over seeds (cases with 3 jams or more), and the geometric tail "
+             "P(S > s) ∝ q^(s − s_min), q = m/(1 + m), fitted by maximum likelihood to the sizes at "
+             "or above the case's median observed size s_min (censored ones among them), with a "
+             "profile-likelihood 95 % interval for the mean excess m.\n"]
+    shown = tail[tail.jams > 0]
+    lines.append(_md(pd.DataFrame({
+        "model": shown.model, "θ (deg)": shown.angle, "D (cm)": 100 * shown.opening,
+        "avalanches": shown.avalanches, "jams": shown.jams, "mean size": shown.mean_size.round(1),
+        "s_min": shown.s_min, "tail (jams)": [f"{int(a)} ({int(b)})" for a, b in zip(shown.tail_size, shown.tail_jams)],
+        "tail mean excess m [95 %]": [_ci(a, b, c) for a, b, c in
+                                      zip(shown.mean_excess, shown.mean_excess_lo, shown.mean_excess_hi)]})))
+    lines.append("![avalanche sizes](figures/avalanche_sizes.png)\n")
+    return lines
+
+
+def jamming_law_section(laws: pd.DataFrame, tau: pd.DataFrame) -> list[str]:
+    """The two laws on the jamming study's runs: flow time and particles to the first jam."""
+    lines = ["### τ(D/d) and ⟨s⟩(D/d) to the first jam: power law against exponential\n",
+             "The same fits on the jamming study's runs, where each run gives one interval: from "
+             "the release to its first jam (observed) or to the empty time (censored), in seconds "
+             "and in particles. kd of the power law comes from a Beverloo fit to these runs' own "
+             "steady rates (`tables/jamming_beverloo.csv`).\n"]
+    grid = tau[tau.study.isna() | (tau.study == "")]
+    lines.append(_md(pd.DataFrame({
+        "θ (deg)": grid.angle, "D (cm)": 100 * grid.opening, "runs": grid.runs, "jams": grid.jams,
+        "τ (s) [95 %]": [_ci(a, b, c) for a, b, c in zip(grid.tau, grid.tau_lo, grid.tau_hi)]})))
+    lines.extend(flow_law_section(laws, tau, heading="", figure="jamming_mean_avalanche", method=False)[1:])
+    lines.append("![tau to the first jam](figures/jamming_tau.png)\n")
+    return lines
+
+
+def jam_probability_section(table: pd.DataFrame, config: dict) -> list[str]:
+    """J(D/d) of the jamming study: how it was run and counted, the table, the figure, its cost."""
+    study = config["jamming"]
+    run = campaign.jamming_runs(config)[0]
+    scene = campaign.jamming_scene(config, run)
+    p = scene["particles"]
+    lines = ["## Jam probability J(D/d)\n",
+             f"Small discharges run for this alone (`snakemake -j2 jamming`): {p['count']} "
+             f"{'monodisperse ' if len(p['diameters']) == 1 else ''}{p['shape']}s of d = "
+             f"{', '.join(f'{1000 * x:g}' for x in p['diameters'])} mm, container "
+             f"{100 * scene['container']['width']:g} × {100 * scene['container']['height']:g} cm, "
+             f"{scene['material']['model']}, at θ = {', '.join(f'{a:g}' for a in study['angles'])}° and "
+             f"D/d = {', '.join(f'{r:g}' for r in study['openings_over_d'])}, "
+             f"{int(table.runs.max())} seeds each. A run counts as jammed if its flow stopped in a jam "
+             "(no exit for `jam.window` s and the particles near the outlet at rest) before the hopper "
+             "emptied: the first jam decides, whatever the kicks did after it. A run that neither "
+             "jammed nor emptied by `time.max_time` is undecided and left out of J. Intervals: "
+             "Wilson 95 % (scipy.stats.binomtest).\n"]
+    lines.append(_md(pd.DataFrame({
+        "model": table.model, "θ (deg)": table.angle, "D/d": table.D_over_d.round(3),
+        "D (cm)": 100 * table.opening, "runs": table.runs, "jammed": table.jammed,
+        "emptied": table.emptied, "undecided": table.undecided,
+        "J [95 %]": [f"{j:.2f} [{lo:.2f}, {hi:.2f}]" if np.isfinite(j) else "—"
+                     for j, lo, hi in zip(table.J, table.J_lo, table.J_hi)]})))
+    lines.append(f"Cost: {len(campaign.jamming_runs(config))} runs, "
+                 f"{table.wall_time.sum() / 60:.1f} min of simulation wall time in all (job time, summed).\n")
+    lines.append("![jam probability](figures/jam_probability.png)\n")
+    return lines
+
+
+def _optional_input(inputs, name):
+    """The path of a named input that is there only for some presets (an empty list if not)."""
+    value = getattr(inputs, name, None) or []
+    value = [value] if isinstance(value, str) else list(value)
+    return value[0] if value else None
+
+
 def write_report(inputs, config: dict, out):
     runs = pd.read_csv(inputs.runs)
     bev = pd.read_csv(inputs.beverloo)
@@ -172,6 +324,16 @@ def write_report(inputs, config: dict, out):
         "τ (s) [95 %]": [_ci(a, b, c) for a, b, c in zip(grid.tau, grid.tau_lo, grid.tau_hi)]})))
     lines.append(_md(law))
     lines.append("![tau](figures/tau.png)\n")
+    if hasattr(inputs, "laws"):
+        lines.extend(flow_law_section(pd.read_csv(inputs.laws), tau))
+    if hasattr(inputs, "avalanche_tail"):
+        lines.extend(avalanche_section(pd.read_csv(inputs.avalanche_tail)))
+    jam_table, jam_tau, jam_laws = (_optional_input(inputs, k) for k in
+                                    ("jam_probability", "jamming_tau", "jamming_laws"))
+    if jam_table:
+        lines.extend(jam_probability_section(pd.read_csv(jam_table), config))
+    if jam_tau and jam_laws:
+        lines.extend(jamming_law_section(pd.read_csv(jam_laws), pd.read_csv(jam_tau)))
 
     lines.append("## Pictures\n")
     lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "

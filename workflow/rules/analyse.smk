@@ -44,3 +44,32 @@ rule survival:
         studies=config.get("survival", []),
     script:
         "../scripts/survival.py"
+
+
+rule flow_laws:
+    input:
+        intervals=f"{ROOT}/tables/intervals.csv",
+        beverloo=f"{ROOT}/tables/beverloo.csv",
+        runs=f"{ROOT}/tables/runs.csv",
+    output:
+        f"{ROOT}/tables/flow_laws.csv",
+    log:
+        f"{LOGS}/analyse/flow_laws.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/flow_laws.py"
+
+
+rule avalanches:
+    input:
+        intervals=f"{ROOT}/tables/intervals.csv",
+    output:
+        curve=f"{ROOT}/tables/avalanche_sizes.csv",
+        tail=f"{ROOT}/tables/avalanche_tail.csv",
+    log:
+        f"{LOGS}/analyse/avalanches.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/avalanches.py"

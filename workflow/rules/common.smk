@@ -16,9 +16,20 @@ LOGS = f"logs/{config['preset']['name']}"
 RUNS = campaign.runs(config)
 RUN_SCENES = campaign.run_files(config)  # {path: resolved scene}; the path carries its hash
 RUN_FILES = list(RUN_SCENES)
+# The jam-probability study's runs: same layout and identity rules, their own scene.
+JAM_SCENES = campaign.jamming_run_files(config)
+JAM_FILES = list(JAM_SCENES)
+ALL_RUN_SCENES = {**RUN_SCENES, **JAM_SCENES}
 PHYSICS_CODE = campaign.code_fingerprint(*campaign.PHYSICS)
 ANALYSIS_CODE = campaign.code_fingerprint(*campaign.ANALYSIS)
-FIGURES = ["snapshot", "empty_time", "beverloo", "survival", "tau", "force_chains", "velocity_field"]
+FIGURES = ["snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
+           "force_chains", "velocity_field"]
+# What the jamming study makes (nothing when the preset has no jamming: key).
+JAM_TABLES = {t: f"{ROOT}/tables/{t}.csv" for t in ("jam_probability", "jamming_tau", "jamming_flow_laws")
+              } if JAM_FILES else {}
+JAM_FIGURES = ["jam_probability", "jamming_tau", "jamming_mean_avalanche"] if JAM_FILES else []
+JAM_OUTPUTS = list(JAM_TABLES.values()) + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=JAM_FIGURES,
+                                                  ext=["png", "pdf"])
 
 wildcard_constraints:
     angle=r"[0-9.]+",
@@ -36,21 +47,26 @@ def snapshot_run():
 def all_outputs():
     return (
         [f"{ROOT}/report.md", f"{ROOT}/tables/runs.csv", f"{ROOT}/tables/beverloo.csv",
-         f"{ROOT}/tables/tau.csv"]
+         f"{ROOT}/tables/tau.csv", f"{ROOT}/tables/flow_laws.csv", f"{ROOT}/tables/avalanche_tail.csv"]
         + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=FIGURES, ext=["png", "pdf"])
+        + JAM_OUTPUTS
     )
 
 
 def run_scene(wildcards, threads=1):
-    """The scene of the run a path asks for; refused if the path's hash is not that scene's."""
-    scene = campaign.scene_for(config, wildcards.angle, wildcards.opening, wildcards.model,
-                               wildcards.seed, threads)
-    if campaign.scene_hash(scene) != wildcards.scene_hash:
+    """The scene of the run a path asks for (grid, survival, snapshot or jamming run); refused
+    if no run of this config has that path, i.e. that scene hash."""
+    run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
+               seed=wildcards.seed)
+    path = campaign.run_path(run, ROOT, wildcards.scene_hash)
+    if path not in ALL_RUN_SCENES:
+        known = sorted(p for p in ALL_RUN_SCENES if p.rsplit("/", 1)[0] == path.rsplit("/", 1)[0])
         raise ValueError(f"a run with scene hash {wildcards.scene_hash} was asked for, but this "
                          f"config gives angle={wildcards.angle} opening={wildcards.opening} "
-                         f"model={wildcards.model} seed={wildcards.seed} the scene hash "
-                         f"{campaign.scene_hash(scene)}")
-    return scene
+                         f"model={wildcards.model} seed={wildcards.seed} "
+                         + (f"the scene hash(es) {', '.join(p[-15:-3] for p in known)}" if known
+                            else "no run"))
+    return dict(ALL_RUN_SCENES[path], threads=int(threads))
 
 
 def run_runtime(wildcards, threads):

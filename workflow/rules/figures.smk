@@ -60,7 +60,7 @@ rule figure_survival:
 
 rule figure_tau:
     input:
-        tau=f"{ROOT}/tables/tau.csv", law=f"{ROOT}/tables/tau_law.csv",
+        tau=f"{ROOT}/tables/tau.csv", law=f"{ROOT}/tables/tau_law.csv", laws=f"{ROOT}/tables/flow_laws.csv",
     output:
         png=report(f"{ROOT}/figures/tau.png", caption="../report/tau.rst", category="Survival"),
         pdf=f"{ROOT}/figures/tau.pdf",
@@ -68,6 +68,36 @@ rule figure_tau:
         f"{LOGS}/figures/tau.log",
     params:
         figure="tau",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_mean_avalanche:
+    input:
+        tau=f"{ROOT}/tables/tau.csv", laws=f"{ROOT}/tables/flow_laws.csv",
+    output:
+        png=report(f"{ROOT}/figures/mean_avalanche.png", caption="../report/mean_avalanche.rst", category="Survival"),
+        pdf=f"{ROOT}/figures/mean_avalanche.pdf",
+    log:
+        f"{LOGS}/figures/mean_avalanche.log",
+    params:
+        figure="mean_avalanche",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_avalanche_sizes:
+    input:
+        curve=f"{ROOT}/tables/avalanche_sizes.csv", tail=f"{ROOT}/tables/avalanche_tail.csv",
+    output:
+        png=report(f"{ROOT}/figures/avalanche_sizes.png", caption="../report/avalanche_sizes.rst", category="Survival"),
+        pdf=f"{ROOT}/figures/avalanche_sizes.pdf",
+    log:
+        f"{LOGS}/figures/avalanche_sizes.log",
+    params:
+        figure="avalanche_sizes",
         code=ANALYSIS_CODE,
     script:
         "../scripts/figure.py"

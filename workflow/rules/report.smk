@@ -5,7 +5,13 @@ rule report:
         beverloo=f"{ROOT}/tables/beverloo.csv",
         tau=f"{ROOT}/tables/tau.csv",
         law=f"{ROOT}/tables/tau_law.csv",
-        figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES),
+        laws=f"{ROOT}/tables/flow_laws.csv",
+        avalanche_tail=f"{ROOT}/tables/avalanche_tail.csv",
+        # [] when the preset has no jamming study
+        jam_probability=[JAM_TABLES[k] for k in JAM_TABLES if k == "jam_probability"],
+        jamming_tau=[JAM_TABLES[k] for k in JAM_TABLES if k == "jamming_tau"],
+        jamming_laws=[JAM_TABLES[k] for k in JAM_TABLES if k == "jamming_flow_laws"],
+        figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES),
         thesis_config=THESIS_CONFIG,
     output:
         f"{ROOT}/report.md",

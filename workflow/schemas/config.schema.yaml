@@ -50,6 +50,22 @@ properties:
       opening: {type: number, exclusiveMinimum: 0}
       model: {enum: [elastic, plastic]}
       seed: {type: integer, minimum: 0}
+  jamming:
+    description: the jam-probability study J(D/d) (snakemake -j2 jamming; also part of the default target)
+    type: object
+    additionalProperties: false
+    required: [angles, openings_over_d, seeds]
+    properties:
+      scene: {type: object, default: {},
+              description: "the scene of every jamming run (keys of the scene config); unset keys take the thesis scene's values, not the preset's scene:"}
+      angles: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 80}}
+      openings_over_d: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0},
+                        description: "D/d; d is the scene's number-weighted mean diameter"}
+      seeds:
+        description: "n (seeds 0 to n - 1) or a list of seeds, run at every angle and D/d"
+        oneOf:
+          - {type: integer, minimum: 1}
+          - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
   verify:
     description: the work-precision study and stability matrix (snakemake -j2 verify)
     type: object

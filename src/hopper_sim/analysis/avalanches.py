@@ -24,11 +24,11 @@ TAIL_QUANTILE = 0.5  # the tail starts at this quantile of a case's observed siz
 
 
 def tail_fit(size, observed, level=0.95) -> dict:
-    """The geometric tail above the median observed size: s_min, its sizes, the mean excess m
+    """The geometric tail above the median observed size: s_min, its size count, the mean excess m
     with its interval, and P(S >= s_min) from Kaplan-Meier (where the fitted line is anchored)."""
     size, observed = np.asarray(size, float), np.asarray(observed, bool)
     if not observed.any():
-        return dict(s_min=np.nan, tail=0, tail_jams=0, mean_excess=np.inf, mean_excess_lo=np.nan,
+        return dict(s_min=np.nan, tail_size=0, tail_jams=0, mean_excess=np.inf, mean_excess_lo=np.nan,
                     mean_excess_hi=np.inf, anchor=np.nan)
     s_min = float(np.floor(np.quantile(size[observed], TAIL_QUANTILE)))
     tail = size >= s_min
@@ -37,7 +37,7 @@ def tail_fit(size, observed, level=0.95) -> dict:
     km = kaplan_meier(size, observed)
     below = km.time < s_min  # P(S >= s_min) = P(S > s) for the largest s below s_min
     anchor = float(km.survival[below][-1]) if below.any() else 1.0
-    return dict(s_min=s_min, tail=int(tail.sum()), tail_jams=int(observed[tail].sum()),
+    return dict(s_min=s_min, tail_size=int(tail.sum()), tail_jams=int(observed[tail].sum()),
                 mean_excess=m, mean_excess_lo=lo, mean_excess_hi=hi, anchor=anchor)
 
 
@@ -57,7 +57,7 @@ def avalanche_tables(intervals: pd.DataFrame, level=0.95):
                               **tail_fit(g.particles, observed, level)))
     curve = pd.concat(curves, ignore_index=True) if curves else pd.DataFrame(
         columns=CASE + ["size", "survival", "low", "high"])
-    tail = pd.DataFrame(tails, columns=CASE + ["avalanches", "jams", "mean_size", "s_min", "tail",
+    tail = pd.DataFrame(tails, columns=CASE + ["avalanches", "jams", "mean_size", "s_min", "tail_size",
                                                "tail_jams", "mean_excess", "mean_excess_lo",
                                                "mean_excess_hi", "anchor"])
     return curve, tail

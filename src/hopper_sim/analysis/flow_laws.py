@@ -20,7 +20,7 @@ log-likelihood is concave in them and scipy's trust-region Newton finds the maxi
 
 Intervals are profile-likelihood intervals: the values v of a parameter with
 2 [log L_max - max log L(v, others)] <= chi2_1(level); an end the data do not bound within the
-search is infinite (for a free k: the end of its search range). Models are compared by AIC (kd
+search is infinite (for a free k: the end of its search range; with k free only k has one). Models are compared by AIC (kd
 is not counted: it comes from the rates) and, for k free against k = 2 (nested), by the
 likelihood ratio. (As k -> 0 with C k fixed, exp(C (D/d)^k) tends to a power of D/d: a free k
 near the lower end of its range says the data look like a power law.)
@@ -237,7 +237,8 @@ def fit_power(cases: Cases, kd, d, level=0.95) -> LawFit:
 
 
 def fit_exponential(cases: Cases, d, k=2.0, level=0.95) -> LawFit:
-    """mu = mu0 exp(C (D/d)^k); k a number (fixed) or None (free, profiled within K_RANGE)."""
+    """mu = mu0 exp(C (D/d)^k); k a number (fixed) or None (free, searched within K_RANGE; then
+    only k has an interval, mu0 and C are its best values at k's estimate)."""
     law = ExponentialLaw(d)
     if k is not None:
         _check_cases(cases, 3)
@@ -248,17 +249,15 @@ def fit_exponential(cases: Cases, d, k=2.0, level=0.95) -> LawFit:
                       int(cases.jams.sum()), level, dict(d=d, k=k))
     _check_cases(cases, 4)
 
-    def best_at(shape, j=None, v=None):
-        """max log L at exponent k = shape, with coefficient j held at v if given."""
+    def best_at(shape):
+        """max log L at exponent k = shape."""
         design, offset = law.design(cases.opening, shape)
-        if j is None:
-            return _glm_max(design, offset, cases)
-        return _glm_max(np.delete(design, j, axis=1), offset + v * design[:, j], cases)
+        return _glm_max(design, offset, cases)
 
-    beta, ll, hess, k_hat = _max_over_k(best_at)
-    intervals = [_profile_interval(lambda v, j=j: _max_over_k(best_at, j, v)[1], beta[j], ll,
-                                   _step(hess, j), level) for j in range(2)]
-    values, ci = _report(law, beta, intervals)
+    beta, ll, _, k_hat = _max_over_k(best_at)
+    # With k free, mu0 and C trade off against k over orders of magnitude: only k gets an
+    # interval (its profile is one fit per point; mu0's and C's would need a search over k each).
+    values, ci = _report(law, beta, [(np.nan, np.nan)] * 2)
     values["k"] = k_hat
 
     def profile_k(shape):
@@ -269,16 +268,16 @@ def fit_exponential(cases: Cases, d, k=2.0, level=0.95) -> LawFit:
                   int(cases.jams.sum()), level, dict(d=d))
 
 
-def _max_over_k(best_at, *held):
+def _max_over_k(best_at):
     """The maximum over the exponent k within K_RANGE: a grid first (the profile over k can
     have more than one bump on a wide range), then a bounded search between its neighbours."""
     def neg(shape):
         try:
-            return -best_at(shape, *held)[1]
+            return -best_at(shape)[1]
         except ValueError:
             return np.inf
 
-    grid = np.geomspace(*K_RANGE, 9 if held else 17)  # a coarser grid inside a profile
+    grid = np.geomspace(*K_RANGE, 17)
     vals = np.array([neg(s) for s in grid])
     if not np.isfinite(vals).any():
         raise ValueError("the likelihood has no finite maximum for any k")
@@ -286,7 +285,7 @@ def _max_over_k(best_at, *held):
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     k = float(optimize.minimize_scalar(neg, bounds=(lo, hi), method="bounded",
                                        options=dict(xatol=1e-6 * hi)).x)
-    beta, ll, hess = best_at(k, *held)
+    beta, ll, hess = best_at(k)
     return beta, ll, hess, k
 
 

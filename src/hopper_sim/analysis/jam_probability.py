@@ -35,7 +35,7 @@ def jam_probability(runs: pd.DataFrame, level=0.95) -> pd.DataFrame:
         n, k = int(decided.sum()), int(jammed.sum())
         lo, hi = wilson_interval(k, n, level)
         rows.append(dict(model=model, angle=angle, opening=opening,
-                         D_over_d=opening / float(g.mean_diameter.mean()), runs=len(g), jammed=k,
+                         D_over_d=round(opening / float(g.mean_diameter.mean()), 6), runs=len(g), jammed=k,
                          emptied=int((~jammed & g.emptied.astype(bool)).sum()),
                          undecided=len(g) - n, J=k / n if n else np.nan, J_lo=lo, J_hi=hi,
                          wall_time=float(g.wall_time.sum())))

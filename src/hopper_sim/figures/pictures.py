@@ -202,6 +202,7 @@ def tau(inputs, outputs):
     """tau against D per angle and model, with the eq. 4.5 law fitted where possible."""
     tau_df = pd.read_csv(inputs.tau if hasattr(inputs, "tau") else inputs[0])
     law = pd.read_csv(inputs.law if hasattr(inputs, "law") else inputs[1])
+    laws = pd.read_csv(inputs.laws) if hasattr(inputs, "laws") else None
     grid = tau_df[tau_df.study.isna() | (tau_df.study == "")]
     fig, ax = plt.subplots(figsize=(4.5, 3.4))
     pal = _angle_palette(set(grid.angle))
@@ -218,12 +219,105 @@ def tau(inputs, outputs):
             f = fit.iloc[0]
             d = np.linspace(g.opening.min(), g.opening.max(), 50)
             ax.plot(100 * d, f.prefactor * np.sqrt(f.d / 9.81) * ((d - f.kd) / f.d) ** f.alpha, color=pal[a],
-                    ls="--", lw=0.8, label=f"eq. 4.5, α = {f.alpha:.1f}")
+                    ls="--", lw=0.8, label=f"eq. 4.5 least squares, α = {f.alpha:.1f}")
+        if laws is not None:
+            _ml_law_lines(ax, laws, "tau", a, m, g.opening, pal[a])
     ax.set_yscale("log")
     ax.set_xlabel("D (cm)")
     ax.set_ylabel("τ (s)")
     ax.set_title("mean flow time between jams (▲: no jam, lower bound)", fontsize=8)
-    ax.legend(fontsize=6)
+    ax.legend(fontsize=5)
+    _save(fig, outputs)
+
+
+ML_LAW_STYLE = {"power": ("-", "ML power law"), "exponential k=2": (":", "ML exp(C (D/d)²)")}
+
+
+def _ml_law_lines(ax, laws, quantity, angle, model, openings, colour):
+    """The maximum-likelihood power law and exp(C (D/d)^2) of one angle and model, over its openings."""
+    from ..analysis.flow_laws import mean_of
+
+    rows = laws[(laws.quantity == quantity) & np.isclose(laws.angle, angle) & (laws.model == model)
+                & laws.note.fillna("").eq("")]
+    d = np.linspace(openings.min(), openings.max(), 60)
+    for _, r in rows.iterrows():
+        if r.law not in ML_LAW_STYLE:
+            continue
+        ls, name = ML_LAW_STYLE[r.law]
+        values = {p: r[p] for p in ("A", "alpha", "mu0", "C", "k")}
+        mean = mean_of(r.law, "time" if quantity == "tau" else "count", values, dict(kd=r.kd, d=r.d), d)
+        shape = (f"α = {r.alpha:.2g}" if r.law == "power" else f"C = {r.C:.2g}")
+        ax.plot(100 * d, mean, color=colour, ls=ls, lw=1.0,
+                label=f"{name} {model} {angle:g}°, {shape}, ΔAIC = {r.delta_aic:.1f}")
+
+
+def mean_avalanche(inputs, outputs):
+    """<s>, the mean number of particles discharged between jams, against D with both ML laws."""
+    tau_df = pd.read_csv(inputs.tau)
+    laws = pd.read_csv(inputs.laws)
+    grid = tau_df[tau_df.study.isna() | (tau_df.study == "")]
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    pal = _angle_palette(set(grid.angle))
+    for (a, m), g in grid.groupby(["angle", "model"]):
+        ok = np.isfinite(g.s_mean)
+        hi = np.where(np.isfinite(g.s_hi), g.s_hi, g.s_lo)
+        ax.errorbar(100 * g.opening[ok], g.s_mean[ok], yerr=[(g.s_mean - g.s_lo)[ok], (hi - g.s_mean)[ok]],
+                    fmt=MODEL_MARKER[m], mfc="none", color=pal[a], capsize=2, label=f"{m} {a:g}°")
+        ax.scatter(100 * g.opening[~ok], g.s_lo[~ok], marker="^", color=pal[a], s=15)
+        _ml_law_lines(ax, laws, "s", a, m, g.opening, pal[a])
+    ax.set_yscale("log")
+    ax.set_xlabel("D (cm)")
+    ax.set_ylabel("⟨s⟩ (particles)")
+    ax.set_title("mean avalanche between jams (▲: no jam, lower bound)", fontsize=8)
+    ax.legend(fontsize=5)
+    _save(fig, outputs)
+
+
+def avalanche_sizes(inputs, outputs):
+    """Kaplan-Meier P(S > s) of avalanche sizes per case, log axis, with the fitted geometric tail."""
+    from ..analysis.avalanches import tail_line
+
+    curve = pd.read_csv(inputs.curve)
+    tail = pd.read_csv(inputs.tail)
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    cases = tail[tail.jams >= 3]  # a curve of fewer jams says little
+    pal = dict(zip(range(len(cases)), sns.color_palette("deep", max(1, len(cases)))))
+    for i, (_, t) in enumerate(cases.iterrows()):
+        c = curve[np.isclose(curve.angle, t.angle) & np.isclose(curve.opening, t.opening) & (curve.model == t.model)]
+        c = c[c.survival > 0]
+        label = f"{t.model} {t.angle:g}°, D = {100 * t.opening:g} cm, {int(t.jams)} jams"
+        ax.step(c["size"], c.survival, where="post", color=pal[i], label=label)
+        ax.fill_between(c["size"], c.low, c.high, step="post", color=pal[i], alpha=0.2, lw=0)
+        if np.isfinite(t.mean_excess) and t.tail_jams > 0:
+            s = np.linspace(t.s_min, max(t.s_min + 1, c["size"].max()), 50)
+            ax.plot(s, tail_line(t, s), ls="--", color=pal[i], lw=0.9,
+                    label=f"tail: mean excess {t.mean_excess:.3g} [{t.mean_excess_lo:.3g}, {t.mean_excess_hi:.3g}]")
+    if not len(cases):
+        ax.text(0.5, 0.5, "no case with 3 or more jams in this preset", ha="center", transform=ax.transAxes)
+    ax.set_yscale("log")
+    ax.set_xlabel("avalanche size s (particles between jams)")
+    ax.set_ylabel("P(S > s)")
+    ax.legend(fontsize=5)
+    _save(fig, outputs)
+
+
+def jam_probability(inputs, outputs):
+    """J(D/d) with Wilson 95 % intervals, one panel per angle."""
+    table = pd.read_csv(inputs[0])
+    angles = sorted(set(table.angle))
+    fig, axes = plt.subplots(1, max(1, len(angles)), figsize=(2.6 * max(1, len(angles)), 3.0),
+                             sharey=True, squeeze=False)
+    pal = _angle_palette(angles)
+    for ax, a in zip(axes[0], angles):
+        for m, g in table[table.angle == a].groupby("model"):
+            g = g.sort_values("D_over_d")
+            ax.errorbar(g.D_over_d, g.J, yerr=[g.J - g.J_lo, g.J_hi - g.J], fmt=MODEL_MARKER[m] + "-",
+                        mfc="none", color=pal[a], capsize=2, lw=0.8, label=f"{m}, {int(g.runs.max())} runs each")
+        ax.set_title(f"θ = {a:g}°", fontsize=8)
+        ax.set_xlabel("D/d")
+        ax.set_ylim(-0.03, 1.03)
+        ax.legend(fontsize=6)
+    axes[0][0].set_ylabel("J: jammed before emptying")
     _save(fig, outputs)
 
 

@@ -1,0 +1,136 @@
+# snakemake -j2 jamming: J(D/d), the chance that a discharge jams before the hopper empties.
+# Its runs are ordinary campaign runs (rule simulate, same layout and scene-hash identity).
+
+
+def jamming_inputs(wildcards=None):
+    if not JAM_FILES:
+        raise ValueError("this preset has no jamming: key, so the jamming target has nothing to "
+                         "run; add one (config/README.md, 'jamming')")
+    return JAM_OUTPUTS
+
+
+rule jamming:
+    input:
+        jamming_inputs,
+
+
+rule jamming_tables:
+    input:
+        JAM_FILES,
+    output:
+        runs=f"{ROOT}/tables/jamming_runs.csv",
+        intervals=f"{ROOT}/tables/jamming_intervals.csv",
+    log:
+        f"{LOGS}/analyse/jamming_tables.log",
+    params:
+        code=ANALYSIS_CODE,
+        scenes=json.dumps(JAM_SCENES, sort_keys=True),
+    script:
+        "../scripts/tables.py"
+
+
+rule jam_probability:
+    input:
+        runs=f"{ROOT}/tables/jamming_runs.csv",
+    output:
+        f"{ROOT}/tables/jam_probability.csv",
+    log:
+        f"{LOGS}/analyse/jam_probability.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/jam_probability.py"
+
+
+rule jamming_beverloo:  # kd of the study's own particles, for the power law of tau
+    input:
+        runs=f"{ROOT}/tables/jamming_runs.csv",
+    output:
+        f"{ROOT}/tables/jamming_beverloo.csv",
+    log:
+        f"{LOGS}/analyse/jamming_beverloo.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/beverloo.py"
+
+
+rule jamming_survival:  # tau and <s> per D/d: time and particles to the first jam, censored at empty
+    input:
+        intervals=f"{ROOT}/tables/jamming_intervals.csv",
+        beverloo=f"{ROOT}/tables/jamming_beverloo.csv",
+        runs=f"{ROOT}/tables/jamming_runs.csv",
+    output:
+        curve=f"{ROOT}/tables/jamming_survival.csv",
+        tau=f"{ROOT}/tables/jamming_tau.csv",
+        law=f"{ROOT}/tables/jamming_tau_law.csv",
+    log:
+        f"{LOGS}/analyse/jamming_survival.log",
+    params:
+        code=ANALYSIS_CODE,
+        studies=[],
+    script:
+        "../scripts/survival.py"
+
+
+rule jamming_flow_laws:
+    input:
+        intervals=f"{ROOT}/tables/jamming_intervals.csv",
+        beverloo=f"{ROOT}/tables/jamming_beverloo.csv",
+        runs=f"{ROOT}/tables/jamming_runs.csv",
+    output:
+        f"{ROOT}/tables/jamming_flow_laws.csv",
+    log:
+        f"{LOGS}/analyse/jamming_flow_laws.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/flow_laws.py"
+
+
+rule figure_jamming_tau:
+    input:
+        tau=f"{ROOT}/tables/jamming_tau.csv", law=f"{ROOT}/tables/jamming_tau_law.csv",
+        laws=f"{ROOT}/tables/jamming_flow_laws.csv",
+    output:
+        png=report(f"{ROOT}/figures/jamming_tau.png", caption="../report/tau.rst", category="Jamming"),
+        pdf=f"{ROOT}/figures/jamming_tau.pdf",
+    log:
+        f"{LOGS}/figures/jamming_tau.log",
+    params:
+        figure="tau",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_jamming_mean_avalanche:
+    input:
+        tau=f"{ROOT}/tables/jamming_tau.csv", laws=f"{ROOT}/tables/jamming_flow_laws.csv",
+    output:
+        png=report(f"{ROOT}/figures/jamming_mean_avalanche.png", caption="../report/mean_avalanche.rst",
+                   category="Jamming"),
+        pdf=f"{ROOT}/figures/jamming_mean_avalanche.pdf",
+    log:
+        f"{LOGS}/figures/jamming_mean_avalanche.log",
+    params:
+        figure="mean_avalanche",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_jam_probability:
+    input:
+        f"{ROOT}/tables/jam_probability.csv",
+    output:
+        png=report(f"{ROOT}/figures/jam_probability.png", caption="../report/jam_probability.rst",
+                   category="Jamming"),
+        pdf=f"{ROOT}/figures/jam_probability.pdf",
+    log:
+        f"{LOGS}/figures/jam_probability.log",
+    params:
+        figure="jam_probability",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
