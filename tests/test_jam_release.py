@@ -10,7 +10,7 @@ from hopper_sim.io.netcdf import read_run, to_dataset, write_atomic
 from hopper_sim.io.run_checks import check_run
 from hopper_sim.scene import config
 from hopper_sim.scene.discharge import run_discharge
-from hopper_sim.scene.events import flat_end_of_flow, flow_exits
+from hopper_sim.scene.flow_rules import flat_end_of_flow, flow_exits
 from hopper_sim.scene.jam_release import ReleasePolicy
 
 G = 9.81

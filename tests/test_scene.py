@@ -12,7 +12,7 @@ from hopper_sim.fingerprint import result_scene, scene_hash
 from hopper_sim.io.netcdf import read_run, to_dataset, write_atomic
 from hopper_sim.scene import config
 from hopper_sim.scene.discharge import run_discharge
-from hopper_sim.scene.events import CONTINUE, END, KICK, FlowMonitor, flow_exits
+from hopper_sim.scene.flow_rules import CONTINUE, END, KICK, FlowMonitor, flow_exits
 
 TINY = {"container": {"width": 0.10, "height": 0.20}, "hopper": {"angle": 60.0, "opening": 0.04},
         "particles": {"count": 150}, "time": {"max_time": 10.0},

@@ -11,7 +11,7 @@ Three checks, each refusing with one line that names the file (``RunFileError``)
 - ``check_scene_matches``: its embedded scene is the one the config asks for.
 
 What the simulation records, and so what must not be refused (``scene.discharge``,
-``scene.events``):
+``scene.flow_rules``):
 
 - restarts and jams alternate, ``restart[0] = 0 <= jam[0] <= restart[1] <= jam[1] ...``; a run
   that ends in a jam (or was emptied before the flow resumed) has as many restarts as jams,

@@ -1,29 +1,10 @@
-"""One discharge of the hopper: fill, release at t = 0, exits, jams and kicks, empty time.
+"""One discharge of the hopper: fill, release at t = 0, exits, jams and their release, empty time.
 
-Rules (SPEC 4), with their parameters in the config:
-- a particle whose centre falls ``empty.exit_margin`` below the outlet leaves the simulation;
-- the flow has stopped when no particle has left for ``jam.window`` s and the rms speed of the
-  particles within ``jam.radius`` of the outlet is below ``jam.speed`` (far from the outlet a
-  lone sphere can roll on a flat bottom for ever: the model has no rolling resistance). If a particle left since the last restart, that is a jam, timed
-  at the last exit; either way the jam is released by ``jam.release`` (``scene/jam_release.py``):
-  a tap (the same velocity pulse to every particle, a blow on the hopper) or a kick (random
-  directions), ``growth`` times stronger after each one that released nothing, never adding
-  more than ``jam.max_energy`` M g d; with ``release: none`` the run ends at its first jam.
-  The first exit after a release makes it the restart of a new flow interval;
-- empty time, theta > 0: the moment the top-most particle is below the outlet;
-- theta = 0 (particles rest on the flat bottom for ever): once at most
-  ``empty.flat_residual_fraction`` of the fill is left, the flow has ended when no more than
-  ``empty.flat_trickle`` particles leave in ``empty.flat_window`` s (the model has no rolling
-  resistance, so spheres keep rolling out of the dead zones one by one, which the thesis' movie
-  inspection would not call flow); exits within ``empty.release_wake`` s after a kick or tap are
-  that release's doing and never count as flow. The empty time is the last flow exit before that
-  quiet stretch and the residual is reported. If instead ``jam.max_failed_kicks`` kicks in a row release nothing,
-  the run is emptied (empty time: the last exit) when the residual is at most that fraction,
-  else jammed;
-- theta > 0 and ``max_failed_kicks`` failed releases in a row: a permanent jam, not emptied
-  (censored);
-- ``time.max_time`` reached: not emptied (censored). None of these is an error.
-"""
+The simulation side of SPEC 4: every ``time.check_interval`` s the particles ``empty.exit_margin``
+below the outlet leave, frames and force snapshots are taken, and ``flow_rules.DischargeRules``
+gives its verdict on what an experimenter would see: go on, release a jam (``jam_release``: a
+tap or a kick, escalating, within an energy bound), or stop emptied, jammed, or at
+``time.max_time``. None of these is an error."""
 
 from __future__ import annotations
 
@@ -39,9 +20,9 @@ from ..engine.contacts import contact_forces
 from ..io.frames import FrameSpool
 from . import checkpoint
 from .build import build
-from .events import END, KICK, FlowMonitor, flat_end_of_flow, flow_exits
+from .flow_rules import RELEASE, STOP, DischargeRules, FlowMonitor, outlet_rms_speed
 from .fill import settle
-from .jam_release import NONE, ReleasePolicy
+from .jam_release import ReleasePolicy
 
 FRAMES_DIR = "frames"
 
@@ -246,9 +227,9 @@ class Discharge:
     def run(self) -> RunRecord:
         eng, cfg, rec = self.eng, self.cfg, self.rec
         monitor = rec.monitor
-        jam, empty, out, tm = cfg["jam"], cfg["empty"], cfg["output"], cfg["time"]
-        flat = cfg["hopper"]["angle"] == 0.0
-        steps = max(1, int(round(tm["check_interval"] / eng.dt)))
+        jam, empty, out = cfg["jam"], cfg["empty"], cfg["output"]
+        rules = DischargeRules(cfg, eng.n, monitor)
+        steps = max(1, int(round(cfg["time"]["check_interval"] / eng.dt)))
         y_exit = -empty["exit_margin"]
         fps = out["frames_per_second"]
         every = out["checkpoint_interval"] if self.workdir is not None else None
@@ -276,46 +257,19 @@ class Discharge:
                     self.force_times.pop(0)
                     if a.size:
                         rec.snapshots.append((t, "flow", contact_forces(eng), _positions(eng)))
-                if a.size == 0 or (not flat and eng.pos[a, 1].max() < 0.0):
-                    if math.isnan(rec.empty_time):
-                        rec.empty_time = t  # the top-most particle is below the outlet
-                        rec.status = "emptied"
-                    if a.size == 0 or t - rec.empty_time > 1.0:
-                        break
-                    continue
-                # theta = 0 and only a dead-zone-sized residual left: the flat-bottom end rules
-                flat_end = flat and bool(rec.exit_time) and a.size <= empty["flat_residual_fraction"] * eng.n
-                if flat_end:
-                    end = flat_end_of_flow(rec.exit_time, monitor.kick_time, t, empty["flat_window"],
-                                           empty["flat_trickle"], empty["release_wake"])
-                    if end is not None:
-                        rec.empty_time = end  # the end of flow: a trickle is not flow
-                        rec.status = "emptied"
-                        monitor.end_of_flow(rec.empty_time)
-                        break
-                if t >= tm["max_time"]:
-                    rec.status = "max_time"
+                verdict = rules.after_check(
+                    t, rec.exit_time, gone.size, a.size, float(eng.pos[a, 1].max()) if a.size else -math.inf,
+                    lambda: outlet_rms_speed(eng.pos[a], eng.vel[a], jam["radius"]), rec.empty_time)
+                if verdict.status is not None:
+                    rec.status = verdict.status
+                    if verdict.status == "emptied":
+                        rec.empty_time = verdict.empty_time
+                if verdict.jam_ends_run:
+                    self._jam_snapshot(t)
+                if verdict.action == STOP:
                     break
-                if gone.size:
-                    continue
-                near = a[np.hypot(*eng.pos[a].T) < jam["radius"]]
-                rms = float(np.sqrt(np.mean(np.sum(eng.vel[near] ** 2, axis=1)))) if near.size else 0.0
-                action = monitor.check(t, rms)
-                if action == END:
-                    if flat_end:
-                        flow = flow_exits(rec.exit_time, monitor.kick_time, empty["release_wake"])
-                        rec.empty_time = float(flow[-1]) if flow.size else rec.exit_time[-1]
-                        rec.status = "emptied"
-                        monitor.end_of_flow(rec.empty_time)
-                    else:
-                        rec.status = "jammed"
-                    break
-                if action == KICK:
-                    if self.release.kind == NONE:
-                        self._jam_snapshot(t)
-                        rec.status = "jammed"  # no release: the run ends at its first jam
-                        break
-                    self._kick(t, a, near)
+                if verdict.action == RELEASE:
+                    self._kick(t, a)
         finally:
             bar.close()
         return self._finish()
@@ -326,11 +280,13 @@ class Discharge:
             rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
             self.jam_snapshots -= 1
 
-    def _kick(self, t, a, near):
+    def _kick(self, t, a):
         """Release a stopped flow: a tap moves every particle, a kick those of ``jam.kick``."""
-        eng, rec, monitor = self.eng, self.rec, self.rec.monitor
+        eng, rec, monitor, jam = self.eng, self.rec, self.rec.monitor, self.cfg["jam"]
         self._jam_snapshot(t)
-        moved = near if self.release.kind == "kick" and self.cfg["jam"]["kick"] == "outlet" else a
+        moved = a
+        if self.release.kind == "kick" and jam["kick"] == "outlet":
+            moved = a[np.hypot(*eng.pos[a].T) < jam["radius"]]
         vel = eng.vel[moved]
         scale = self.release.energy_scale(eng.mass[a], eng.radius[a])
         done = self.release.apply(vel, eng.mass[moved], monitor.failed_kicks, self.rng, scale)
