@@ -22,6 +22,7 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/verify.smk"
 include: "workflow/rules/jamming.smk"
+include: "workflow/rules/release_study.smk"
 
 
 rule all:

@@ -42,3 +42,21 @@ jamming:
   angles: [30, 60]
   openings_over_d: [2.5, 3.0, 3.5, 4.0, 4.5]
   seeds: 12
+# How much the empty time and the jam count depend on how jams are released (snakemake -j2
+# release_study, or part of the default target): the preset's own scene (its 15 deg runs are
+# shared with the grid), at the two smallest openings, flat and 15 deg; the default tap
+# (horizontal, 0.05 m/s growing to 0.5 M g d) against a weaker tap and the thesis' random kicks.
+release_study:
+  scene:
+    container: {width: 0.25, height: 0.5}
+    particles: {count: 1500}
+    time: {max_time: 120.0}
+    output: {frames_per_second: 2, force_times: [1.0]}
+  angles: [0, 15]
+  openings: [0.029, 0.033]
+  model: plastic
+  seeds: 2
+  releases:
+    - {release: tap}
+    - {release: tap, tap_speed: 0.025, max_energy: 0.125}
+    - {release: kick, max_energy: 0.5}

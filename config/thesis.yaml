@@ -37,3 +37,15 @@ jamming:
   angles: [0, 30, 60]
   openings_over_d: [2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0]
   seeds: 40
+# How much the empty time and the jam count depend on how jams are released: full size, the
+# default tap against a weaker and a stronger one and the thesis' random kicks.
+release_study:
+  angles: [0, 15]
+  openings: [0.029, 0.033]
+  model: plastic
+  seeds: 3
+  releases:
+    - {release: tap}
+    - {release: tap, tap_speed: 0.025, max_energy: 0.125}
+    - {release: tap, tap_speed: 0.1, max_energy: 1.0}
+    - {release: kick}

@@ -185,3 +185,31 @@ def test_a_flow_a_tap_releases_still_counts():
     assert flat_end_of_flow(exits, taps, 14.6, window=2.0, trickle=2, wake=0.5) == pytest.approx(12.5)
     # Exits before any release are flow; exits exactly at a release came before it.
     np.testing.assert_array_equal(flow_exits([0.1, 11.0, 11.2, 11.6], [11.0], 0.5), [0.1, 11.0, 11.6])
+
+
+# The release study's table (synthetic runs) ------------------------------------------------------
+def test_release_table_compares_each_policy_with_the_reference_on_the_same_case():
+    import pandas as pd
+
+    from hopper_sim.analysis.release_study import release_label, release_table
+
+    cfg = config.resolve({})
+    tap, kick = release_label(cfg), release_label(config.resolve({"jam": {"release": "kick"}}))
+    assert tap == "tap 90 deg 0.05 m/s, cap 0.5 MgD" and kick == "kick 0.05 m/s, cap 0.5 MgD"
+    rows = []
+    for d, base in ((0.029, 60.0), (0.033, 40.0)):
+        for name, factor, jams in ((kick, 1.5, 9), (tap, 1.0, 4)):  # the reference listed second
+            for k, status in enumerate(["emptied", "emptied", "emptied", "jammed"]):
+                rows.append(dict(angle=0.0, opening=d, model="plastic", release=name, status=status,
+                                 emptied=status == "emptied", empty_time=base * factor + k if status == "emptied" else np.nan,
+                                 n_jams=jams, n_kicks=2 * jams, release_energy_max=0.1 * factor))
+    table = release_table(pd.DataFrame(rows), [tap, kick])
+    assert table.release.tolist() == [tap, kick, tap, kick]
+    first = table.iloc[0]
+    assert (first.runs, first.emptied, first.jammed) == (4, 3, 1)
+    assert first.empty_time == pytest.approx(61.0) and first.empty_time_sem == pytest.approx(1 / math.sqrt(3))
+    assert first.empty_time_change == pytest.approx(0.0) and first.jams_change == 0
+    assert table.iloc[1].empty_time_change == pytest.approx(91.0 / 61.0 - 1)
+    assert table.iloc[3].empty_time_change == pytest.approx(61.0 / 41.0 - 1)
+    assert table.iloc[3].jams_change == pytest.approx(5.0)
+    assert table.iloc[1].release_energy_max == pytest.approx(0.15)

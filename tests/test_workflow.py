@@ -41,8 +41,10 @@ def test_presets_dry_run(preset, tmp_path):
     res = snakemake(tmp_path, "-n", "--configfile", str(ROOT / "config" / preset))
     counts = job_counts(res.stdout)
     jamming = campaign.jamming_run_files(cfg)
-    assert jamming  # both presets carry a jam-probability study
-    assert counts["simulate"] == len(set(campaign.run_files(cfg)) | set(jamming))
+    release = campaign.release_run_files(cfg)
+    assert jamming and release  # both presets carry a jam-probability and a release-policy study
+    assert counts["simulate"] == len(set(campaign.run_files(cfg)) | set(jamming) | set(release))
+    assert counts["release_study_summary"] == 1 and counts["figure_release_study"] == 1
     assert counts["report"] == 1 and counts["beverloo"] == 1 and counts["flow_laws"] == 1
     assert counts["jam_probability"] == 1 and counts["figure_jam_probability"] == 1
     assert all(counts[f"figure_{f}"] == 1 for f in FIGURES)
@@ -52,7 +54,9 @@ def test_slurm_profile_dry_run(tmp_path):
     res = snakemake(tmp_path, "-n", "--profile", str(ROOT / "profiles" / "slurm"), "--configfile",
                     str(ROOT / "config" / "thesis.yaml"))
     cfg = yaml.safe_load((ROOT / "config" / "thesis.yaml").read_text())
-    assert job_counts(res.stdout)["simulate"] == 128 + len(campaign.jamming_run_files(cfg))
+    studies = set(campaign.jamming_run_files(cfg)) | set(campaign.release_run_files(cfg))
+    assert job_counts(res.stdout)["simulate"] == len(set(campaign.run_files(cfg)) | studies)
+    assert len(campaign.run_files(cfg)) == 128
     # Full-size runs ask for more time than the default, estimated from the scene.
     runtimes = [int(x) for x in re.findall(r"runtime=(\d+)", res.stdout)]
     assert max(runtimes) > 30
@@ -81,6 +85,48 @@ def test_bad_workflow_config_fails_before_any_job(tmp_path):
     bad.write_text(yaml.safe_dump(cfg))
     res = snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
     assert res.returncode != 0 and "jamming run angle=60 D/d=30 seed=0: hopper.opening" in res.stdout + res.stderr
+
+
+# A tiny release-policy study: the micro scene at one narrow opening, taps against kicks.
+RELEASE = dict(scene=dict(container=dict(width=0.10, height=0.20), particles=dict(count=120),
+                          time=dict(max_time=10.0), jam=dict(window=0.15),
+                          output=dict(frames_per_second=0, force_times=[], forces_at_jams=0)),
+               angles=[60], openings=[0.02], seeds=2, model="plastic",
+               releases=[dict(release="tap"), dict(release="kick", kick_speed=0.1)])
+
+
+def test_the_release_study_runs_each_policy_and_compares_it_with_the_first(tmp_path):
+    cfg = yaml.safe_load(MICRO.read_text())
+    cfg["release_study"] = RELEASE
+    preset = tmp_path / "release.yaml"
+    preset.write_text(yaml.safe_dump(cfg))
+    counts = job_counts(snakemake(tmp_path, "-n", "release_study", "--configfile", str(preset)).stdout)
+    assert counts["simulate"] == 4 and "tables" not in counts  # only the study's runs
+    snakemake(tmp_path, "-j2", "release_study", "--configfile", str(preset))
+    root = tmp_path / "results" / "micro"
+    runs = pd.read_csv(root / "tables" / "release_study_runs.csv")
+    table = pd.read_csv(root / "tables" / "release_study.csv")
+    order = campaign.release_order(cfg)
+    assert order[0].startswith("tap 90 deg 0.05 m/s") and order[1].startswith("kick 0.1 m/s")
+    assert table.release.tolist() == order and (table.runs == 2).all()
+    assert sorted(runs.release.unique()) == sorted(order)
+    ref = table.iloc[0]
+    assert ref.empty_time_change == pytest.approx(0.0) or not ref.emptied
+    # The change is against the reference on the same case, from the runs themselves.
+    kick = runs[(runs.release == order[1]) & runs.emptied].empty_time.mean()
+    tap = runs[(runs.release == order[0]) & runs.emptied].empty_time.mean()
+    if ref.emptied and table.iloc[1].emptied:
+        assert table.iloc[1].empty_time_change == pytest.approx(kick / tap - 1)
+    assert (runs.release_energy_max <= 0.5 + 1e-9).all()
+    assert (root / "figures" / "release_study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # A policy that is not one is refused before any job, naming it.
+    cfg["release_study"] = dict(RELEASE, releases=[dict(release="hammer"), dict(release="tap")])
+    preset.write_text(yaml.safe_dump(cfg))
+    res = snakemake(tmp_path, "-n", "release_study", "--configfile", str(preset), check=False)
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "release_study.releases[0]" in out and "jam.release = 'hammer'" in out
+    res = snakemake(tmp_path, "-n", "release_study", "--configfile", str(MICRO), check=False)
+    assert res.returncode != 0 and "no release_study: key" in res.stdout + res.stderr
 
 
 @pytest.fixture(scope="module")

@@ -106,6 +106,53 @@ def jamming_run_files(cfg) -> dict:
     return out
 
 
+def release_runs(cfg) -> list[dict]:
+    """Every run of the release-policy study (``release_study:``): each angle, opening, seed and
+    release policy (a ``jam:`` section; the first is the reference), on the study's own scene."""
+    study = cfg.get("release_study")
+    if not study:
+        return []
+    seeds = study["seeds"]
+    seeds = range(seeds) if isinstance(seeds, int) else seeds
+    return [dict(angle=fmt(a), opening=fmt(d), model=study["model"], seed=int(s), release=k)
+            for a, d, s, k in itertools.product(study["angles"], study["openings"], seeds,
+                                                range(len(study["releases"])))]
+
+
+def release_scene(cfg, run, threads=1) -> dict:
+    """The resolved scene of one release-study run: the study's scene (unset keys: the thesis
+    scene's), the run's angle, opening, model and seed, and its policy's ``jam:`` keys."""
+    study = cfg["release_study"]
+    base = copy.deepcopy(study.get("scene") or {})
+    base.setdefault("hopper", {}).update(angle=float(run["angle"]), opening=float(run["opening"]))
+    base.setdefault("material", {})["model"] = run["model"]
+    base.setdefault("jam", {}).update(copy.deepcopy(study["releases"][run["release"]]))
+    base["seed"] = int(run["seed"])
+    base["threads"] = int(threads)
+    return scene_config.resolve(base)
+
+
+def release_order(cfg) -> list[str]:
+    """The study's policies by their labels (``analysis.release_study.release_label``), the
+    reference first."""
+    from .analysis.release_study import release_label
+
+    study = cfg["release_study"]
+    r = dict(angle=study["angles"][0], opening=study["openings"][0], model=study["model"], seed=0)
+    return [release_label(release_scene(cfg, dict(r, release=k))) for k in range(len(study["releases"]))]
+
+
+def release_run_files(cfg) -> dict:
+    """{path: resolved scene} of the release study's runs, in the campaign's run layout (a run
+    whose scene equals a grid run's is that run: the same path)."""
+    root = results_root(cfg)
+    out = {}
+    for r in release_runs(cfg):
+        scene = release_scene(cfg, r)
+        out[run_path(r, root, scene_hash(scene))] = scene
+    return out
+
+
 def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
     """The resolved scene of one run: the preset's base scene with the run's grid values."""
     base = copy.deepcopy(cfg.get("scene") or {})
@@ -124,6 +171,13 @@ def check_all(cfg):
         except scene_config.ParameterError as exc:
             raise scene_config.ParameterError(
                 f"run angle={r['angle']} opening={r['opening']} model={r['model']} seed={r['seed']}: {exc}")
+    for r in release_runs(cfg):
+        try:
+            release_scene(cfg, r)
+        except scene_config.ParameterError as exc:
+            raise scene_config.ParameterError(
+                f"release_study.releases[{r['release']}] at angle={r['angle']} opening={r['opening']} "
+                f"seed={r['seed']}: {exc}")
     if not cfg.get("jamming"):
         return
     try:

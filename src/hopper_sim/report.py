@@ -239,6 +239,42 @@ def jam_probability_section(table: pd.DataFrame, config: dict) -> list[str]:
     return lines
 
 
+def release_study_section(table: pd.DataFrame, config: dict) -> list[str]:
+    """How much the empty time and the jam count depend on the release policy (release_study:)."""
+    study = config["release_study"]
+    run = campaign.release_runs(config)[0]
+    scene = campaign.release_scene(config, run)
+    c, p, j = scene["container"], scene["particles"], scene["jam"]
+    lines = ["## How much the release of jams matters\n",
+             f"The same cases and seeds under {len(study['releases'])} jam-release policies "
+             f"(`release_study:`; `snakemake -j2 release_study`): {p['count']} particles in a "
+             f"{100 * c['width']:g} cm container, {study['model']}. A tap gives every particle the same "
+             "velocity pulse (a blow on the hopper; tap_angle 90: horizontal), a kick gives each particle "
+             "the speed in a random direction; either grows by its growth factor after a release that freed "
+             "nothing, and never adds more kinetic energy than its cap × M g d (the energy that lifts "
+             f"the bed left by one mean diameter); {j['max_failed_kicks']} releases in a row that free "
+             "nothing end a run as a permanent jam. The first policy is the reference: `Δ empty` is the "
+             "change of the mean empty time against it on the same case, `Δ jams` that of the mean jam "
+             "count. At small openings the empty time is the flow time plus the time the jams last, and "
+             "the second part is the policy's.\n"]
+    lines.append(_md(pd.DataFrame({
+        "θ (deg)": table.angle, "D (cm)": 100 * table.opening, "release": table.release,
+        "runs": table.runs, "emptied": table.emptied, "jammed": table.jammed,
+        "empty time (s)": [f"{m:.3g} ± {e:.2g}" if np.isfinite(e) else (f"{m:.3g}" if np.isfinite(m) else "—")
+                           for m, e in zip(table.empty_time, table.empty_time_sem)],
+        "Δ empty": [f"{100 * x:+.0f} %" if np.isfinite(x) else "—" for x in table.empty_time_change],
+        "jams": table.jams.round(1), "Δ jams": table.jams_change.round(1),
+        "releases": table.releases.round(1), "most energy (M g d)": table.release_energy_max.round(3)})))
+    other = table[table.release != table.release.iloc[0]]
+    if len(other) and np.isfinite(other.empty_time_change).any():
+        worst = other.loc[other.empty_time_change.abs().idxmax()]
+        lines.append(f"The largest change of the mean empty time: {100 * worst.empty_time_change:+.0f} % "
+                     f"(θ = {worst.angle:g}°, D = {100 * worst.opening:g} cm, {worst.release}); "
+                     f"± is the standard error over the emptied seeds.\n")
+    lines.append("![release study](figures/release_study.png)\n")
+    return lines
+
+
 def _optional_input(inputs, name):
     """The path of a named input that is there only for some presets (an empty list if not)."""
     value = getattr(inputs, name, None) or []
@@ -334,6 +370,9 @@ def write_report(inputs, config: dict, out):
         lines.extend(jam_probability_section(pd.read_csv(jam_table), config))
     if jam_tau and jam_laws:
         lines.extend(jamming_law_section(pd.read_csv(jam_laws), pd.read_csv(jam_tau)))
+    release_table = _optional_input(inputs, "release_study")
+    if release_table:
+        lines.extend(release_study_section(pd.read_csv(release_table), config))
 
     lines.append("## Pictures\n")
     lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "

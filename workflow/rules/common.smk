@@ -19,7 +19,10 @@ RUN_FILES = list(RUN_SCENES)
 # The jam-probability study's runs: same layout and identity rules, their own scene.
 JAM_SCENES = campaign.jamming_run_files(config)
 JAM_FILES = list(JAM_SCENES)
-ALL_RUN_SCENES = {**RUN_SCENES, **JAM_SCENES}
+# The release-policy study's runs: the same, with each policy's jam: keys.
+RELEASE_SCENES = campaign.release_run_files(config)
+RELEASE_FILES = list(RELEASE_SCENES)
+ALL_RUN_SCENES = {**RUN_SCENES, **JAM_SCENES, **RELEASE_SCENES}
 PHYSICS_CODE = campaign.code_fingerprint(*campaign.PHYSICS)
 ANALYSIS_CODE = campaign.code_fingerprint(*campaign.ANALYSIS)
 FIGURES = ["snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
@@ -30,6 +33,10 @@ JAM_TABLES = {t: f"{ROOT}/tables/{t}.csv" for t in ("jam_probability", "jamming_
 JAM_FIGURES = ["jam_probability", "jamming_tau", "jamming_mean_avalanche"] if JAM_FILES else []
 JAM_OUTPUTS = list(JAM_TABLES.values()) + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=JAM_FIGURES,
                                                   ext=["png", "pdf"])
+# What the release-policy study makes (nothing when the preset has no release_study: key).
+RELEASE_TABLE = [f"{ROOT}/tables/release_study.csv"] if RELEASE_FILES else []
+RELEASE_OUTPUTS = RELEASE_TABLE + (expand(f"{ROOT}/figures/release_study.{{ext}}", ext=["png", "pdf"])
+                                   if RELEASE_FILES else [])
 
 wildcard_constraints:
     angle=r"[0-9.]+",
@@ -50,11 +57,13 @@ def all_outputs():
          f"{ROOT}/tables/tau.csv", f"{ROOT}/tables/flow_laws.csv", f"{ROOT}/tables/avalanche_tail.csv"]
         + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=FIGURES, ext=["png", "pdf"])
         + JAM_OUTPUTS
+        + RELEASE_OUTPUTS
     )
 
 
 def run_scene(wildcards, threads=1):
-    """The scene of the run a path asks for (grid, survival, snapshot or jamming run); refused
+    """The scene of the run a path asks for (grid, survival, snapshot, jamming or release-study
+    run); refused
     if no run of this config has that path, i.e. that scene hash."""
     run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
                seed=wildcards.seed)

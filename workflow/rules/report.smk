@@ -11,7 +11,9 @@ rule report:
         jam_probability=[JAM_TABLES[k] for k in JAM_TABLES if k == "jam_probability"],
         jamming_tau=[JAM_TABLES[k] for k in JAM_TABLES if k == "jamming_tau"],
         jamming_laws=[JAM_TABLES[k] for k in JAM_TABLES if k == "jamming_flow_laws"],
-        figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES),
+        release_study=RELEASE_TABLE,  # [] when the preset has no release study
+        figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES
+                       + (["release_study"] if RELEASE_FILES else [])),
         thesis_config=THESIS_CONFIG,
     output:
         f"{ROOT}/report.md",

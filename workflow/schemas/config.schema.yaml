@@ -66,6 +66,27 @@ properties:
         oneOf:
           - {type: integer, minimum: 1}
           - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+  release_study:
+    description: how much the empty time and the jam count depend on how jams are released (snakemake -j2 release_study; also part of the default target)
+    type: object
+    additionalProperties: false
+    required: [angles, openings, seeds, releases]
+    properties:
+      scene: {type: object, default: {},
+              description: "the scene of every run (keys of the scene config); unset keys take the thesis scene's values, not the preset's scene:"}
+      angles: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 80}}
+      openings: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "m"}
+      model: {enum: [elastic, plastic], default: plastic}
+      seeds:
+        description: "n (seeds 0 to n - 1) or a list of seeds, run under every policy"
+        oneOf:
+          - {type: integer, minimum: 1}
+          - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+      releases:
+        description: "the policies: each a jam: section of the scene config (release, tap_speed, max_energy, ...); the first is the reference"
+        type: array
+        minItems: 2
+        items: {type: object}
   verify:
     description: the work-precision study and stability matrix (snakemake -j2 verify)
     type: object

@@ -8,6 +8,7 @@ import pandas as pd
 from ..io.netcdf import scene_of
 from ..io.run_checks import RunFileError, check_run, check_scene_matches, open_run
 from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate
+from .release_study import release_label
 
 THESIS_PARTICLES = 8750
 # Thesis' colours for the number of jams in a run (figures 4-8).
@@ -42,6 +43,10 @@ def run_row(ds) -> dict:
         "end_time": float(ds.end_time),
         "n_jams": int(ds.n_jams),
         "n_kicks": int(ds.n_kicks),
+        "release": release_label(cfg),
+        # the most kinetic energy one kick or tap added, over M g d of the bed left
+        "release_energy_max": float(ds.kick_energy_fraction.max())
+        if "kick_energy_fraction" in ds and ds.kick_energy_fraction.size else 0.0,
         "jam_class": jam_class(int(ds.n_jams)),
         "residual": int(ds.residual_particles),
         "mass_discharged": float(ds.mass_discharged),

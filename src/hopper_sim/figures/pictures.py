@@ -321,6 +321,41 @@ def jam_probability(inputs, outputs):
     _save(fig, outputs)
 
 
+def release_study(inputs, outputs):
+    """Empty time per run under each release policy, one panel per case, mean jams above."""
+    runs, summary = pd.read_csv(inputs.runs), pd.read_csv(inputs.summary)
+    cases = list(summary[["angle", "opening", "model"]].drop_duplicates().itertuples(index=False))
+    order = list(dict.fromkeys(summary.release))
+    fig, axes = plt.subplots(1, max(1, len(cases)), figsize=(2.4 * max(1, len(cases)), 3.4), sharey=True,
+                             squeeze=False)
+    colours = plt.cm.viridis(np.linspace(0.1, 0.85, len(order)))
+    for ax, (a, d, m) in zip(axes[0], cases):
+        case = (runs.angle == a) & (runs.opening == d) & (runs.model == m)
+        for k, name in enumerate(order):
+            g = runs[case & (runs.release == name)]
+            ok = g[g.emptied]
+            ax.plot(np.full(len(ok), k) + np.linspace(-0.15, 0.15, max(len(ok), 1))[:len(ok)], ok.empty_time,
+                    "o", mfc="none", color=colours[k], ms=4)
+            row = summary[(summary.angle == a) & (summary.opening == d) & (summary.model == m)
+                          & (summary.release == name)]
+            if len(row) and np.isfinite(row.empty_time.iloc[0]):
+                ax.hlines(row.empty_time.iloc[0], k - 0.3, k + 0.3, color=colours[k], lw=1.5)
+                ax.annotate(f"{row.jams.iloc[0]:.1f}", (k, row.empty_time.iloc[0]), xytext=(0, 8),
+                            textcoords="offset points", ha="center", fontsize=6)
+            jammed = int((g.status == "jammed").sum())
+            if jammed:
+                ax.annotate(f"{jammed} jammed", (k, 0), xycoords=("data", "axes fraction"), ha="center",
+                            va="bottom", fontsize=6, color="tab:red")
+        ax.set_xticks(range(len(order)))
+        ax.set_xticklabels([f"{k + 1}" for k in range(len(order))], fontsize=7)
+        ax.set_title(f"θ = {a:g}°, D = {100 * d:g} cm, {m}", fontsize=7)
+        ax.set_xlabel("release policy")
+    axes[0][0].set_ylabel("empty time (s)")
+    fig.text(0.01, 0.0, "  ".join(f"{k + 1}: {name}" for k, name in enumerate(order)), fontsize=5.5, va="bottom")
+    fig.subplots_adjust(bottom=0.26)
+    _save(fig, outputs)
+
+
 def force_chains(inputs, outputs):
     """Contact normal forces at a jam as a network (thesis fig. 17)."""
     paths = list(inputs.runs if hasattr(inputs, "runs") else inputs)

@@ -1,0 +1,60 @@
+# snakemake -j2 release_study: how much the empty time and the jam count depend on how jams are
+# released (tap or kick, and their strength). Its runs are ordinary campaign runs (rule simulate).
+
+
+def release_study_inputs(wildcards=None):
+    if not RELEASE_FILES:
+        raise ValueError("this preset has no release_study: key, so the release_study target has "
+                         "nothing to run; add one (config/README.md, 'release_study')")
+    return RELEASE_OUTPUTS
+
+
+rule release_study:
+    input:
+        release_study_inputs,
+
+
+rule release_study_tables:
+    input:
+        RELEASE_FILES,
+    output:
+        runs=f"{ROOT}/tables/release_study_runs.csv",
+        intervals=f"{ROOT}/tables/release_study_intervals.csv",
+    log:
+        f"{LOGS}/analyse/release_study_tables.log",
+    params:
+        code=ANALYSIS_CODE,
+        scenes=json.dumps(RELEASE_SCENES, sort_keys=True),
+    script:
+        "../scripts/tables.py"
+
+
+rule release_study_summary:
+    input:
+        runs=f"{ROOT}/tables/release_study_runs.csv",
+    output:
+        f"{ROOT}/tables/release_study.csv",
+    log:
+        f"{LOGS}/analyse/release_study.log",
+    params:
+        code=ANALYSIS_CODE,
+        order=lambda wc: campaign.release_order(config),
+    script:
+        "../scripts/release_study.py"
+
+
+rule figure_release_study:
+    input:
+        runs=f"{ROOT}/tables/release_study_runs.csv",
+        summary=f"{ROOT}/tables/release_study.csv",
+    output:
+        png=report(f"{ROOT}/figures/release_study.png", caption="../report/release_study.rst",
+                   category="Jamming"),
+        pdf=f"{ROOT}/figures/release_study.pdf",
+    log:
+        f"{LOGS}/figures/release_study.log",
+    params:
+        figure="release_study",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
