@@ -159,7 +159,8 @@ def flow_law_section(laws: pd.DataFrame, tau: pd.DataFrame, heading="### τ(D) a
         if best:
             lines.append("Power law against exp(C (D/d)²), same number of parameters: " + "; ".join(best) + ".\n")
     else:
-        lines.append("No law could be fitted on this preset's data.\n")
+        lines.append("No law could be fitted on these runs (the reasons follow); a preset's jamming "
+                     "study, where it has one, fits both to its own runs below.\n")
     failed = laws[laws.note.fillna("").ne("")]
     if len(failed):  # one line per reason, not per law
         lines.append("Not fitted: " + "; ".join(
@@ -173,7 +174,7 @@ def flow_law_section(laws: pd.DataFrame, tau: pd.DataFrame, heading="### τ(D) a
 def avalanche_section(tail: pd.DataFrame) -> list[str]:
     """Avalanche-size distributions and their exponential tails."""
     lines = ["### Avalanche sizes\n",
-             "An avalanche is the number of particles that left from a restart (t = 0, or the kick "
+             "An avalanche is the number of particles that left from a restart (t = 0, or the kick or tap "
              "after which particles left again) to the next jam, which is timed at its last exit; "
              "so every exit belongs to one avalanche. The last avalanche of a run that emptied (with "
              "the particles still falling below the outlet once the top-most has passed it) or "
@@ -224,8 +225,8 @@ def jam_probability_section(table: pd.DataFrame, config: dict) -> list[str]:
              f"D/d = {', '.join(f'{r:g}' for r in study['openings_over_d'])}, "
              f"{int(table.runs.max())} seeds each. A run counts as jammed if its flow stopped in a jam "
              "(no exit for `jam.window` s and the particles near the outlet at rest) before the hopper "
-             "emptied: the first jam decides, whatever the kicks did after it. A run that neither "
-             "jammed nor emptied by `time.max_time` is undecided and left out of J. Intervals: "
+             "emptied: the first jam decides, whatever a release (kick or tap) did after it. A run "
+             "that neither jammed nor emptied by `time.max_time` is undecided and left out of J. Intervals: "
              "Wilson 95 % (scipy.stats.binomtest).\n"]
     lines.append(_md(pd.DataFrame({
         "model": table.model, "θ (deg)": table.angle, "D/d": table.D_over_d.round(3),

@@ -1,7 +1,7 @@
 """Avalanche sizes: the particles discharged between consecutive jams, per case.
 
-An avalanche runs from a restart (t = 0, or the kick after which particles left again) to the
-next jam, and its size is the number of exits in it (``tables.flow_intervals``, column
+An avalanche runs from a restart (t = 0, or the kick or tap after which particles left again)
+to the next jam, and its size is the number of exits in it (``tables.flow_intervals``, column
 ``particles``); the last avalanche of a run that emptied or reached its maximum time is
 right-censored: the supply, or the time, ran out before a jam. The distribution is shown as
 Kaplan-Meier's complementary cumulative P(S > s) (censoring handled, scipy.stats.ecdf), and its

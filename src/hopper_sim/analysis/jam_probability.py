@@ -2,9 +2,9 @@
 hopper emptied, per angle and opening, with Wilson 95 % intervals.
 
 A run counts as jammed when it recorded a jam at all (``n_jams >= 1``): the first jam is what
-counts, whatever the kicks after it did (a scene with ``jam.release: none`` ends the run there;
-an ordinary one kicks on). The scene records jams only while the hopper is not yet empty (a
-flat bottom's end of flow is not a jam), so a recorded jam came before emptying. A run that
+counts, whatever a release did after it (a scene with ``jam.release: none`` ends the run
+there; one that kicks or taps goes on). The scene records jams only while the hopper is not yet
+empty (a flat bottom's end of flow is not a jam), so a recorded jam came before emptying. A run that
 neither jammed nor emptied (it reached ``time.max_time`` still flowing) is undecided: it is
 counted and shown, but left out of J's numerator and denominator.
 """

@@ -81,7 +81,7 @@ def flow_intervals(ds, path=None) -> pd.DataFrame:
 
     A run that ends emptied, or at its maximum time, ends its last interval censored; one that
     ends in a permanent jam has no censored interval after that jam. A jam is timed at its last
-    exit and a restart at the kick after which particles left, so every exit of a run belongs to
+    exit and a restart at the kick or tap after which particles left, so every exit of a run belongs to
     one avalanche, with one exception: a flat-bottomed run's trickle after its end of flow. The
     censored avalanche of a sloped run that emptied also counts the particles still falling below
     the outlet after the empty time (the top-most one passed the outlet then). A run that passed
