@@ -40,7 +40,9 @@ def run_case(angle, opening, model, seed, threads, extra=()):
     digest = hashlib.sha256(np.round(exits).astype(np.int64).tobytes()
                             + np.asarray(rec.exit_particle, np.int64).tobytes()).hexdigest()[:16]
     row.update(finished=True, status=rec.status, empty_time_s=rec.empty_time,
-               end_time_s=rec.end_time, jams=len(rec.jam_time), kicks=len(rec.kick_time),
+               end_time_s=rec.end_time, jams=len(rec.jam_time), releases=len(rec.kick_time),
+               release=cfg["jam"]["release"],
+               largest_release_MgD=max(rec.kick_energy_fraction, default=0.0),
                residual=rec.residual, max_overlap=rec.max_overlap,
                max_overlap_time_s=rec.max_overlap_time,
                max_overlap_xy_m=list(rec.max_overlap_position),
