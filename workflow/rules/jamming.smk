@@ -93,12 +93,12 @@ rule figure_jamming_tau:
         tau=f"{ROOT}/tables/jamming_tau.csv", law=f"{ROOT}/tables/jamming_tau_law.csv",
         laws=f"{ROOT}/tables/jamming_flow_laws.csv",
     output:
-        png=report(f"{ROOT}/figures/jamming_tau.png", caption="../report/tau.rst", category="Jamming"),
+        png=report(f"{ROOT}/figures/jamming_tau.png", caption="../report/jamming_tau.rst", category="Jamming"),
         pdf=f"{ROOT}/figures/jamming_tau.pdf",
     log:
         f"{LOGS}/figures/jamming_tau.log",
     params:
-        figure="tau",
+        figure="jamming_tau",
         code=ANALYSIS_CODE,
     script:
         "../scripts/figure.py"

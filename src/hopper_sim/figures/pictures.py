@@ -198,7 +198,7 @@ def survival(inputs, outputs):
     _save(fig, outputs)
 
 
-def tau(inputs, outputs):
+def tau(inputs, outputs, title="mean flow time between jams (▲: no jam, lower bound)"):
     """tau against D per angle and model, with the eq. 4.5 law fitted where possible."""
     tau_df = pd.read_csv(inputs.tau if hasattr(inputs, "tau") else inputs[0])
     law = pd.read_csv(inputs.law if hasattr(inputs, "law") else inputs[1])
@@ -225,9 +225,14 @@ def tau(inputs, outputs):
     ax.set_yscale("log")
     ax.set_xlabel("D (cm)")
     ax.set_ylabel("τ (s)")
-    ax.set_title("mean flow time between jams (▲: no jam, lower bound)", fontsize=8)
+    ax.set_title(title, fontsize=8)
     ax.legend(fontsize=5)
     _save(fig, outputs)
+
+
+def jamming_tau(inputs, outputs):
+    """The jamming study's tau: its runs end at their first jam, so tau is the mean time to it."""
+    tau(inputs, outputs, title="mean flow time to the first jam (▲: no jam, lower bound)")
 
 
 ML_LAW_STYLE = {"power": ("-", "ML power law"), "exponential k=2": (":", "ML exp(C (D/d)²)")}
