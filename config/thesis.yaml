@@ -38,14 +38,19 @@ jamming:
   openings_over_d: [2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0]
   seeds: 40
 # How much the empty time and the jam count depend on how jams are released: full size, the
-# default tap against a weaker and a stronger one and the thesis' random kicks.
+# preset's own scene (the seed-0 runs with the default tap are the grid's), the default tap
+# against a weaker tap and the thesis' random kicks, 2 seeds.
 release_study:
+  scene:
+    container: {width: 0.43, height: 1.2}
+    particles: {count: 8750}
+    output: {frames_per_second: 5, forces_at_jams: 10, force_times: [2.0, 5.0]}
+    time: {max_time: 400.0}
   angles: [0, 15]
   openings: [0.029, 0.033]
   model: plastic
-  seeds: 3
+  seeds: 2
   releases:
     - {release: tap}
     - {release: tap, tap_speed: 0.025, max_energy: 0.125}
-    - {release: tap, tap_speed: 0.1, max_energy: 1.0}
     - {release: kick}

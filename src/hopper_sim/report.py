@@ -31,13 +31,14 @@ def _ci(v, lo, hi, f="{:.3g}"):
 
 
 def full_study_cost(thesis_cfg: dict, throughput: float) -> dict:
-    """Expected particle-steps and core-hours of a preset, from measured throughput."""
-    total, n_runs = 0.0, 0
-    for r in campaign.runs(thesis_cfg):
-        scene = campaign.scene_for(thesis_cfg, **r)
-        total += campaign.expected_particle_steps(scene, campaign.scene_dt(scene))
-        n_runs += 1
-    return {"runs": n_runs, "particle_steps": total, "core_hours": total / throughput / 3600}
+    """Expected particle-steps and core-hours of a preset, from measured throughput: every run it
+    asks for (grid, jamming and release studies), each once."""
+    scenes = {**campaign.run_files(thesis_cfg), **campaign.jamming_run_files(thesis_cfg),
+              **campaign.release_run_files(thesis_cfg)}
+    total = sum(campaign.expected_particle_steps(sc, campaign.scene_dt(sc)) for sc in scenes.values())
+    grid = len(campaign.run_files(thesis_cfg))
+    return {"runs": len(scenes), "grid_runs": grid, "particle_steps": total,
+            "core_hours": total / throughput / 3600}
 
 
 def plastic_overlap_depths(scene, yield_force, depths=(0.1, 0.3)):
@@ -393,8 +394,9 @@ def write_report(inputs, config: dict, out):
     if thesis_path.exists():
         thesis_cfg = yaml.safe_load(thesis_path.read_text())
         est = full_study_cost(thesis_cfg, per_core)
-        lines.append(f"**The full thesis preset** (`config/thesis.yaml`: {est['runs']} runs of "
-                     f"{THESIS_PARTICLES} particles) is expected to cost about "
+        lines.append(f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "
+                     f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release "
+                     f"studies) is expected to cost about "
                      f"{est['particle_steps']:.3g} particle-steps, **{est['core_hours']:.0f} core-hours** at "
                      "this measured throughput (a scheduling estimate from the thesis' Beverloo line, "
                      "doubled for jams; see `hopper_sim.campaign`).\n")
