@@ -195,6 +195,14 @@ def test_micro_campaign_html_report(micro):
     snakemake(micro, "--configfile", str(MICRO), "--report", "results/micro/report.html")
     html = (micro / "results" / "micro" / "report.html").read_text(errors="replace")
     assert "<html" in html.lower() and "force_chains" in html
+    # The numbers travel with it: every table of report.md is a report item, its data embedded.
+    import base64
+
+    tables = micro / "results" / "micro" / "tables"
+    for name in ("runs", "beverloo", "tau", "tau_law", "flow_laws", "avalanche_tail"):
+        data = base64.b64encode((tables / f"{name}.csv").read_bytes()).decode()
+        assert f"{name}.csv" in html and data[:60] in html, name
+    assert "report.md" in html
 
 
 def variant(tmp_path, edit):

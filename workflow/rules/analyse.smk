@@ -2,7 +2,7 @@ rule tables:
     input:
         RUN_FILES,
     output:
-        runs=f"{ROOT}/tables/runs.csv",
+        runs=report(f"{ROOT}/tables/runs.csv", caption="../report/tables/runs.rst", category="Tables"),
         intervals=f"{ROOT}/tables/intervals.csv",
     log:
         f"{LOGS}/analyse/tables.log",
@@ -19,7 +19,7 @@ rule beverloo:
     input:
         runs=f"{ROOT}/tables/runs.csv",
     output:
-        f"{ROOT}/tables/beverloo.csv",
+        report(f"{ROOT}/tables/beverloo.csv", caption="../report/tables/beverloo.rst", category="Tables"),
     log:
         f"{LOGS}/analyse/beverloo.log",
     params:
@@ -35,8 +35,8 @@ rule survival:
         runs=f"{ROOT}/tables/runs.csv",
     output:
         curve=f"{ROOT}/tables/survival.csv",
-        tau=f"{ROOT}/tables/tau.csv",
-        law=f"{ROOT}/tables/tau_law.csv",
+        tau=report(f"{ROOT}/tables/tau.csv", caption="../report/tables/tau.rst", category="Tables"),
+        law=report(f"{ROOT}/tables/tau_law.csv", caption="../report/tables/tau_law.rst", category="Tables"),
     log:
         f"{LOGS}/analyse/survival.log",
     params:
@@ -52,7 +52,7 @@ rule flow_laws:
         beverloo=f"{ROOT}/tables/beverloo.csv",
         runs=f"{ROOT}/tables/runs.csv",
     output:
-        f"{ROOT}/tables/flow_laws.csv",
+        report(f"{ROOT}/tables/flow_laws.csv", caption="../report/tables/flow_laws.rst", category="Tables"),
     log:
         f"{LOGS}/analyse/flow_laws.log",
     params:
@@ -66,7 +66,7 @@ rule avalanches:
         intervals=f"{ROOT}/tables/intervals.csv",
     output:
         curve=f"{ROOT}/tables/avalanche_sizes.csv",
-        tail=f"{ROOT}/tables/avalanche_tail.csv",
+        tail=report(f"{ROOT}/tables/avalanche_tail.csv", caption="../report/tables/avalanche_tail.rst", category="Tables"),
     log:
         f"{LOGS}/analyse/avalanches.log",
     params:

@@ -33,7 +33,7 @@ rule jam_probability:
     input:
         runs=f"{ROOT}/tables/jamming_runs.csv",
     output:
-        f"{ROOT}/tables/jam_probability.csv",
+        report(f"{ROOT}/tables/jam_probability.csv", caption="../report/tables/jam_probability.rst", category="Jamming"),
     log:
         f"{LOGS}/analyse/jam_probability.log",
     params:

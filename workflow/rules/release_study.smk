@@ -33,7 +33,7 @@ rule release_study_summary:
     input:
         runs=f"{ROOT}/tables/release_study_runs.csv",
     output:
-        f"{ROOT}/tables/release_study.csv",
+        report(f"{ROOT}/tables/release_study.csv", caption="../report/tables/release_study.rst", category="Jamming"),
     log:
         f"{LOGS}/analyse/release_study.log",
     params:

@@ -16,7 +16,7 @@ rule report:
                        + (["release_study"] if RELEASE_FILES else [])),
         thesis_config=THESIS_CONFIG,
     output:
-        f"{ROOT}/report.md",
+        report(f"{ROOT}/report.md", caption="../report/tables/report_md.rst", category="Report"),
     log:
         f"{LOGS}/report.log",
     params:
