@@ -62,8 +62,8 @@ rule jamming_survival:  # tau and <s> per D/d: time and particles to the first j
         runs=f"{ROOT}/tables/jamming_runs.csv",
     output:
         curve=f"{ROOT}/tables/jamming_survival.csv",
-        tau=f"{ROOT}/tables/jamming_tau.csv",
-        law=f"{ROOT}/tables/jamming_tau_law.csv",
+        tau=report(f"{ROOT}/tables/jamming_tau.csv", caption="../report/tables/jamming_tau.rst", category="Jamming"),
+        law=report(f"{ROOT}/tables/jamming_tau_law.csv", caption="../report/tables/tau_law.rst", category="Jamming"),
     log:
         f"{LOGS}/analyse/jamming_survival.log",
     params:
@@ -79,7 +79,7 @@ rule jamming_flow_laws:
         beverloo=f"{ROOT}/tables/jamming_beverloo.csv",
         runs=f"{ROOT}/tables/jamming_runs.csv",
     output:
-        f"{ROOT}/tables/jamming_flow_laws.csv",
+        report(f"{ROOT}/tables/jamming_flow_laws.csv", caption="../report/tables/flow_laws.rst", category="Jamming"),
     log:
         f"{LOGS}/analyse/jamming_flow_laws.log",
     params:
