@@ -51,14 +51,49 @@ def run_path(r, root, scene_hash) -> str:
             f"seed~{int(r['seed'])}/scene~{scene_hash}.nc")
 
 
-def run_files(cfg) -> dict:
-    """{path: resolved scene} of every run the workflow config asks for."""
+def _resolved(study_runs, scene_of, name):
+    """(run, resolved scene) of each run; a scene that does not resolve is refused with its run
+    named first (``name(run)``)."""
+    for r in study_runs:
+        try:
+            yield r, scene_of(r)
+        except scene_config.ParameterError as exc:
+            raise scene_config.ParameterError(f"{name(r)}: {exc}")
+
+
+def _files(cfg, resolved) -> dict:
+    """{path: resolved scene} of (run, scene) pairs, in the campaign's run layout."""
     root = results_root(cfg)
-    out = {}
-    for r in runs(cfg):
-        scene = scene_for(cfg, **r)
-        out[run_path(r, root, scene_hash(scene))] = scene
-    return out
+    return {run_path(r, root, scene_hash(scene)): scene for r, scene in resolved}
+
+
+def _seeds(study):
+    """A study's seeds: a count n means seeds 0 to n - 1."""
+    seeds = study["seeds"]
+    return range(seeds) if isinstance(seeds, int) else seeds
+
+
+def _resolve_run(base, angle, opening, seed, threads, model=None, jam=None) -> dict:
+    """A base scene (unset keys: the thesis scene's) with one run's values, resolved."""
+    scene = copy.deepcopy(base or {})
+    scene.setdefault("hopper", {}).update(angle=float(angle), opening=float(opening))
+    if model is not None:
+        scene.setdefault("material", {})["model"] = model
+    if jam:
+        scene.setdefault("jam", {}).update(copy.deepcopy(jam))
+    scene["seed"] = int(seed)
+    scene["threads"] = int(threads)
+    return scene_config.resolve(scene)
+
+
+def _grid_scenes(cfg):
+    return _resolved(runs(cfg), lambda r: scene_for(cfg, **r),
+                     lambda r: f"run angle={r['angle']} opening={r['opening']} model={r['model']} seed={r['seed']}")
+
+
+def run_files(cfg) -> dict:
+    """{path: resolved scene} of every run of the grid, the survival studies and the snapshot."""
+    return _files(cfg, _grid_scenes(cfg))
 
 
 def jamming_diameter(scene) -> float:
@@ -78,32 +113,30 @@ def jamming_runs(cfg) -> list[dict]:
     scene = study.get("scene") or {}
     base = scene_config.resolve(copy.deepcopy({k: scene[k] for k in ("particles", "material") if k in scene}))
     d = jamming_diameter(base)
-    seeds = study["seeds"]
-    seeds = range(seeds) if isinstance(seeds, int) else seeds
     # The opening as its path spells it, so that the path and the scene name the same number.
     return [dict(angle=fmt(a), opening=fmt(r * d), model=base["material"]["model"], seed=int(s),
                  opening_m=float(fmt(r * d)), ratio=float(r))
-            for a, r, s in itertools.product(study["angles"], study["openings_over_d"], seeds)]
+            for a, r, s in itertools.product(study["angles"], study["openings_over_d"], _seeds(study))]
 
 
 def jamming_scene(cfg, run, threads=1) -> dict:
     """The resolved scene of one jamming run: the study's scene (not the preset's ``scene:``)
     with the run's angle, opening and seed."""
-    base = copy.deepcopy(cfg["jamming"].get("scene") or {})
-    base.setdefault("hopper", {}).update(angle=float(run["angle"]), opening=run["opening_m"])
-    base["seed"] = int(run["seed"])
-    base["threads"] = int(threads)
-    return scene_config.resolve(base)
+    return _resolve_run(cfg["jamming"].get("scene"), run["angle"], run["opening_m"], run["seed"], threads)
+
+
+def _jamming_scenes(cfg):
+    try:
+        study = jamming_runs(cfg)  # resolves the study's particles and material
+    except scene_config.ParameterError as exc:
+        raise scene_config.ParameterError(f"jamming.scene: {exc}")
+    return _resolved(study, lambda r: jamming_scene(cfg, r),
+                     lambda r: f"jamming run angle={r['angle']} D/d={r['ratio']:g} seed={r['seed']}")
 
 
 def jamming_run_files(cfg) -> dict:
     """{path: resolved scene} of the jamming study's runs, in the campaign's run layout."""
-    root = results_root(cfg)
-    out = {}
-    for r in jamming_runs(cfg):
-        scene = jamming_scene(cfg, r)
-        out[run_path(r, root, scene_hash(scene))] = scene
-    return out
+    return _files(cfg, _jamming_scenes(cfg))
 
 
 def release_runs(cfg) -> list[dict]:
@@ -112,10 +145,8 @@ def release_runs(cfg) -> list[dict]:
     study = cfg.get("release_study")
     if not study:
         return []
-    seeds = study["seeds"]
-    seeds = range(seeds) if isinstance(seeds, int) else seeds
     return [dict(angle=fmt(a), opening=fmt(d), model=study["model"], seed=int(s), release=k)
-            for a, d, s, k in itertools.product(study["angles"], study["openings"], seeds,
+            for a, d, s, k in itertools.product(study["angles"], study["openings"], _seeds(study),
                                                 range(len(study["releases"])))]
 
 
@@ -123,13 +154,8 @@ def release_scene(cfg, run, threads=1) -> dict:
     """The resolved scene of one release-study run: the study's scene (unset keys: the thesis
     scene's), the run's angle, opening, model and seed, and its policy's ``jam:`` keys."""
     study = cfg["release_study"]
-    base = copy.deepcopy(study.get("scene") or {})
-    base.setdefault("hopper", {}).update(angle=float(run["angle"]), opening=float(run["opening"]))
-    base.setdefault("material", {})["model"] = run["model"]
-    base.setdefault("jam", {}).update(copy.deepcopy(study["releases"][run["release"]]))
-    base["seed"] = int(run["seed"])
-    base["threads"] = int(threads)
-    return scene_config.resolve(base)
+    return _resolve_run(study.get("scene"), run["angle"], run["opening"], run["seed"], threads,
+                        model=run["model"], jam=study["releases"][run["release"]])
 
 
 def release_order(cfg) -> list[str]:
@@ -145,51 +171,27 @@ def release_order(cfg) -> list[str]:
 def release_run_files(cfg) -> dict:
     """{path: resolved scene} of the release study's runs, in the campaign's run layout (a run
     whose scene equals a grid run's is that run: the same path)."""
-    root = results_root(cfg)
-    out = {}
-    for r in release_runs(cfg):
-        scene = release_scene(cfg, r)
-        out[run_path(r, root, scene_hash(scene))] = scene
-    return out
+    return _files(cfg, _release_scenes(cfg))
+
+
+def _release_scenes(cfg):
+    return _resolved(release_runs(cfg), lambda r: release_scene(cfg, r),
+                     lambda r: f"release_study.releases[{r['release']}] at angle={r['angle']} "
+                               f"opening={r['opening']} seed={r['seed']}")
 
 
 def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
     """The resolved scene of one run: the preset's base scene with the run's grid values."""
-    base = copy.deepcopy(cfg.get("scene") or {})
-    base.setdefault("hopper", {}).update(angle=float(angle), opening=float(opening))
-    base.setdefault("material", {})["model"] = model
-    base["seed"] = int(seed)
-    base["threads"] = int(threads)
-    return scene_config.resolve(base)
+    return _resolve_run(cfg.get("scene"), angle, opening, seed, threads, model=model)
 
 
 def check_all(cfg):
-    """Resolve every run's scene before any job starts: a bad value fails the whole workflow."""
-    for r in runs(cfg):
-        try:
-            scene_for(cfg, **r)
-        except scene_config.ParameterError as exc:
-            raise scene_config.ParameterError(
-                f"run angle={r['angle']} opening={r['opening']} model={r['model']} seed={r['seed']}: {exc}")
-    for r in release_runs(cfg):
-        try:
-            release_scene(cfg, r)
-        except scene_config.ParameterError as exc:
-            raise scene_config.ParameterError(
-                f"release_study.releases[{r['release']}] at angle={r['angle']} opening={r['opening']} "
-                f"seed={r['seed']}: {exc}")
-    if not cfg.get("jamming"):
-        return
-    try:
-        study = jamming_runs(cfg)  # resolves the study's particles and material
-    except scene_config.ParameterError as exc:
-        raise scene_config.ParameterError(f"jamming.scene: {exc}")
-    for r in study:
-        try:
-            jamming_scene(cfg, r)
-        except scene_config.ParameterError as exc:
-            raise scene_config.ParameterError(
-                f"jamming run angle={r['angle']} D/d={r['ratio']:g} seed={r['seed']}: {exc}")
+    """Resolve every run's scene (grid, jamming and release studies) before any job starts: a
+    bad value fails the whole workflow, naming the run. The run lists (``run_files`` and its
+    kin) make the same check as they resolve; this one needs no preset name or paths."""
+    for scenes in (_grid_scenes, _jamming_scenes, _release_scenes):
+        for _ in scenes(cfg):
+            pass
 
 
 def scene_dt(scene) -> float:

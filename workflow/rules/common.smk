@@ -4,7 +4,6 @@ from hopper_sim import campaign
 from snakemake.utils import validate
 
 validate(config, schema="../schemas/config.schema.yaml")
-campaign.check_all(config)  # every run's scene is valid before any job starts
 
 import json
 from pathlib import Path
@@ -14,7 +13,9 @@ THESIS_CONFIG = str(Path(workflow.basedir) / "config" / "thesis.yaml")
 ROOT = campaign.results_root(config)
 LOGS = f"logs/{config['preset']['name']}"
 RUNS = campaign.runs(config)
-RUN_SCENES = campaign.run_files(config)  # {path: resolved scene}; the path carries its hash
+# {path: resolved scene}; the path carries its hash. Resolving them checks every run's scene
+# before any job starts: a bad value fails the whole workflow, naming the run.
+RUN_SCENES = campaign.run_files(config)
 RUN_FILES = list(RUN_SCENES)
 # The jam-probability study's runs: same layout and identity rules, their own scene.
 JAM_SCENES = campaign.jamming_run_files(config)
