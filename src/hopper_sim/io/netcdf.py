@@ -88,7 +88,7 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
         "kick_released": _var(("kick",), np.asarray(rec.kick_released, np.int8), "1",
                               "1 if flow resumed after this kick", flag_values=[0, 1]),
         "kick_speed": _var(("kick",), np.asarray(rec.kick_speed, float), "m s-1",
-                           f"speed each particle was given ({rec.release}; jam.release)"),
+                           f"speed each particle was given ({rec.cfg['jam']['release']}; jam.release)"),
         "kick_impulse": _var(("kick", "spatial"), np.asarray(rec.kick_impulse, float).reshape(-1, 2),
                              "kg m s-1", "momentum given, summed over the particles (x, y)"),
         "kick_energy": _var(("kick",), np.asarray(rec.kick_energy, float), "J",

@@ -20,7 +20,7 @@ from ..engine.contacts import contact_forces
 from ..io.frames import FrameSpool
 from . import checkpoint
 from .build import build
-from .flow_rules import RELEASE, STOP, DischargeRules, FlowMonitor, outlet_rms_speed
+from .flow_rules import RELEASE, STOP, DischargeRules, FlowMonitor, near_outlet, outlet_rms_speed
 from .fill import settle
 from .jam_release import ReleasePolicy
 
@@ -37,7 +37,6 @@ class RunRecord:
     yield_force: float
     monitor: FlowMonitor
     fill_time: float = 0.0
-    release: str = "kick"                             # jam.release of the scene
     kick_speed: list = field(default_factory=list)    # per kick or tap: m/s given
     kick_impulse: list = field(default_factory=list)  # (px, py) kg m/s given
     kick_energy: list = field(default_factory=list)   # J of kinetic energy added
@@ -164,8 +163,7 @@ class Discharge:
         if state is None:
             monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
             self.rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt,
-                                 self.scene.contact.damping, self.scene.contact.yield_force, monitor,
-                                 release=jam["release"])
+                                 self.scene.contact.damping, self.scene.contact.yield_force, monitor)
             frames_dir = None if self.workdir is None else self.workdir / FRAMES_DIR
             self.rec.frames = FrameSpool(eng.n, frames_dir)
             self.wall_before = 0.0
@@ -286,7 +284,7 @@ class Discharge:
         self._jam_snapshot(t)
         moved = a
         if self.release.kind == "kick" and jam["kick"] == "outlet":
-            moved = a[np.hypot(*eng.pos[a].T) < jam["radius"]]
+            moved = a[near_outlet(eng.pos[a], jam["radius"])]
         vel = eng.vel[moved]
         scale = self.release.energy_scale(eng.mass[a], eng.radius[a])
         done = self.release.apply(vel, eng.mass[moved], monitor.failed_kicks, self.rng, scale)

@@ -110,10 +110,15 @@ def flat_end_of_flow(exits, releases, t, window, trickle, wake):
 GO_ON, RELEASE, STOP = "go on", "release", "stop"
 
 
+def near_outlet(pos, radius):
+    """Which of the particles at ``pos`` lie within ``radius`` of the outlet centre (0, 0)."""
+    return np.hypot(pos[:, 0], pos[:, 1]) < radius
+
+
 def outlet_rms_speed(pos, vel, radius) -> float:
-    """The outlet probe: rms speed of the particles within ``radius`` of the outlet centre (0, 0);
+    """The outlet probe: rms speed of the particles within ``radius`` of the outlet centre;
     0 when there are none."""
-    near = np.hypot(pos[:, 0], pos[:, 1]) < radius
+    near = near_outlet(pos, radius)
     return float(np.sqrt(np.mean(np.sum(vel[near] ** 2, axis=1)))) if near.any() else 0.0
 
 
