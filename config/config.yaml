@@ -36,6 +36,7 @@ jamming:
   scene:
     container: {width: 0.10, height: 0.25}
     particles: {count: 250, shape: disk, diameters: [0.006], fractions: [1.0]}
+    material: {model: elastic}  # disks: line contacts; Thornton & Ning is for spheres
     jam: {release: none}
     time: {max_time: 30.0}
     output: {frames_per_second: 0, force_times: [], forces_at_jams: 0}

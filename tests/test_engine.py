@@ -173,7 +173,7 @@ def test_threads_do_not_change_the_result_for_a_fixed_chunk_count():
 
 
 def test_disk_shape_mass_and_inertia():
-    c = ContactModel()
+    c = ContactModel(model="elastic")  # Thornton & Ning's plastic law is for spheres only
     eng = Engine([[0, 0]], [0.004], c, shape="disk", thickness=0.0032, gravity=(0, 0))
     m = math.pi * 0.004**2 * 0.0032 * c.density
     assert eng.mass[0] == pytest.approx(m)

@@ -129,7 +129,7 @@ def test_the_dt_check_gives_the_engines_message():
     from hopper_sim.scene.geometry import hopper_walls
 
     for sets in ([], ["particles.spread=0.2", "seed=3"], ["particles.density=null", "particles.total_mass=0.1"],
-                 ["walls.youngs=1e7", "particles.shape=disk"]):
+                 ["walls.youngs=1e7", "particles.shape=disk", "material.model=elastic"]):
         cfg = config.resolve(BASE, sets + ["time.check_interval=0.1"])
         cfg["time"]["dt"] = 0.01
         with pytest.raises(ParameterError) as mine:
@@ -139,7 +139,7 @@ def test_the_dt_check_gives_the_engines_message():
         pos, _ = place(cfg, radii, rng)
         walls, _ = hopper_walls(0.1, 0.3, 60.0, 0.04)
         p, w = cfg["particles"], cfg["walls"]
-        contact = ContactModel(density=density_of(cfg, radii), yield_force=1.0,
+        contact = ContactModel(model=cfg["material"]["model"], density=density_of(cfg, radii), yield_force=1.0,
                                wall_youngs=math.inf if w["youngs"] is None else w["youngs"])
         with pytest.raises(ParameterError) as engine:
             Engine(pos, radii, contact, walls=walls, shape=p["shape"], thickness=p["thickness"], dt=0.01,

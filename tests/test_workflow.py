@@ -139,6 +139,7 @@ def micro(tmp_path_factory):
 # A tiny jam-probability study: 60 disks in the micro container, runs that end at their first jam.
 JAMMING = dict(scene=dict(container=dict(width=0.10, height=0.20),
                           particles=dict(count=60, shape="disk", diameters=[0.006], fractions=[1.0]),
+                          material=dict(model="elastic"),
                           jam=dict(release="none"), time=dict(max_time=10.0),
                           output=dict(frames_per_second=0, force_times=[], forces_at_jams=0)),
                angles=[60], openings_over_d=[2.0, 5.0], seeds=3)

@@ -197,6 +197,7 @@ def check_all(cfg):
 def scene_dt(scene) -> float:
     """The time step a run of this scene will use (its own dt, or the automatic one)."""
     from .engine.simulation import particle_mass_inertia
+    from .contact.units import time_step_safety
     from .engine.timestep import auto_time_step
 
     t, p, m, w = scene["time"], scene["particles"], scene["material"], scene["walls"]
@@ -211,7 +212,8 @@ def scene_dt(scene) -> float:
     masses, _ = particle_mass_inertia(radii, density, p["shape"], p["thickness"])
     wall_e = math.inf if w["youngs"] is None else w["youngs"]
     return auto_time_step(radii, masses, m["youngs"], m["poisson"], density, t["impact_speed"],
-                          t["safety"], wall_e, w["poisson"]).dt
+                          time_step_safety(m["model"], p["shape"], t["safety"]), wall_e, w["poisson"],
+                          shape=p["shape"], thickness=p["thickness"]).dt
 
 
 def expected_discharge_time(scene) -> float:

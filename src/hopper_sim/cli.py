@@ -14,28 +14,32 @@ from .errors import ParameterError, SimulationError
 
 def _collide(args):
     from .collide import calibrated, collide
-    from .engine.simulation import ContactModel
+    from .contact.units import NORMAL_LAWS, ContactModel
 
     contact = ContactModel(
         model=args.model, youngs=args.youngs, poisson=args.poisson, density=args.density,
         wall_youngs=args.wall_youngs, wall_poisson=args.wall_poisson,
         damping=args.damping if args.damping is not None else 0.0,
         yield_force=args.yield_force if args.yield_force is not None else math.inf,
-        friction=args.friction, wall_friction=args.friction).validate()
+        damping_ratio=args.damping_ratio if args.damping_ratio is not None else 0.0,
+        friction=args.friction, wall_friction=args.friction, rolling=args.rolling,
+        rolling_friction=args.rolling_friction).validate(args.shape)
+    pair = dict(diameter=args.diameter, diameter2=args.diameter2, wall=args.wall, shape=args.shape,
+                thickness=args.thickness)
     if args.target_restitution is not None:
         if args.at_speed is None:
             raise ParameterError("--target-restitution needs --at-speed V (m/s)")
-        contact = calibrated(contact, args.target_restitution, args.at_speed, diameter=args.diameter,
-                             diameter2=args.diameter2, wall=args.wall)
-    elif args.model == "elastic" and args.damping is None or args.model == "plastic" and args.yield_force is None:
+        contact = calibrated(contact, args.target_restitution, args.at_speed, **pair)
+    elif getattr(args, NORMAL_LAWS[args.model].calibrated) is None:
         # The project default (SPEC 2): e = 0.7 at 0.5 m/s on the same pair.
-        contact = calibrated(contact, 0.7, 0.5, diameter=args.diameter, diameter2=args.diameter2,
-                             wall=args.wall)
-    res = collide(contact, args.diameter, args.diameter2, args.speed, args.angle, args.wall, dt=args.dt)
+        contact = calibrated(contact, 0.7, 0.5, **pair)
+    res = collide(contact, args.diameter, args.diameter2, args.speed, args.angle, args.wall, dt=args.dt,
+                  shape=args.shape, thickness=args.thickness)
     out = res.as_dict()
-    out.update(model=contact.model, youngs=contact.youngs, poisson=contact.poisson,
-               density=contact.density, friction=contact.friction, speed=args.speed,
-               angle=args.angle, wall=args.wall)
+    out.update(model=contact.model, shape=args.shape, youngs=contact.youngs, poisson=contact.poisson,
+               density=contact.density, friction=contact.friction, rolling=contact.rolling,
+               rolling_friction=contact.rolling_friction, speed=args.speed, angle=args.angle,
+               wall=args.wall)
     emit(out, args.json)
 
 
@@ -141,6 +145,7 @@ BENCH_MIN_PARTICLES = 12
 
 def build_parser():
     from . import __version__
+    from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -153,8 +158,15 @@ def build_parser():
     c.add_argument("--angle", type=finite("--angle"), default=0.0,
                    help="impact angle from the normal, degrees, 0 <= angle < 90")
     c.add_argument("--wall", action="store_true", help="particle on a flat wall instead of a pair")
-    c.add_argument("--model", choices=["elastic", "plastic"], default="plastic",
-                   help="contact law: Hertz + dashpot or Thornton & Ning")
+    c.add_argument("--model", choices=list(NORMAL_LAWS), default="plastic",
+                   help="normal law: " + "; ".join(f"{n}: {u.source}" for n, u in NORMAL_LAWS.items()))
+    c.add_argument("--shape", choices=list(SHAPES), default="sphere",
+                   help="sphere (Hertz point contact) or disk (Hertz line contact, --thickness long)")
+    c.add_argument("--thickness", type=_positive("--thickness"), default=0.0032,
+                   help="m, the disks' length (disks only)")
+    c.add_argument("--rolling", choices=list(ROLLING_LAWS), default="none", help="rolling resistance law")
+    c.add_argument("--rolling-friction", type=finite("--rolling-friction"), default=0.0,
+                   help="mu_r of the rolling law (the torque is capped at mu_r R* F_n)")
     c.add_argument("--diameter", type=_positive("--diameter"), default=0.00602, help="m")
     c.add_argument("--diameter2", type=_positive("--diameter2"), default=None,
                    help="m, of the second particle (default: --diameter)")
@@ -171,9 +183,11 @@ def build_parser():
                    help="beta of the elastic law, kg/(m s) (default: calibrated to e = 0.7 at 0.5 m/s)")
     c.add_argument("--yield-force", type=finite("--yield-force"), default=None,
                    help="F_y of the plastic law, N (default: calibrated to e = 0.7 at 0.5 m/s)")
+    c.add_argument("--damping-ratio", type=finite("--damping-ratio"), default=None,
+                   help="gamma of the restitution law (default: calibrated to e = 0.7 at 0.5 m/s)")
     c.add_argument("--dt", type=_positive("--dt"), default=None, help="time step, s (default: automatic)")
     c.add_argument("--target-restitution", type=finite("--target-restitution"), default=None,
-                   help="calibrate beta or F_y to this restitution at --at-speed (default: 0.7 at 0.5 m/s "
+                   help="calibrate beta, F_y or gamma to this restitution at --at-speed (default: 0.7 at 0.5 m/s "
                         "when --damping / --yield-force is not given)")
     c.add_argument("--at-speed", type=_positive("--at-speed"), default=None,
                    help="m/s, the speed of --target-restitution (default: none; required with it)")
@@ -190,7 +204,8 @@ def build_parser():
     b.add_argument("--threads", type=thread_count("--threads"), default=None,
                    help="numba threads, 1 to numba.config.NUMBA_NUM_THREADS (default: numba's current count)")
     b.add_argument("--dt", type=_positive("--dt"), default=2e-5, help="time step, s")
-    b.add_argument("--model", choices=["elastic", "plastic"], default="plastic", help="contact law")
+    b.add_argument("--model", choices=[n for n, u in NORMAL_LAWS.items() if "sphere" in u.shapes],
+                   default="plastic", help="normal law")
     b.add_argument("--friction", type=finite("--friction"), default=0.5, help="mu, particles and walls")
     b.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     b.set_defaults(func=_bench)

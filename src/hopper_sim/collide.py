@@ -11,10 +11,15 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-from scipy.optimize import brentq
-
 from . import materials as mat
-from .engine.simulation import (ContactModel, Engine, ParameterError, SimulationError, Walls, check_range,
+from .contact import units
+from .contact.units import (  # noqa: F401 (the calibrations, re-exported for the CLI and tests)
+    calibrated,
+    damping_for_restitution,
+    damping_ratio_for_restitution,
+    yield_force_for_restitution,
+)
+from .engine.simulation import (ContactModel, Engine, SimulationError, Walls, check_range,
                                 particle_mass_inertia)
 
 
@@ -31,6 +36,7 @@ class Collision:
     angular_velocity2: float | None
     damping: float
     yield_force: float
+    damping_ratio: float
 
     def as_dict(self):
         return asdict(self)
@@ -72,8 +78,8 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
         f1, f2 = m2 / (m1 + m2), m1 / (m1 + m2)
         vel = [[f1 * vn, f1 * vt], [-f2 * vn, -f2 * vt]]
     if dt is None and steps_per_contact is not None:
-        m_star, r_star, e_star = _reference_pair(contact, diameter, diameter2, wall, shape, thickness)
-        dt = mat.hertz_contact_time(m_star, r_star, e_star, vn) / steps_per_contact
+        dt = elastic_contact_time(contact, vn, diameter, diameter2, wall, shape, thickness) \
+            / steps_per_contact
     policy = {} if safety is None else {"safety": safety}
     eng = Engine(pos, radii, contact, walls=walls, vel=vel, shape=shape, thickness=thickness,
                  gravity=(0.0, 0.0), dt=dt, impact_speed=max(vn, 1e-6), threads=1, integrator=integrator,
@@ -102,7 +108,7 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
         return float(dv @ t + rot)
 
     vt0 = tangential_slip()
-    t_est = mat.hertz_contact_time(float(eng.mass[0]), r1, contact.e_star_pp, max(vn, 1e-9))
+    t_est = elastic_contact_time(contact, max(vn, 1e-9), diameter, diameter2, wall, shape, thickness)
     max_steps = int(200 * t_est / eng.dt) + 1000
     ts, alphas, forces = [0.0], [0.0], [0.0]
     prev_alpha = 0.0
@@ -131,59 +137,15 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
         max_force=float(_peak(ts, np.array(forces))), dt=eng.dt, steps=eng.step,
         tangential_restitution=e_t, angular_velocity=omega1, angular_velocity2=omega2,
         damping=contact.damping if contact.model == "elastic" else 0.0,
-        yield_force=contact.yield_force if contact.model == "plastic" else math.inf)
+        yield_force=contact.yield_force if contact.model == "plastic" else math.inf,
+        damping_ratio=contact.damping_ratio if contact.model == "restitution" else 0.0)
 
 
-def _reference_pair(contact, diameter, diameter2, wall, shape, thickness):
-    r1 = diameter / 2
-    r2 = (diameter if diameter2 is None else diameter2) / 2
-    m1, _ = particle_mass_inertia(r1, contact.density, shape, thickness)
-    if wall:
-        return float(m1), r1, contact.e_star_pw
-    m2, _ = particle_mass_inertia(r2, contact.density, shape, thickness)
-    return float(mat.effective_mass(m1, m2)), mat.effective_radius(r1, r2), contact.e_star_pp
-
-
-def yield_force_for_restitution(contact, target, speed, diameter=0.00602, diameter2=None,
-                                wall=False, shape="sphere", thickness=None):
-    """F_y giving restitution ``target`` at ``speed``: inverts Thornton & Ning's closed form,
-    which this engine's plastic law reproduces (tests/test_contact_laws.py)."""
-    check_range("target restitution", target, 0.0, 1.0, hi_open=True)
-    check_range("at-speed", speed, 0.0, None)
-    m_star, r_star, e_star = _reference_pair(contact, diameter, diameter2, wall, shape, thickness)
-    kn = mat.hertz_stiffness(e_star, r_star)
-    # e(V_i/V_y) falls monotonically from 1 at V_i = V_y.
-    ratio = brentq(lambda x: mat.thornton_ning_restitution(x, 1.0) - target, 1.0 + 1e-12, 1e12,
-                   xtol=1e-14, rtol=1e-14)
-    v_y = speed / ratio
-    return (5.0 * m_star * v_y**2 * kn ** (2.0 / 3.0) / 4.0) ** 0.6
-
-
-def damping_for_restitution(contact, target, speed, diameter=0.00602, diameter2=None,
-                            wall=False, shape="sphere", thickness=None):
-    """β giving restitution ``target`` at ``speed``, found by simulating the collision
-    (finely resolved) and root-finding on β."""
-    check_range("target restitution", target, 0.0, 1.0, hi_open=True)
-    check_range("at-speed", speed, 0.0, None)
-    m_star, r_star, e_star = _reference_pair(contact, diameter, diameter2, wall, shape, thickness)
-    a_max = mat.hertz_max_overlap(m_star, r_star, e_star, speed)
-    scale = mat.hertz_stiffness(e_star, r_star) * math.sqrt(a_max) / speed
-
-    def e_of(beta):
-        c = replace(contact, model="elastic", damping=beta, friction=0.0, wall_friction=0.0)
-        return collide(c, diameter, diameter2, speed, 0.0, wall, shape=shape, thickness=thickness,
-                       steps_per_contact=400).restitution - target
-
-    hi = scale
-    while e_of(hi) > 0:
-        hi *= 2.0
-        if hi > 1e6 * scale:
-            raise ParameterError(f"no damping reaches restitution {target} at {speed} m/s")
-    return brentq(e_of, 0.0, hi, xtol=1e-10 * scale, rtol=1e-10)
-
-
-def calibrated(contact: ContactModel, target, speed, **pair) -> ContactModel:
-    """A copy of ``contact`` whose β (elastic) or F_y (plastic) gives ``target`` at ``speed``."""
-    if contact.model == "elastic":
-        return replace(contact, damping=damping_for_restitution(contact, target, speed, **pair))
-    return replace(contact, yield_force=yield_force_for_restitution(contact, target, speed, **pair))
+def elastic_contact_time(contact, speed, diameter=0.00602, diameter2=None, wall=False,
+                         shape="sphere", thickness=None):
+    """The undamped contact time of the pair: Hertz's for spheres, the line contact's for disks."""
+    m_star, r_star, r_sum, e_star = units.reference_pair(contact, diameter, diameter2, wall,
+                                                          shape, thickness)
+    if shape == "disk":
+        return mat.line_contact_time(m_star, r_sum, e_star, thickness, speed)
+    return mat.hertz_contact_time(m_star, r_star, e_star, speed)

@@ -7,7 +7,26 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from scipy.integrate import quad
+from scipy.optimize import brentq
+
+from .errors import ParameterError, check_range
+
 HERTZ_TIME_COEFF = 2.868  # t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5) for a Hertz impact
+
+
+def particle_mass_inertia(radius, density, shape="sphere", thickness=None):
+    """Mass and moment of inertia about z: a sphere (thesis) or a disk of given thickness."""
+    radius = np.asarray(radius, float)
+    if shape == "sphere":
+        m = 4.0 / 3.0 * math.pi * radius**3 * density
+        return m, 0.4 * m * radius**2
+    if shape == "disk":
+        check_range("thickness", thickness, 0.0, None)
+        m = math.pi * radius**2 * thickness * density
+        return m, 0.5 * m * radius**2
+    raise ParameterError(f"shape = {shape!r}: allowed 'sphere' or 'disk'")
 
 
 def effective_modulus(e1: float, nu1: float, e2: float = math.inf, nu2: float = 0.0) -> float:
@@ -73,3 +92,51 @@ def thornton_ning_restitution(impact_speed: float, v_yield: float) -> float:
 def mindlin_stiffness_ratio(poisson: float) -> float:
     """k_t / k_n' = (1 - nu) / (1 - nu/2) (SPEC 2, eq. 2.10), k_n' the incremental normal stiffness."""
     return (1.0 - poisson) / (1.0 - 0.5 * poisson)
+
+
+# Disks: Hertz's line contact of parallel cylinders of length L (Johnson, Contact Mechanics,
+# eqs. 4.45 and 5.36), in the compression q = P / (pi E* L):
+#   alpha = q (ln(4 r_sum / q) - 1),  r_sum = R1 + R2 (R for a flat wall).
+# Work done on the contact W(q) = pi E* L q^2 (ln(4 r_sum / q) / 2 - 3/4) is closed form;
+# the contact time is one quadrature of it.
+
+def line_contact_approach(q: float, r_sum: float) -> float:
+    return q * (math.log(4.0 * r_sum / q) - 1.0)
+
+
+def line_contact_work(q: float, r_sum: float, e_star: float, thickness: float) -> float:
+    return math.pi * e_star * thickness * q * q * (0.5 * math.log(4.0 * r_sum / q) - 0.75)
+
+
+def _line_peak_compression(m_star, r_sum, e_star, thickness, speed):
+    energy = 0.5 * m_star * speed**2
+    q_fold = 4.0 * r_sum * math.exp(-2.0)
+    if line_contact_work(q_fold, r_sum, e_star, thickness) <= energy:
+        raise ValueError(f"an impact at {speed} m/s compresses the disks past the line-contact "
+                         f"law's range (approach above 0.54 (R1 + R2))")
+    return brentq(lambda q: line_contact_work(q, r_sum, e_star, thickness) - energy,
+                  1e-300, q_fold, xtol=1e-300, rtol=1e-14)
+
+
+def line_max_overlap(m_star, r_sum, e_star, thickness, speed) -> float:
+    return line_contact_approach(_line_peak_compression(m_star, r_sum, e_star, thickness, speed),
+                                 r_sum)
+
+
+def line_max_force(m_star, r_sum, e_star, thickness, speed) -> float:
+    return math.pi * e_star * thickness * _line_peak_compression(m_star, r_sum, e_star, thickness, speed)
+
+
+def line_contact_time(m_star, r_sum, e_star, thickness, speed) -> float:
+    """t_c = 2 int_0^q_max (d alpha / dq) dq / sqrt(v^2 - 2 W(q) / m*), with q = q_max (1 - s^2)
+    to take out the square-root end point."""
+    q_max = _line_peak_compression(m_star, r_sum, e_star, thickness, speed)
+
+    def integrand(s):
+        q = q_max * (1.0 - s * s)
+        if q <= 0.0:
+            return 0.0
+        left = speed**2 - 2.0 * line_contact_work(q, r_sum, e_star, thickness) / m_star
+        return (math.log(4.0 * r_sum / q) - 2.0) * 2.0 * q_max * s / math.sqrt(max(left, 1e-300))
+
+    return 2.0 * quad(integrand, 0.0, 1.0, epsabs=0.0, epsrel=1e-11, limit=400)[0]

@@ -1,6 +1,7 @@
 # Helpers and config validation only; each stage lives in its own .smk file.
 import hopper_sim
 from hopper_sim import campaign
+from hopper_sim.contact.units import NORMAL_LAWS
 from snakemake.utils import validate
 
 validate(config, schema="../schemas/config.schema.yaml")
@@ -42,7 +43,7 @@ RELEASE_OUTPUTS = RELEASE_TABLE + (expand(f"{ROOT}/figures/release_study.{{ext}}
 wildcard_constraints:
     angle=r"[0-9.]+",
     opening=r"[0-9.e-]+",
-    model=r"elastic|plastic",
+    model="|".join(NORMAL_LAWS),  # the normal laws of contact.units
     seed=r"\d+",
     scene_hash=r"[0-9a-f]{12}",
 

@@ -26,7 +26,7 @@ properties:
     properties:
       angles: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 80}}
       openings: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
-      models: {type: array, minItems: 1, items: {enum: [elastic, plastic]}}
+      models: {type: array, minItems: 1, items: {enum: [elastic, plastic, restitution]}}
       seeds: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
   survival:
     type: array
@@ -38,7 +38,7 @@ properties:
       properties:
         angle: {type: number, minimum: 0, maximum: 80}
         opening: {type: number, exclusiveMinimum: 0}
-        model: {enum: [elastic, plastic]}
+        model: {enum: [elastic, plastic, restitution]}
         seeds: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
   snapshot:
     description: the run whose frames give the snapshot and velocity-field pictures
@@ -48,7 +48,7 @@ properties:
     properties:
       angle: {type: number, minimum: 0, maximum: 80}
       opening: {type: number, exclusiveMinimum: 0}
-      model: {enum: [elastic, plastic]}
+      model: {enum: [elastic, plastic, restitution]}
       seed: {type: integer, minimum: 0}
   jamming:
     description: the jam-probability study J(D/d) (snakemake -j2 jamming; also part of the default target)
@@ -76,7 +76,7 @@ properties:
               description: "the scene of every run (keys of the scene config); unset keys take the thesis scene's values, not the preset's scene:"}
       angles: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 80}}
       openings: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "m"}
-      model: {enum: [elastic, plastic], default: plastic}
+      model: {enum: [elastic, plastic, restitution], default: plastic}
       seeds:
         description: "n (seeds 0 to n - 1) or a list of seeds, run under every policy"
         oneOf:

@@ -78,3 +78,78 @@ def cundall_strack_force(xi, v_t, dt, kt, cap):
         ft = -cap if xi > 0.0 else cap
         xi = -ft / kt if kt > 0.0 else 0.0
     return ft, xi
+
+
+# Normal laws (codes shared by the registry in contact/units.py and the kernel's dispatcher).
+RESTITUTION = 2
+
+# Elasticity of the contact geometry.
+SPHERE = 0
+DISK = 1
+
+
+@njit(cache=True, inline="always")
+def line_contact_compression(alpha, r_sum):
+    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (Johnson, Contact
+    Mechanics, eq. 5.36, for two bodies of one material): alpha = q (ln(4 r_sum / q) - 1), with
+    r_sum = R1 + R2 (a flat wall: r_sum = R of the disk, see README "Disks").
+
+    The logarithm's length scale is each body's own radius: the approach is that of the
+    centres. Writing t = ln(4 r_sum / q), alpha / (4 r_sum) = e^-t (t - 1); Newton on
+    t - ln(t - 1) = ln(4 r_sum / alpha), convex and increasing for t > 2, converges from the
+    right without overshoot. Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run
+    accepts) the relation folds back: the compression is held at the fold there.
+    """
+    s = alpha / (4.0 * r_sum)
+    if s >= 0.1353352832366127:  # e^-2, the fold
+        return 0.1353352832366127 * 4.0 * r_sum
+    big_l = -math.log(s)
+    t = big_l + math.log(big_l) + 1.0
+    for _ in range(40):
+        step = (t - math.log(t - 1.0) - big_l) / (1.0 - 1.0 / (t - 1.0))
+        t -= step
+        if step < 1e-13 * t:
+            break
+    return 4.0 * r_sum * math.exp(-t)
+
+
+@njit(cache=True, inline="always")
+def line_contact_force(alpha, e_star, thickness, r_sum):
+    """Elastic force and incremental stiffness dF/dalpha of a disk line contact."""
+    q = line_contact_compression(alpha, r_sum)
+    scale = math.pi * e_star * thickness
+    slope = math.log(4.0 * r_sum / q) - 2.0
+    return scale * q, scale / slope if slope > 1e-12 else scale * 1e12
+
+
+@njit(cache=True, inline="always")
+def viscous_restitution_force(f_elastic, k_incremental, alpha_dot, gamma, m_star):
+    """F_el + gamma sqrt(m* dF_el/dalpha) alpha_dot, clamped at zero.
+
+    For Hertz, sqrt(dF/dalpha) ~ alpha^(1/4): LIGGGHTS' ``coefficientRestitution`` and LAMMPS'
+    ``damping coeff_restitution`` form, under which the restitution is the same at every
+    impact speed (the ODE has no speed scale); gamma is fitted to the target in units.py.
+    """
+    f = f_elastic + gamma * math.sqrt(m_star * k_incremental) * alpha_dot
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def rolling_torque(torque, omega_rel, dt, k_roll, cap):
+    """Elastic-plastic rolling resistance (LIGGGHTS ``epsd2``): the torque spring advances by
+    -k_r omega_rel dt and is capped at mu_r R* F_n. Returns the new torque (on particle i)."""
+    torque = torque - k_roll * omega_rel * dt
+    if torque > cap:
+        return cap
+    if torque < -cap:
+        return -cap
+    return torque
+
+
+@njit(cache=True, inline="always")
+def plate_friction(vx, vy, force_scale, slip_speed):
+    """Coulomb friction of the front and back plates against the in-plane velocity:
+    -F v / sqrt(|v|^2 + v_s^2). Below the slip speed it is a viscous drag F / v_s, kept weak
+    enough for the explicit step (units.py chooses v_s from dt), so it adds no stiffness."""
+    scale = -force_scale / math.sqrt(vx * vx + vy * vy + slip_speed * slip_speed)
+    return scale * vx, scale * vy

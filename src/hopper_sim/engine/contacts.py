@@ -7,16 +7,18 @@ import math
 import numpy as np
 from numba import njit
 
-from ..contact.laws import PLASTIC, hertz_dashpot_force, tangential_stiffness, thornton_ning_force
+from ..contact.dispatch import normal_force, tangential_stiffness
 from . import kernel as K
 from .neighbors import segment_contact
 
 
 @njit(cache=True)
-def _pair_forces(pos, vel, radius, alive, nb_count, nb_j, nb_xi, nb_pl, walls, corners,
+def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, walls, corners,
                  wn_idx, wn_xi, wn_pl, prm, iprm):
-    plastic = iprm[K.NORMAL_MODEL] == PLASTIC
-    hist = np.zeros((1, 3))
+    """The kernel's forces (``contact.dispatch``), on a copy of each contact's history."""
+    law, shape, tmodel = iprm[K.NORMAL_MODEL], iprm[K.SHAPE], iprm[K.TANGENTIAL_MODEL]
+    beta, gamma, f_yield, thick = prm[K.BETA], prm[K.GAMMA], prm[K.FYIELD], prm[K.THICKNESS]
+    hist = np.zeros((1, nb_pl.shape[1]))
     n_max = nb_j.size + wn_idx.size
     out_i = np.empty(n_max, np.int64)
     out_j = np.empty(n_max, np.int64)
@@ -36,14 +38,12 @@ def _pair_forces(pos, vel, radius, alive, nb_count, nb_j, nb_xi, nb_pl, walls, c
             nx, ny = dx / d, dy / d
             r_star = radius[i] * radius[j] / rsum
             kn = 4.0 / 3.0 * prm[K.ESTAR_PP] * math.sqrt(r_star)
-            if plastic:
-                hist[0, :] = nb_pl[e, :]
-                fn = thornton_ning_force(alpha, kn, prm[K.FYIELD], hist, 0)
-            else:
-                adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
-                fn = hertz_dashpot_force(alpha, adot, kn, prm[K.BETA])
-            kt = tangential_stiffness(iprm[K.TANGENTIAL_MODEL], kn, alpha, prm[K.KT_RATIO],
-                                      prm[K.KT_REF] * r_star)
+            hist[0, :] = nb_pl[e, :]
+            adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
+            fn = normal_force(law, shape, alpha, adot, kn, prm[K.ESTAR_PP], thick, rsum, mass[i],
+                              mass[j], beta, gamma, f_yield, hist, 0)
+            kt = tangential_stiffness(tmodel, shape, prm[K.KT_RATIO], kn, alpha,
+                                      prm[K.KT_REF] * r_star, prm[K.ESTAR_PP], thick, rsum)
             li = d * radius[i] / rsum
             out_i[m], out_j[m] = i, j
             out[m, 0], out[m, 1] = fn, -kt * nb_xi[e]
@@ -58,14 +58,12 @@ def _pair_forces(pos, vel, radius, alive, nb_count, nb_j, nb_xi, nb_pl, walls, c
                 continue
             alpha = radius[i] - d
             kn = 4.0 / 3.0 * prm[K.ESTAR_PW] * math.sqrt(radius[i])
-            if plastic:
-                hist[0, :] = wn_pl[i, s, :]
-                fn = thornton_ning_force(alpha, kn, prm[K.FYIELD], hist, 0)
-            else:
-                adot = (vel[i, 0] * (qx - pos[i, 0]) + vel[i, 1] * (qy - pos[i, 1])) / d
-                fn = hertz_dashpot_force(alpha, adot, kn, prm[K.BETA])
-            kt = tangential_stiffness(iprm[K.TANGENTIAL_MODEL], kn, alpha, prm[K.KT_RATIO],
-                                      prm[K.KT_REF] * radius[i])
+            hist[0, :] = wn_pl[i, s, :]
+            adot = (vel[i, 0] * (qx - pos[i, 0]) + vel[i, 1] * (qy - pos[i, 1])) / d
+            fn = normal_force(law, shape, alpha, adot, kn, prm[K.ESTAR_PW], thick, radius[i],
+                              mass[i], 0.0, beta, gamma, f_yield, hist, 0)
+            kt = tangential_stiffness(tmodel, shape, prm[K.KT_RATIO], kn, alpha,
+                                      prm[K.KT_REF] * radius[i], prm[K.ESTAR_PW], thick, radius[i])
             out_i[m], out_j[m] = i, -1 - w
             out[m, 0], out[m, 1] = fn, -kt * wn_xi[i, s]
             out[m, 2], out[m, 3] = qx, qy
@@ -75,7 +73,7 @@ def _pair_forces(pos, vel, radius, alive, nb_count, nb_j, nb_xi, nb_pl, walls, c
 
 def contact_forces(engine):
     """Every contact of the current state: i, j (-1 - wall index for a wall), F_n, F_t, point."""
-    i, j, f = _pair_forces(engine.pos, engine.vel, engine.radius, engine.alive, *engine.nb,
+    i, j, f = _pair_forces(engine.pos, engine.vel, engine.radius, engine.mass, engine.alive, *engine.nb,
                            engine.walls.segments, engine.walls.corners, *engine.wn, engine.prm,
                            engine.iprm)
     return {"i": i, "j": j, "fn": f[:, 0], "ft": f[:, 1], "x": f[:, 2], "y": f[:, 3]}

@@ -10,8 +10,8 @@ One call advances up to ``nsteps`` steps and returns early when the neighbour li
 rebuilt (resume mid-step after the rebuild) or when the run blows up. Work is split into
 ``nchunk`` fixed slices of the alive particles (a scene setting, never the thread count), each
 with its own force buffer, reduced in a fixed order: the result is bit-identical for a given
-chunk count on any number of threads. Laws a scene does not use cost a predictable branch and
-no memory (SPEC 2).
+chunk count on any number of threads. Sub-models a scene does not use cost a predictable branch
+and no memory (SPEC 2); their forces come from ``contact.dispatch``.
 
 Deep overlaps are told from numerical runaway. A contact deeper than ``OVERLAP_RECORD`` of the
 smaller radius is counted; one deeper than ``OVERLAP_CHECK`` that is still closing fast enough
@@ -28,22 +28,19 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..contact.laws import (
-    PLASTIC,
-    cundall_strack_force,
-    hertz_dashpot_force,
-    tangential_stiffness,
-    thornton_ning_force,
-)
+from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiffness
+from ..contact.laws import cundall_strack_force, plate_friction, rolling_torque
 from .neighbors import segment_contact
 
 # Float parameters, prm[...]
 DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
-    OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG = range(18)
-N_FLOAT_PARAMS = 18
-# Integer parameters, iprm[...]
-NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR = range(3)
-N_INT_PARAMS = 3
+    OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG, GAMMA, THICKNESS, \
+    MU_ROLL, PLATE_ACCEL, PLATE_SLIP = range(23)
+N_FLOAT_PARAMS = 23
+# Integer parameters, iprm[...]: the normal law, the tangential stiffness rule, the integrator,
+# the contact geometry (sphere or disk), and the history column of the rolling torque (-1: off)
+NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)
+N_INT_PARAMS = 5
 VERLET, EXPLICIT_EULER, VERLET_PREDICTED = 0, 1, 2
 
 # Status codes
@@ -71,7 +68,7 @@ def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
 
 
 @njit(cache=True, parallel=True)
-def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
+def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
                    worst):
     """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst.
@@ -80,18 +77,22 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
     wrote. The reduction reads (and zeroes again) only those ranges: with the fill's row-wise
     numbering a chunk's partners are its own particles' neighbours in index, so the cost of the
     fixed work split does not grow with the number of chunks. Every buffer is zero between calls.
+    ``nb_pl``/``wn_pl`` are the contacts' history rows (plastic state, rolling torque).
     """
     nchunk = fbuf.shape[0]
     n = alive.size
     cap = nb_j.size // pos.shape[0]
     dt = prm[DT]
-    plastic = iprm[NORMAL_MODEL] == PLASTIC
-    tmodel = iprm[TANGENTIAL_MODEL]
-    beta, fy = prm[BETA], prm[FYIELD]
-    mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
+    law, shape, tmodel = iprm[NORMAL_MODEL], iprm[SHAPE], iprm[TANGENTIAL_MODEL]
+    roll = iprm[ROLL_COLUMN]
+    n_hist = nb_pl.shape[1]
+    beta, gamma, f_yield, thick = prm[BETA], prm[GAMMA], prm[FYIELD], prm[THICKNESS]
+    e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
+    mu_pp, mu_pw, mu_roll = prm[MU_PP], prm[MU_PW], prm[MU_ROLL]
+    plate_accel, plate_slip = prm[PLATE_ACCEL], prm[PLATE_SLIP]
     kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
-    kn_pp0 = 4.0 / 3.0 * prm[ESTAR_PP]
-    kn_pw0 = 4.0 / 3.0 * prm[ESTAR_PW]
+    kn_pp0 = 4.0 / 3.0 * e_pp
+    kn_pw0 = 4.0 / 3.0 * e_pw
     rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
         prm[OVERLAP_LIMIT], prm[OVERLAP_RATE]
     has_walls = walls.shape[0] > 0
@@ -99,12 +100,12 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
         buf = fbuf[c]
         lo, hi = _chunk(c, nchunk, n)
         t_lo, t_hi = pos.shape[0], -1
-        w_ratio, w_part = 0.0, -1.0
+        w_ratio, w_part = 0.0, -1
         n_deep = 0
-        bad, bad_kind = -1.0, 0.0
+        bad, bad_kind = -1, 0
         for k in range(lo, hi):
             i = alive[k]
-            xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
+            xi_, yi_, ri, mi = pos[i, 0], pos[i, 1], radius[i], mass[i]
             vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
             fxi = fyi = ti = 0.0
             t_lo, t_hi = min(t_lo, i), max(t_hi, i)
@@ -118,10 +119,8 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                 if d2 >= rsum * rsum:
                     # Contact open (or never formed): its history is forgotten.
                     nb_xi[e] = 0.0
-                    if plastic:
-                        nb_pl[e, 0] = 0.0
-                        nb_pl[e, 1] = 0.0
-                        nb_pl[e, 2] = 0.0
+                    for h in range(n_hist):
+                        nb_pl[e, h] = 0.0
                     continue
                 d = math.sqrt(d2)
                 alpha = rsum - d
@@ -130,20 +129,18 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                 t_lo, t_hi = min(t_lo, j), max(t_hi, j)
                 r_star = ri * rj / rsum
                 kn = kn_pp0 * math.sqrt(r_star)
-                if plastic:
-                    fn = thornton_ning_force(alpha, kn, fy, nb_pl, e)
-                else:
-                    fn = hertz_dashpot_force(alpha, dvx * nx + dvy * ny, kn, beta)
+                fn = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick, rsum,
+                                  mi, mass[j], beta, gamma, f_yield, nb_pl, e)
                 r_min = min(ri, rj)
                 ratio = alpha / r_min
                 if ratio > w_ratio:
-                    w_ratio, w_part = ratio, float(i)
+                    w_ratio, w_part = ratio, i
                 if ratio > rec_thr:
                     n_deep += 1
-                    if ratio > check_thr and bad < 0.0:
+                    if ratio > check_thr and bad < 0:
                         kind = _deep_overlap(ratio, dvx * nx + dvy * ny, r_min, limit_thr, rate)
                         if kind != OK:
-                            bad, bad_kind = float(i), float(kind)
+                            bad, bad_kind = i, kind
                 fx, fy_ = -fn * nx, -fn * ny
                 if mu_pp > 0.0:
                     # t = z x n. Lever arms to the contact point split the centre distance in
@@ -151,12 +148,20 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                     # then conserved exactly.
                     li, lj = d * ri / rsum, d * rj / rsum
                     vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
-                    kt = tangential_stiffness(tmodel, kn, alpha, kt_ratio, kt_ref * r_star)
+                    kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * r_star,
+                                              e_pp, thick, rsum)
                     ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
                     fx -= ft * ny
                     fy_ += ft * nx
                     ti += li * ft
                     buf[j, 2] += lj * ft
+                if roll >= 0:
+                    kr = rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_pp, thick, rsum)
+                    m_r = rolling_torque(nb_pl[e, roll], wi - omega[j], dt, kr,
+                                         mu_roll * r_star * fn)
+                    nb_pl[e, roll] = m_r
+                    ti += m_r
+                    buf[j, 2] -= m_r
                 fxi += fx
                 fyi += fy_
                 buf[j, 0] -= fx
@@ -169,36 +174,42 @@ def compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
                     d, qx, qy = segment_contact(xi_, yi_, walls[w], corners[w])
                     if d >= ri or d <= 0.0:
                         wn_xi[i, s] = 0.0
-                        if plastic:
-                            wn_pl[i, s, 0] = 0.0
-                            wn_pl[i, s, 1] = 0.0
-                            wn_pl[i, s, 2] = 0.0
+                        for h in range(n_hist):
+                            wn_pl[i, s, h] = 0.0
                         continue
                     alpha = ri - d
                     nx, ny = (qx - xi_) / d, (qy - yi_) / d
                     kn = kn_pw0 * math.sqrt(ri)
-                    if plastic:
-                        fn = thornton_ning_force(alpha, kn, fy, wn_pl[i], s)
-                    else:
-                        fn = hertz_dashpot_force(alpha, vxi * nx + vyi * ny, kn, beta)
+                    fn = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick, ri,
+                                      mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
                     ratio = alpha / ri
                     if ratio > w_ratio:
-                        w_ratio, w_part = ratio, float(i)
+                        w_ratio, w_part = ratio, i
                     if ratio > rec_thr:
                         n_deep += 1
-                        if ratio > check_thr and bad < 0.0:
+                        if ratio > check_thr and bad < 0:
                             kind = _deep_overlap(ratio, vxi * nx + vyi * ny, ri, limit_thr, rate)
                             if kind != OK:
-                                bad, bad_kind = float(i), float(kind)
+                                bad, bad_kind = i, kind
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if mu_pw > 0.0:
                         vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
-                        kt = tangential_stiffness(tmodel, kn, alpha, kt_ratio, kt_ref * ri)
+                        kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * ri,
+                                                  e_pw, thick, ri)
                         ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
                         fxi -= ft * ny
                         fyi += ft * nx
                         ti += d * ft
+                    if roll >= 0:
+                        kr = rolling_stiffness(shape, mu_roll, ri, kn, alpha, e_pw, thick, ri)
+                        m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
+                        wn_pl[i, s, roll] = m_r
+                        ti += m_r
+            if plate_accel > 0.0:
+                fpx, fpy = plate_friction(vxi, vyi, plate_accel * mi, plate_slip)
+                fxi += fpx
+                fyi += fpy
             buf[i, 0] += fxi
             buf[i, 1] += fyi
             buf[i, 2] += ti
@@ -323,7 +334,7 @@ def _health(vel, alive, v_limit):
 
 
 @njit(cache=True)
-def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive, pos_ref,
+def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive, pos_ref,
             nb_count, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
             fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
@@ -339,7 +350,7 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
     half_skin2 = 0.25 * prm[SKIN] * prm[SKIN]
     predicted = iprm[INTEGRATOR] == VERLET_PREDICTED
     verlet = iprm[INTEGRATOR] == VERLET or predicted
-    rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0
+    rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0 or iprm[ROLL_COLUMN] >= 0
     disp = np.zeros(nchunk)
     vmax2 = np.zeros(nchunk)
     v2lim = prm[V_LIMIT] * prm[V_LIMIT]
@@ -363,7 +374,7 @@ def advance(pos, vel, omega, force, torque, radius, inv_mass, inv_inertia, alive
             torque_old[:] = torque
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
                   rotate, vmax2)
-        compute_forces(pos, vel, omega, radius, alive, nb_count, nb_j, nb_xi, nb_pl,
+        compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
                        iprm, worst)
         if predicted:

@@ -56,12 +56,13 @@ def _bin_particles(pos, radius, alive, cell):
 
 @njit(cache=True, parallel=True)
 def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl,
-                count, nj, xi, pl, has_plastic):
+                count, nj, xi, pl):
     ncx, ncy, counts, members, mxyr, cell_of = geom
     n = radius.size
     cap = nj.size // n
     old_cap = old_j.size // n if old_j.size else 0
-    keep_pl = has_plastic and old_pl.shape[0] > 0
+    has_history = pl.shape[0] > 0
+    keep_pl = has_history and old_pl.shape[0] > 0
     for k in prange(alive.size):
         i = alive[k]
         xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
@@ -105,31 +106,32 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
                         pl[e, h] = old_pl[a, h]
             else:
                 xi[e] = 0.0
-                if has_plastic:
+                if has_history:
                     for h in range(pl.shape[1]):
                         pl[e, h] = 0.0
 
 
-def empty_pair_list(n, cap, history, has_plastic):
-    """Buffers for a padded half list of n rows of cap entries (count, j, xi, plastic history)."""
+def empty_pair_list(n, cap, history):
+    """Buffers for a padded half list of n rows of cap entries (count, j, xi, and ``history``
+    further floats per contact: the plastic state, the rolling torque; none if 0)."""
     return (np.zeros(n, np.int64), np.zeros(n * cap, np.int64), np.zeros(n * cap),
-            np.zeros((n * cap if has_plastic else 0, history)))
+            np.zeros((n * cap if history else 0, history)))
 
 
-def build_pair_list(pos, radius, alive, skin, old, spare, has_plastic):
+def build_pair_list(pos, radius, alive, skin, old, spare):
     """The half list at the current positions, written into ``spare`` (or new, larger buffers if
-    a row does not fit), with the tangential (xi) and plastic history carried from ``old``."""
+    a row does not fit), with the tangential (xi) and further history carried from ``old``."""
     n = radius.size
     cell = 2.0 * radius.max() + skin
     geom = _bin_particles(pos, radius, alive, cell)
     out = spare
     while True:
-        _build_rows(pos, radius, alive, skin, geom, *old, *out, has_plastic)
+        _build_rows(pos, radius, alive, skin, geom, *old, *out)
         longest = int(out[0][alive].max()) if alive.size else 0
         cap = out[1].size // max(n, 1)
         if longest <= cap:
             return out
-        out = empty_pair_list(n, max(2 * cap, longest + 4), old[3].shape[1], has_plastic)
+        out = empty_pair_list(n, max(2 * cap, longest + 4), old[3].shape[1])
 
 
 @njit(cache=True, inline="always")
@@ -153,12 +155,13 @@ def segment_contact(px, py, seg, corner):
 
 @njit(cache=True, parallel=True)
 def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, old_xi, old_pl,
-                    idx, xi, pl, has_plastic):
+                    idx, xi, pl):
     """Per-particle slots of the active walls within reach, written into (idx, xi, pl), each
     slot carrying its contact's history from the old slots. Returns -1, or a particle that had
     more walls within reach than there are slots."""
     slots = idx.shape[1]
-    keep_pl = has_plastic and old_pl.shape[0] > 0
+    has_history = pl.shape[0] > 0
+    keep_pl = has_history and old_pl.shape[0] > 0
     bad = np.full(1, -1, np.int64)  # any offender will do: written without a reduction
     for k in prange(alive.size):
         i = alive[k]
@@ -173,7 +176,7 @@ def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, o
                     break
                 idx[i, m] = w
                 xi[i, m] = 0.0
-                if has_plastic:
+                if has_history:
                     for h in range(pl.shape[2]):
                         pl[i, m, h] = 0.0
                 for s in range(slots):

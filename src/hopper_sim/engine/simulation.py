@@ -1,4 +1,5 @@
-"""The engine in Python: particle state, walls, contact model, and the loop around the kernel."""
+"""The engine in Python: particle state, walls, the scene's contact model (``contact.units``),
+and the loop around the kernel."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ import numba
 import numpy as np
 
 from .. import materials as mat
+from ..contact.units import NORMAL_LAWS, SHAPES, TANGENTIAL_LAWS, ContactModel, time_step_safety  # noqa: F401
 from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
-from ..contact.laws import ELASTIC, PLASTIC, PLASTIC_HISTORY, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN
+from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from . import kernel as K
 from .neighbors import build_pair_list, build_wall_list, empty_pair_list
-from .timestep import DEFAULT_SAFETY, auto_time_step
+from .timestep import auto_time_step
 
 WALL_SLOTS = 6
 PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
@@ -23,65 +25,9 @@ INTEGRATORS = {"verlet": K.VERLET, "verlet_predicted": K.VERLET_PREDICTED, "eule
 # A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
 # Hertz contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
 STABILITY_FRACTION = 0.5
-
-
-@dataclass
-class ContactModel:
-    """Material and contact law parameters (SI). β and F_y are given directly here; see
-    ``hopper_sim.calibrate`` for deriving them from a target restitution."""
-
-    model: str = "plastic"           # "elastic" (Hertz + dashpot) | "plastic" (Thornton & Ning)
-    youngs: float = 4.8e6
-    poisson: float = 0.5
-    density: float = 1035.0
-    wall_youngs: float = math.inf    # rigid wall by default
-    wall_poisson: float = 0.0
-    damping: float = 0.0             # β of the elastic law, kg m^-1 s^-1 (F = ... + β α α̇)
-    yield_force: float = math.inf    # F_y of the plastic law, N
-    friction: float = 0.5            # μ particle-particle
-    wall_friction: float = 0.5       # μ particle-wall
-    tangential: str = "mindlin"      # "mindlin" | "constant"
-    tangential_reference_overlap: float = 0.01  # α_ref / R* for the constant k_t0
-
-    def validate(self):
-        if self.model not in ("elastic", "plastic"):
-            raise ParameterError(f"model = {self.model!r}: allowed 'elastic' or 'plastic'")
-        if self.tangential not in ("mindlin", "constant"):
-            raise ParameterError(f"tangential = {self.tangential!r}: allowed 'mindlin' or 'constant'")
-        check_range("youngs", self.youngs, 0.0, None)
-        check_range("poisson", self.poisson, -1.0, 0.5)
-        check_range("density", self.density, 0.0, None)
-        if self.wall_youngs != math.inf:
-            check_range("wall_youngs", self.wall_youngs, 0.0, None)
-        check_range("wall_poisson", self.wall_poisson, -1.0, 0.5)
-        check_range("damping", self.damping, 0.0, None, lo_open=False)
-        if self.yield_force != math.inf:
-            check_range("yield_force", self.yield_force, 0.0, None)
-        check_range("friction", self.friction, 0.0, None, lo_open=False)
-        check_range("wall_friction", self.wall_friction, 0.0, None, lo_open=False)
-        check_range("tangential_reference_overlap", self.tangential_reference_overlap, 0.0, 1.0)
-        return self
-
-    @property
-    def e_star_pp(self):
-        return mat.effective_modulus(self.youngs, self.poisson, self.youngs, self.poisson)
-
-    @property
-    def e_star_pw(self):
-        return mat.effective_modulus(self.youngs, self.poisson, self.wall_youngs, self.wall_poisson)
-
-
-def particle_mass_inertia(radius, density, shape="sphere", thickness=None):
-    """Mass and moment of inertia about z: a sphere (thesis) or a disk of given thickness."""
-    radius = np.asarray(radius, float)
-    if shape == "sphere":
-        m = 4.0 / 3.0 * math.pi * radius**3 * density
-        return m, 0.4 * m * radius**2
-    if shape == "disk":
-        check_range("thickness", thickness, 0.0, None)
-        m = math.pi * radius**2 * thickness * density
-        return m, 0.5 * m * radius**2
-    raise ParameterError(f"shape = {shape!r}: allowed 'sphere' or 'disk'")
+# Plate friction is viscous below its slip speed: chosen so that it takes at most this fraction
+# of a particle's velocity per step there, far inside the explicit step's stability.
+PLATE_SLIP_FRACTION = 0.05
 
 
 @dataclass
@@ -108,11 +54,12 @@ class Engine:
 
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -9.81),
-                 dt=None, safety=DEFAULT_SAFETY, impact_speed=1.0, skin=None,
+                 dt=None, safety=None, impact_speed=1.0, skin=None,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
                  overlap_check=0.3, overlap_limit=0.9, speed_limit=None):
-        contact.validate()
+        contact.validate(shape)
         self.contact = contact
+        self.shape, self.thickness = shape, thickness
         self.pos = np.ascontiguousarray(pos, float).reshape(-1, 2).copy()
         n = self.pos.shape[0]
         self.radius = np.ascontiguousarray(radius, float).reshape(n).copy()
@@ -133,8 +80,10 @@ class Engine:
         m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
         check_range("impact_speed", impact_speed, 0.0, None)
         self.dt_report = auto_time_step(sizes, m_sizes, contact.youngs, contact.poisson,
-                                        contact.density, impact_speed, safety, contact.wall_youngs,
-                                        contact.wall_poisson, with_walls=len(self.walls.names) > 0)
+                                        contact.density, impact_speed,
+                                        time_step_safety(contact.model, shape, safety), contact.wall_youngs,
+                                        contact.wall_poisson, with_walls=len(self.walls.names) > 0,
+                                        shape=shape, thickness=thickness)
         if dt is None:
             self.dt = self.dt_report.dt
         else:
@@ -149,15 +98,15 @@ class Engine:
         self.ftouch = np.zeros((self.chunks, 2), np.int64)
         self._where = np.zeros(3)  # step, x, y of the deepest overlap within one kernel call
         self.worst = np.zeros((self.chunks, K.N_WORST))
-        self.plastic = contact.model == "plastic"
+        self.history = contact.history_width  # floats of history per contact
         self.overlap_record = check_range("overlap.record", overlap_record, 0.0, 1.0)
         self.overlap_check = check_range("overlap.check", overlap_check, 0.0, 1.0)
         self.overlap_limit = check_range("overlap.limit", overlap_limit, 0.0, 1.0)
         self.speed_limit = speed_limit if speed_limit is not None else 100.0
         self._set_params()
         # Two sets of list buffers: a rebuild writes into the spare set and the sets swap.
-        self.nb = empty_pair_list(n, 8, PLASTIC_HISTORY, self.plastic)
-        self._nb_spare = empty_pair_list(n, 8, PLASTIC_HISTORY, self.plastic)
+        self.nb = empty_pair_list(n, 8, self.history)
+        self._nb_spare = empty_pair_list(n, 8, self.history)
         self.wn = self._empty_wall_list(n)
         self._wn_spare = self._empty_wall_list(n)
         self.time_kernel = 0.0   # wall seconds in the compiled steps
@@ -200,6 +149,11 @@ class Engine:
         prm[K.ESTAR_PP], prm[K.ESTAR_PW] = c.e_star_pp, c.e_star_pw
         prm[K.BETA] = c.damping if c.model == "elastic" else 0.0
         prm[K.FYIELD] = c.yield_force if c.model == "plastic" else math.inf
+        prm[K.GAMMA] = c.damping_ratio if c.model == "restitution" else 0.0
+        prm[K.THICKNESS] = self.thickness if self.shape == "disk" else 0.0
+        prm[K.MU_ROLL] = c.rolling_friction if c.rolling != "none" else 0.0
+        prm[K.PLATE_ACCEL] = c.plate_friction * c.plate_load * math.hypot(*self.gravity)
+        prm[K.PLATE_SLIP] = prm[K.PLATE_ACCEL] * self.dt / PLATE_SLIP_FRACTION
         prm[K.MU_PP], prm[K.MU_PW] = c.friction, c.wall_friction
         prm[K.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
         prm[K.KT_REF] = c.tangential_reference_overlap
@@ -212,9 +166,11 @@ class Engine:
         prm[K.OVERLAP_RATE] = 0.1 / self.dt_report.hertz_time
         prm[K.V_LIMIT] = self.speed_limit
         iprm = np.zeros(K.N_INT_PARAMS, np.int64)
-        iprm[K.NORMAL_MODEL] = PLASTIC if c.model == "plastic" else ELASTIC
-        iprm[K.TANGENTIAL_MODEL] = TANGENTIAL_MINDLIN if c.tangential == "mindlin" else TANGENTIAL_CONSTANT
+        iprm[K.NORMAL_MODEL] = NORMAL_LAWS[c.model].code
+        iprm[K.TANGENTIAL_MODEL] = TANGENTIAL_LAWS[c.tangential].code
         iprm[K.INTEGRATOR] = INTEGRATORS[self.integrator]
+        iprm[K.SHAPE] = SHAPES[self.shape]
+        iprm[K.ROLL_COLUMN] = c.rolling_column
         self.prm, self.iprm = prm, iprm
 
     def set_drag(self, drag):
@@ -235,19 +191,18 @@ class Engine:
 
     def _empty_wall_list(self, n):
         return (-np.ones((n, WALL_SLOTS), np.int64), np.zeros((n, WALL_SLOTS)),
-                np.zeros((n if self.plastic else 0, WALL_SLOTS, PLASTIC_HISTORY)))
+                np.zeros((n if self.history else 0, WALL_SLOTS, self.history)))
 
     def rebuild(self):
         """Rebuild the pair and wall lists at the current positions, carrying contact history."""
         started = _time.perf_counter()
         new = build_pair_list(self.pos, self.radius, self.alive, self.skin, self.nb,
-                              self._nb_spare, self.plastic)
+                              self._nb_spare)
         self._nb_spare = self.nb if new[1].size == self.nb[1].size else \
-            empty_pair_list(self.n, new[1].size // max(self.n, 1), PLASTIC_HISTORY, self.plastic)
+            empty_pair_list(self.n, new[1].size // max(self.n, 1), self.history)
         self.nb = new
         bad = build_wall_list(self.pos, self.radius, self.alive, self.skin, self.walls.segments,
-                              self.walls.corners, self.walls.active, *self.wn, *self._wn_spare,
-                              self.plastic)
+                              self.walls.corners, self.walls.active, *self.wn, *self._wn_spare)
         if bad >= 0:
             raise SimulationError(f"particle {bad} touches more than {WALL_SLOTS} walls at once")
         self.wn, self._wn_spare = self._wn_spare, self.wn
@@ -272,7 +227,7 @@ class Engine:
         re-evaluating after a change by hand does not count a step twice."""
         prm = self.prm.copy()
         prm[K.DT] = 0.0
-        K.compute_forces(self.pos, self.vel, self.omega, self.radius, self.alive, *self.nb,
+        K.compute_forces(self.pos, self.vel, self.omega, self.radius, self.mass, self.alive, *self.nb,
                          self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
                          self.ftouch, self.force, self.torque, prm, self.iprm, self.worst)
         self._forces_valid = True
@@ -287,7 +242,7 @@ class Engine:
         while left > 0:
             started = _time.perf_counter()
             done, status, bad, ratio, ratio_part, deep_max, deep = K.advance(
-                self.pos, self.vel, self.omega, self.force, self.torque, self.radius, inv_m,
+                self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, inv_m,
                 inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
                 self.walls.corners, *self.wn, self.fbuf, self.ftouch, self.prm, self.iprm, left,
                 self._resume, self.worst, self._where)

@@ -17,7 +17,8 @@ DEFAULT_SAFETY = 0.2
 class TimeStepReport:
     dt: float
     safety: float
-    hertz_time: float     # shortest Hertz contact time over the pairs the scene can form
+    hertz_time: float     # shortest elastic contact time over the pairs the scene can form
+                          # (Hertz for spheres, the line contact for disks)
     rayleigh_time: float  # Rayleigh time of the smallest particle
     impact_speed: float
 
@@ -27,20 +28,29 @@ class TimeStepReport:
 
 
 def auto_time_step(radii, masses, youngs, poisson, density, impact_speed, safety=DEFAULT_SAFETY,
-                   wall_youngs=math.inf, wall_poisson=0.0, with_walls=True) -> TimeStepReport:
-    """safety * min(Hertz contact time at impact_speed over all size pairs (and walls), Rayleigh).
+                   wall_youngs=math.inf, wall_poisson=0.0, with_walls=True, shape="sphere",
+                   thickness=None) -> TimeStepReport:
+    """safety * min(elastic contact time at impact_speed over all size pairs (and walls),
+    Rayleigh time). Spheres: Hertz's closed form; disks: the line contact's (materials.py).
 
     ``radii``/``masses`` are the distinct particle sizes of the scene.
     """
     e_pp = mat.effective_modulus(youngs, poisson, youngs, poisson)
     e_pw = mat.effective_modulus(youngs, poisson, wall_youngs, wall_poisson)
+
+    def contact_time(m_star, r1, r2, e_star):
+        if shape == "disk":
+            r_sum = r1 if r2 is None else r1 + r2
+            return mat.line_contact_time(m_star, r_sum, e_star, thickness, impact_speed)
+        r_star = r1 if r2 is None else mat.effective_radius(r1, r2)
+        return mat.hertz_contact_time(m_star, r_star, e_star, impact_speed)
+
     times = []
     for a, (ra, ma) in enumerate(zip(radii, masses)):
         for rb, mb in list(zip(radii, masses))[a:]:
-            times.append(mat.hertz_contact_time(mat.effective_mass(ma, mb),
-                                                mat.effective_radius(ra, rb), e_pp, impact_speed))
+            times.append(contact_time(mat.effective_mass(ma, mb), ra, rb, e_pp))
         if with_walls:
-            times.append(mat.hertz_contact_time(ma, ra, e_pw, impact_speed))
+            times.append(contact_time(ma, ra, None, e_pw))
     t_h = min(times)
     t_r = mat.rayleigh_time(min(radii), density, youngs, poisson)
     return TimeStepReport(safety * min(t_h, t_r), safety, t_h, t_r, impact_speed)

@@ -22,7 +22,7 @@ from ..io.run_checks import check_run, open_run  # noqa: E402
 from ..scene.geometry import hopper_walls  # noqa: E402
 
 sns.set_theme(style="ticks", context="paper")
-MODEL_MARKER = {"plastic": "o", "elastic": "D"}  # thesis figures 4-8: open circle / open diamond
+MODEL_MARKER = {"plastic": "o", "elastic": "D", "restitution": "s"}  # thesis figs 4-8: circle / diamond
 # Six velocity classes from < 0.003 to > 0.1 m/s (thesis fig. 19; inner edges log-spaced).
 VELOCITY_EDGES = np.geomspace(0.003, 0.1, 5)
 

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..collide import calibrated
-from ..engine.simulation import ContactModel, Engine, particle_mass_inertia
+from ..contact.units import NORMAL_LAWS, ContactModel, calibrated
+from ..engine.simulation import Engine
+from ..materials import particle_mass_inertia
 from .fill import draw_radii
 from .geometry import hopper_walls, inner_half_width
 
@@ -43,18 +44,23 @@ def density_of(cfg, radii):
 
 
 def contact_model(cfg, density):
-    """The material of the config; β or F_y from the restitution target where not given.
+    """The material of the config; the normal law's free coefficient (β, F_y or γ) from the
+    restitution target where not given.
 
     The target is met on the pair of the most numerous size (the thesis' 0.602 cm beads)."""
     m, f, w, p = cfg["material"], cfg["friction"], cfg["walls"], cfg["particles"]
+    r, pl = cfg["rolling"], cfg["plates"]
     contact = ContactModel(
         model=m["model"], youngs=m["youngs"], poisson=m["poisson"], density=density,
         wall_youngs=math.inf if w["youngs"] is None else w["youngs"], wall_poisson=w["poisson"],
         damping=m["damping"] or 0.0,
         yield_force=math.inf if m["yield_force"] is None else m["yield_force"],
+        damping_ratio=m["damping_ratio"] or 0.0,
         friction=f["particle"], wall_friction=f["wall"], tangential=m["tangential"],
-        tangential_reference_overlap=m["tangential_reference_overlap"]).validate()
-    given = m["damping"] if m["model"] == "elastic" else m["yield_force"]
+        tangential_reference_overlap=m["tangential_reference_overlap"],
+        rolling=r["model"], rolling_friction=r["friction"],
+        plate_friction=pl["friction"], plate_load=pl["load"]).validate(p["shape"])
+    given = m[NORMAL_LAWS[m["model"]].calibrated]
     if given is None:
         d_ref = p["diameters"][int(np.argmax(p["fractions"]))]
         contact = calibrated(contact, m["restitution"]["target"], m["restitution"]["at_speed"],

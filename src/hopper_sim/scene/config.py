@@ -11,6 +11,7 @@ from importlib import resources
 import jsonschema
 import yaml
 
+from ..contact.units import NORMAL_LAWS, time_step_safety
 from ..errors import ParameterError
 
 RANDOM_CLOSE_PACKING_2D = 0.82  # settled area fraction of the bidisperse fill (measured, bench bed)
@@ -246,6 +247,11 @@ def check_scene(cfg):
     if abs(total - 1.0) > FRACTION_SUM_TOLERANCE:
         raise ParameterError(f"particles.fractions = {p['fractions']!r} sum to {total:.10g}; allowed: "
                              f"number fractions that sum to 1 (within {FRACTION_SUM_TOLERANCE:g})")
+    law = NORMAL_LAWS[cfg["material"]["model"]]
+    if p["shape"] not in law.shapes:
+        raise ParameterError(
+            f"material.model = {law.name!r} is not defined for particles.shape = {p['shape']!r}: "
+            f"allowed {', '.join(repr(n) for n, u in NORMAL_LAWS.items() if p['shape'] in u.shapes)}")
     if (p["density"] is None) == (p["total_mass"] is None):
         raise ParameterError("particles: give exactly one of density and total_mass (set the other to null)")
     funnel_h = 0.5 * (w - d) * math.tan(math.radians(th))
@@ -303,8 +309,8 @@ def check_user_dt(cfg):
     sizes = np.unique(radii)
     masses, _ = particle_mass_inertia(sizes, density, p["shape"], p["thickness"])
     report = auto_time_step(sizes, masses, m["youngs"], m["poisson"], density, t["impact_speed"],
-                            t["safety"], math.inf if w["youngs"] is None else w["youngs"], w["poisson"],
-                            with_walls=True)  # a hopper always has walls
+                            time_step_safety(m["model"], p["shape"], t["safety"]), math.inf if w["youngs"] is None else w["youngs"], w["poisson"],
+                            with_walls=True, shape=p["shape"], thickness=p["thickness"])
     try:
         Engine._check_user_dt(types.SimpleNamespace(dt=float(t["dt"]), dt_report=report))
     except ParameterError as exc:  # the engine's message, with the key as the config spells it

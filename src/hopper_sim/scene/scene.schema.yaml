@@ -39,20 +39,24 @@ properties:
       density: {type: [number, "null"], exclusiveMinimum: 0, default: 1035.0, description: "kg m-3"}
       total_mass: {type: [number, "null"], exclusiveMinimum: 0, default: null,
                    description: "kg; if set, the density is chosen to give it (density must be null)"}
-      shape: {enum: [sphere, disk], default: sphere, description: "mass and inertia of a sphere or a disk"}
-      thickness: {type: number, exclusiveMinimum: 0, default: 0.0032, description: "m, disks only"}
+      shape: {enum: [sphere, disk], default: sphere,
+              description: "sphere: Hertz point contacts, a sphere's mass and inertia (thesis); disk: cylinders of the given thickness standing between the plates, Hertz line contacts (Johnson eq. 5.36), a disk's mass and inertia"}
+      thickness: {type: number, exclusiveMinimum: 0, default: 0.0032, description: "m, disks only: the cylinders' length (the experiment's PSM sheet: 0.32 cm)"}
     default: {}
   material:
     type: object
     additionalProperties: false
     properties:
-      model: {enum: [elastic, plastic], default: plastic}
+      model: {enum: [elastic, plastic, restitution], default: plastic,
+              description: "normal law: elastic = Hertz + beta alpha alpha_dot (thesis eq. 2.5); plastic = Thornton & Ning (spheres only); restitution = Hertz + gamma sqrt(m* dF/dalpha) alpha_dot, the same restitution at every speed (LIGGGHTS coefficientRestitution)"}
       youngs: {type: number, exclusiveMinimum: 0, default: 4.8e6, description: Pa}
       poisson: {type: number, exclusiveMinimum: -1, maximum: 0.5, default: 0.5}
       damping: {type: [number, "null"], minimum: 0, default: null,
                 description: "beta of the elastic law (kg m-1 s-1); null: from the restitution target"}
       yield_force: {type: [number, "null"], exclusiveMinimum: 0, default: null,
                     description: "F_y of the plastic law (N); null: from the restitution target"}
+      damping_ratio: {type: [number, "null"], minimum: 0, default: null,
+                      description: "gamma of the restitution law (dimensionless); null: from the restitution target"}
       restitution:
         type: object
         additionalProperties: false
@@ -78,14 +82,32 @@ properties:
       particle: {type: number, minimum: 0, default: 0.5}
       wall: {type: number, minimum: 0, default: 0.5}
     default: {}
+  rolling:
+    type: object
+    additionalProperties: false
+    properties:
+      model: {enum: [none, epsd2], default: none,
+              description: "rolling resistance: none (thesis), or an elastic-plastic rolling spring k_r = 2.25 mu_r^2 R*^2 k_n capped at mu_r R* F_n (LIGGGHTS epsd2)"}
+      friction: {type: number, minimum: 0, default: 0.0,
+                 description: "mu_r, dimensionless: a particle on an incline rolls only above atan(mu_r)"}
+    default: {}
+  plates:
+    type: object
+    additionalProperties: false
+    properties:
+      friction: {type: number, minimum: 0, default: 0.0,
+                 description: "mu_p of the particles on the front and back plates; 0: no face friction (thesis)"}
+      load: {type: number, minimum: 0, maximum: 1, default: 0.0,
+             description: "plate load N as a fraction of each particle's weight (both plates together); the face friction is mu_p N against the in-plane velocity, viscous below a slip speed of 20 mu_p N dt / m"}
+    default: {}
   time:
     type: object
     additionalProperties: false
     properties:
       dt: {type: [number, "null"], exclusiveMinimum: 0, default: null,
            description: "s; null: automatic. A given dt above the engine's stability limit, 0.5 * min(Hertz contact time, Rayleigh time), is refused, one above twice the automatic step warned about"}
-      safety: {type: number, exclusiveMinimum: 0, maximum: 0.4, default: 0.2,
-               description: "dt = safety * min(Hertz contact time, Rayleigh time). At most 0.4: the largest fraction the work-precision study (snakemake verify, safeties 0.025-0.4) runs, and there stable on the binary collision (errors up to 3 %, against 0.65 % at the default) and on the small hopper's discharge; larger ones are untested and near the 0.5 stability limit of a user dt (1.0 blows up). 0.2 is the cheapest meeting the 1 % accuracy criterion"}
+      safety: {type: [number, "null"], exclusiveMinimum: 0, maximum: 0.4, default: null,
+               description: "dt = safety * min(contact time, Rayleigh time); null: the normal law's default for the shape, the cheapest whose restitution stays within 1 % of a finely resolved collision (0.2 for the thesis' elastic and plastic spheres, 0.1 for elastic disks and restitution spheres, 0.04 for restitution disks). At most 0.4: the largest fraction the work-precision study (snakemake verify, safeties 0.025-0.4) runs, and there stable on the binary collision (errors up to 3 %, against 0.65 % at the default) and on the small hopper's discharge; larger ones are untested and near the 0.5 stability limit of a user dt (1.0 blows up)"}
       impact_speed: {type: number, exclusiveMinimum: 0, default: 1.0,
                      description: "m s-1, largest expected impact speed for the Hertz time"}
       integrator: {enum: [verlet, verlet_predicted, euler], default: verlet,

@@ -1,0 +1,70 @@
+"""The one place where a scene's choice of sub-models becomes forces: used by the kernel's step
+and by the force-chain output alike, so that the two cannot disagree.
+
+Each function is inlined into its caller; a scene's law is a predictable branch.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .laws import (
+    DISK,
+    PLASTIC,
+    RESTITUTION,
+    TANGENTIAL_MINDLIN,
+    hertz_dashpot_force,
+    line_contact_force,
+    thornton_ning_force,
+    viscous_restitution_force,
+)
+
+
+@njit(cache=True, inline="always")
+def reduced_mass(m_i, m_j):
+    return m_i if m_j == 0.0 else m_i * m_j / (m_i + m_j)
+
+
+@njit(cache=True, inline="always")
+def normal_force(law, shape, alpha, alpha_dot, kn, e_star, thickness, r_sum, m_i, m_j, beta, gamma,
+                 f_yield, hist, e):
+    """Repulsive normal force of one contact; ``hist[e]`` is its history row (plastic law).
+
+    ``kn`` is Hertz's k_n = 4/3 E* sqrt(R*) of a sphere contact; a disk contact uses E*, its
+    thickness and ``r_sum`` (R1 + R2, or R against a wall) instead. ``m_j`` = 0: a wall.
+    """
+    if shape == DISK:
+        f_el, k_el = line_contact_force(alpha, e_star, thickness, r_sum)
+        if law == RESTITUTION:
+            return viscous_restitution_force(f_el, k_el, alpha_dot, gamma, reduced_mass(m_i, m_j))
+        f = f_el + beta * alpha * alpha_dot
+        return f if f > 0.0 else 0.0
+    if law == PLASTIC:
+        return thornton_ning_force(alpha, kn, f_yield, hist, e)
+    if law == RESTITUTION:
+        sq = math.sqrt(alpha)
+        return viscous_restitution_force(kn * alpha * sq, 1.5 * kn * sq, alpha_dot, gamma,
+                                         reduced_mass(m_i, m_j))
+    return hertz_dashpot_force(alpha, alpha_dot, kn, beta)
+
+
+@njit(cache=True, inline="always")
+def tangential_stiffness(model, shape, ratio, kn, alpha, alpha_ref, e_star, thickness, r_sum):
+    """Mindlin k_t = ratio * dF_el/dalpha at the current overlap, or the same at alpha_ref."""
+    a = alpha if model == TANGENTIAL_MINDLIN else alpha_ref
+    if shape == DISK:
+        return ratio * line_contact_force(a, e_star, thickness, r_sum)[1]
+    return ratio * 1.5 * kn * math.sqrt(a)
+
+
+@njit(cache=True, inline="always")
+def rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_star, thickness, r_sum):
+    """k_r = 2.25 mu_r^2 R*^2 k_s, k_s = F_el / alpha the secant normal stiffness (LIGGGHTS
+    ``epsd2``: 2.25 kn rmu^2 reff^2 with its Hertz kn = 4/3 Y* sqrt(R* delta))."""
+    if shape == DISK:
+        k_s = line_contact_force(alpha, e_star, thickness, r_sum)[0] / alpha
+    else:
+        k_s = kn * math.sqrt(alpha)
+    return 2.25 * mu_roll * mu_roll * r_star * r_star * k_s
