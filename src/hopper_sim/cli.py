@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import re
 import sys
 import warnings
 
+from . import run_command
+from .cli_types import Parser, emit, finite, integer_at_least, positive, thread_count
 from .errors import ParameterError, SimulationError
 
 
@@ -49,95 +48,6 @@ def _bench(args):
     emit(run_bench(args.particles, args.steps, args.threads, args.dt, args.model, args.friction), args.json)
 
 
-def emit(result: dict, as_json: bool):
-    """Print a result as one JSON object (numpy scalars as floats, inf and NaN as null) or as
-    aligned key-value lines."""
-    clean = {k: (float(v) if hasattr(v, "item") else v) for k, v in result.items()}
-    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in clean.items()}
-    if as_json:
-        print(json.dumps(clean))
-    else:
-        for k, v in clean.items():
-            print(f"{k:28s} {v}")
-
-
-class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Every option's help ends with its default, unless the help already says it (options whose
-    default is None describe what None means themselves)."""
-
-    def _get_help_string(self, action):
-        text = action.help or ""
-        if "default" in text or action.default in (None, argparse.SUPPRESS) or action.required:
-            return text
-        return super()._get_help_string(action)
-
-
-class Parser(argparse.ArgumentParser):
-    """argparse with the project's help format and one-line errors (exit code 2)."""
-
-    def __init__(self, *args, **kwargs):
-        kwargs.setdefault("formatter_class", HelpFormatter)
-        super().__init__(*args, **kwargs)
-
-    def error(self, message):
-        # "argument --threads: --threads = 5 is ..." says the option's name twice.
-        message = re.sub(r"^argument (\S+): (?=\1 = )", "", message)
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-def _type(name, convert, lo=None, what="a finite number", hint=""):
-    """An argparse type: text -> convert(text), finite and, if ``lo`` is given, above it (ints:
-    at least it). ``what`` says what is allowed."""
-    def conv(text):
-        try:
-            v = convert(text)
-        except (ValueError, OverflowError):
-            v = None
-        ok = v is not None and math.isfinite(v)
-        if ok and lo is not None:
-            ok = v >= lo if isinstance(v, int) else v > lo
-        if not ok:
-            raise argparse.ArgumentTypeError(f"{name} = {text} is invalid; allowed: {what}{hint}")
-        return v
-    return conv
-
-
-def _integer(text):
-    """An integer, also written as an integral float (1e3, 300.0), as in the scene config."""
-    try:
-        return int(text)
-    except ValueError:
-        v = float(text)
-        if not v.is_integer():
-            raise ValueError(text)
-        return int(v)
-
-
-def finite(name, hint=""):
-    return _type(name, float, hint=hint)
-
-
-def _positive(name):
-    return _type(name, float, 0.0, what="a finite number > 0")
-
-
-def integer_at_least(name, lo):
-    return _type(name, _integer, lo, what=f"an integer >= {lo}")
-
-
-def thread_count(name="--threads"):
-    """1 to the most threads numba allows here (numba.config.NUMBA_NUM_THREADS)."""
-    def conv(text):
-        from .scene.config import check_threads
-
-        v = _type(name, _integer, what="an integer")(text)  # 0 and 5 (of 2) go on to the range
-        try:
-            return check_threads(v, name)
-        except ParameterError as exc:
-            raise argparse.ArgumentTypeError(str(exc))
-    return conv
-
-
 # bench.MIN_PARTICLES, repeated so that building the parser does not import the engine (a test
 # checks they agree).
 BENCH_MIN_PARTICLES = 12
@@ -146,6 +56,7 @@ BENCH_MIN_PARTICLES = 12
 def build_parser():
     from . import __version__
     from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
+    from .thesis import SMALL_DIAMETER_M
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -154,7 +65,7 @@ def build_parser():
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
                                    "law's parameters are checked before anything runs.")
-    c.add_argument("--speed", type=_positive("--speed"), default=0.5, help="relative speed, m/s")
+    c.add_argument("--speed", type=positive("--speed"), default=0.5, help="relative speed, m/s")
     c.add_argument("--angle", type=finite("--angle"), default=0.0,
                    help="impact angle from the normal, degrees, 0 <= angle < 90")
     c.add_argument("--wall", action="store_true", help="particle on a flat wall instead of a pair")
@@ -162,13 +73,13 @@ def build_parser():
                    help="normal law: " + "; ".join(f"{n}: {u.source}" for n, u in NORMAL_LAWS.items()))
     c.add_argument("--shape", choices=list(SHAPES), default="sphere",
                    help="sphere (Hertz point contact) or disk (Hertz line contact, --thickness long)")
-    c.add_argument("--thickness", type=_positive("--thickness"), default=0.0032,
+    c.add_argument("--thickness", type=positive("--thickness"), default=0.0032,
                    help="m, the disks' length (disks only)")
     c.add_argument("--rolling", choices=list(ROLLING_LAWS), default="none", help="rolling resistance law")
     c.add_argument("--rolling-friction", type=finite("--rolling-friction"), default=0.0,
                    help="mu_r of the rolling law (the torque is capped at mu_r R* F_n)")
-    c.add_argument("--diameter", type=_positive("--diameter"), default=0.00602, help="m")
-    c.add_argument("--diameter2", type=_positive("--diameter2"), default=None,
+    c.add_argument("--diameter", type=positive("--diameter"), default=SMALL_DIAMETER_M, help="m")
+    c.add_argument("--diameter2", type=positive("--diameter2"), default=None,
                    help="m, of the second particle (default: --diameter)")
     c.add_argument("--youngs", type=finite("--youngs"), default=4.8e6, help="Young's modulus, Pa")
     c.add_argument("--poisson", type=finite("--poisson"), default=0.5, help="Poisson's ratio, -1 < nu <= 0.5")
@@ -185,11 +96,11 @@ def build_parser():
                    help="F_y of the plastic law, N (default: calibrated to e = 0.7 at 0.5 m/s)")
     c.add_argument("--damping-ratio", type=finite("--damping-ratio"), default=None,
                    help="gamma of the restitution law (default: calibrated to e = 0.7 at 0.5 m/s)")
-    c.add_argument("--dt", type=_positive("--dt"), default=None, help="time step, s (default: automatic)")
+    c.add_argument("--dt", type=positive("--dt"), default=None, help="time step, s (default: automatic)")
     c.add_argument("--target-restitution", type=finite("--target-restitution"), default=None,
                    help="calibrate beta, F_y or gamma to this restitution at --at-speed (default: 0.7 at 0.5 m/s "
                         "when --damping / --yield-force is not given)")
-    c.add_argument("--at-speed", type=_positive("--at-speed"), default=None,
+    c.add_argument("--at-speed", type=positive("--at-speed"), default=None,
                    help="m/s, the speed of --target-restitution (default: none; required with it)")
     c.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     c.set_defaults(func=_collide)
@@ -203,15 +114,14 @@ def build_parser():
     b.add_argument("--steps", type=integer_at_least("--steps", 1), default=2000, help="time steps timed")
     b.add_argument("--threads", type=thread_count("--threads"), default=None,
                    help="numba threads, 1 to numba.config.NUMBA_NUM_THREADS (default: numba's current count)")
-    b.add_argument("--dt", type=_positive("--dt"), default=2e-5, help="time step, s")
+    b.add_argument("--dt", type=positive("--dt"), default=2e-5, help="time step, s")
     b.add_argument("--model", choices=[n for n, u in NORMAL_LAWS.items() if "sphere" in u.shapes],
                    default="plastic", help="normal law")
     b.add_argument("--friction", type=finite("--friction"), default=0.5, help="mu, particles and walls")
     b.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     b.set_defaults(func=_bench)
 
-    from .scene import commands  # run | validate, defined beside the scene
-    commands.add_parsers(sub)
+    run_command.add_parsers(sub)  # run | validate
     return p
 
 

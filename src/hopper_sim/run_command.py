@@ -1,11 +1,16 @@
-"""The scene's CLI commands: ``hopper-sim run`` and ``hopper-sim validate``."""
+"""``hopper-sim run`` and ``hopper-sim validate``: one scene config to one run file."""
 
 from __future__ import annotations
 
 import tempfile
 from pathlib import Path
 
-from ..errors import ParameterError
+from . import run_file
+from .analysis.flux import steady_mass_rate
+from .cli_types import emit, integer_at_least, thread_count
+from .errors import ParameterError
+from .io.netcdf import to_dataset
+from .scene import config
 
 
 def check_out(out):
@@ -32,12 +37,6 @@ def check_out(out):
 
 
 def _run(args):
-    from ..analysis.flux import steady_mass_rate
-    from ..cli import emit
-    from ..io.netcdf import to_dataset
-    from ..run_file import simulate_to_file
-    from . import config
-
     overrides = list(args.set or [])
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
@@ -45,7 +44,7 @@ def _run(args):
         overrides.append(f"threads={args.threads}")
     cfg = config.load(args.scene, overrides)
     check_out(args.out)
-    rec = simulate_to_file(cfg, args.out, resume=args.resume)
+    rec = run_file.simulate_to_file(cfg, args.out, resume=args.resume)
     ds = to_dataset(rec, frames=False)
     rate = steady_mass_rate(ds)
     summary = {
@@ -59,16 +58,12 @@ def _run(args):
 
 
 def _validate(args):
-    from . import config
-
     cfg = config.load(args.scene, args.set or [])
     print(f"{args.scene}: valid (theta = {cfg['hopper']['angle']} deg, D = {cfg['hopper']['opening']} m, "
           f"{cfg['particles']['count']} particles, {cfg['material']['model']})")
 
 
 def add_parsers(sub):
-    from ..cli import integer_at_least, thread_count
-
     r = sub.add_parser("run", help="simulate one discharge into a netCDF file",
                        description="Simulate one discharge into a netCDF file. The scene, the "
                                    "overrides and --out are checked before anything runs.")
