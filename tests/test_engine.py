@@ -160,7 +160,9 @@ def test_neighbour_list_forces_equal_brute_force():
     np.testing.assert_allclose(eng.force, brute, rtol=1e-9, atol=1e-12)
 
 
-def test_threads_do_not_change_the_result_for_a_fixed_chunk_count():
+def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():
+    # 1 against 2 threads (the most this machine's numba allows), and 2 threads run twice: the
+    # same chunks give bit-identical results whatever the thread count and the scheduling.
     pos, radius, vel = random_gas(seed=7)
     c = ContactModel(model="plastic", yield_force=0.02, friction=0.5)
     runs = {}

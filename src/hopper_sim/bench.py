@@ -13,19 +13,19 @@ from .engine.simulation import ContactModel, Engine
 from .errors import ParameterError
 from .scene.fill import draw_radii, place_in_rows, settle
 from .scene.geometry import box_walls
+from .thesis import DIAMETERS_M as THESIS_DIAMETERS, NUMBER_FRACTIONS as THESIS_FRACTIONS, \
+    PARTICLES as THESIS_PARTICLES, WIDTH_M
 
-THESIS_DIAMETERS = (0.00770, 0.00602)
-THESIS_FRACTIONS = (0.38, 0.62)
 # The box is 0.43 m x sqrt(n / 8750) wide: below this many particles it cannot hold two of the
 # largest beads side by side (one bead in a narrower box overlaps both walls and blows up).
-MIN_PARTICLES = math.ceil(8750 * (2 * max(THESIS_DIAMETERS) / 0.43) ** 2)
+MIN_PARTICLES = math.ceil(THESIS_PARTICLES * (2 * max(THESIS_DIAMETERS) / WIDTH_M) ** 2)
 
 
 def bed(n, model="plastic", friction=0.5, dt=2e-5, threads=None, seed=0, settle_time=3.0):
     """A box of the thesis' aspect (43 cm wide for 8750 particles), filled and settled."""
     rng = np.random.default_rng(seed)
     radii = draw_radii(n, THESIS_DIAMETERS, THESIS_FRACTIONS, rng)
-    width = 0.43 * math.sqrt(n / 8750)
+    width = WIDTH_M * math.sqrt(n / THESIS_PARTICLES)
     contact = calibrated(ContactModel(model=model, friction=friction, wall_friction=friction), 0.7, 0.5)
     pos, top = place_in_rows(radii, 0.0, width, 0.0, 0.0005, rng)
     eng = Engine(pos, radii, contact, walls=box_walls(width, top + 0.1), dt=dt, threads=threads,

@@ -13,11 +13,11 @@ import math
 
 from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint, scene_hash  # noqa: F401 (workflow)
 from .scene import config as scene_config
+from .thesis import PARTICLE_MASS_G as THESIS_PARTICLE_MASS_G
 
 # Throughput of one core on a discharge run, fill included (particle-steps per second),
 # measured on this project's 2-core reference machine: see README "Performance".
 PARTICLE_STEPS_PER_CORE_S = 1.0e7
-THESIS_PARTICLE_MASS_G = 1024.65 / 8750
 
 
 def fmt(x) -> str:

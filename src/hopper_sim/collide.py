@@ -19,6 +19,7 @@ from .contact.units import (  # noqa: F401 (the calibrations, re-exported for th
     damping_ratio_for_restitution,
     yield_force_for_restitution,
 )
+from .thesis import SMALL_DIAMETER_M
 from .engine.simulation import (ContactModel, Engine, SimulationError, Walls, check_range,
                                 particle_mass_inertia)
 
@@ -53,7 +54,7 @@ def _peak(t, y):
     return y[k]
 
 
-def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, angle=0.0,
+def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, speed=1.0, angle=0.0,
             wall=False, dt=None, shape="sphere", thickness=None, steps_per_contact=None,
             integrator="verlet", safety=None):
     """Run one impact at relative speed ``speed`` (m/s), ``angle`` degrees from the normal."""
@@ -141,7 +142,7 @@ def collide(contact: ContactModel, diameter=0.00602, diameter2=None, speed=1.0, 
         damping_ratio=contact.damping_ratio if contact.model == "restitution" else 0.0)
 
 
-def elastic_contact_time(contact, speed, diameter=0.00602, diameter2=None, wall=False,
+def elastic_contact_time(contact, speed, diameter=SMALL_DIAMETER_M, diameter2=None, wall=False,
                          shape="sphere", thickness=None):
     """The undamped contact time of the pair: Hertz's for spheres, the line contact's for disks."""
     m_star, r_star, r_sum, e_star = units.reference_pair(contact, diameter, diameter2, wall,

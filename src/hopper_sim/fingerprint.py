@@ -31,8 +31,8 @@ def _walk(node):
             yield from _walk(child)
 
 
-PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "io")
-ANALYSIS = ("analysis", "io")
+PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "thesis.py", "data", "io")
+ANALYSIS = ("analysis", "thesis.py", "data", "io")
 
 
 # Scene keys that change how a run goes, never what it gives: left out of its identity.

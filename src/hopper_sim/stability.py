@@ -20,8 +20,8 @@ from .scene import config as scene_config
 from .scene.discharge import run_discharge
 from .scene.fill import draw_radii, place_in_rows
 from .scene.geometry import box_walls
+from .thesis import SMALL_DIAMETER_M, STANDARD_GRAVITY as G
 
-G = 9.81
 STEEL = dict(youngs=2.0e11, poisson=0.3, density=7800.0)
 
 
@@ -64,7 +64,7 @@ def impact(speed, material=None):
         res = collide(c, speed=speed, angle=30.0, wall=True)
         ok = res.restitution <= 1.0 + 1e-2 and math.isfinite(res.angular_velocity)
         return dict(outcome="ok" if ok else "energy grew", dt=res.dt, energy_drift=res.restitution**2 - 1,
-                    max_overlap=res.max_overlap / (0.5 * 0.00602), detail=f"e = {res.restitution:.3f}")
+                    max_overlap=res.max_overlap / (0.5 * SMALL_DIAMETER_M), detail=f"e = {res.restitution:.3f}")
     return case
 
 

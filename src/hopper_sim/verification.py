@@ -25,8 +25,7 @@ from .engine.simulation import ContactModel, SimulationError, particle_mass_iner
 from .io.netcdf import to_dataset
 from .scene import config as scene_config
 from .scene.discharge import run_discharge
-
-D_SMALL = 0.00602
+from .thesis import SMALL_DIAMETER_M as D_SMALL
 
 
 def thornton_ning_max_overlap(speed, f_yield, kn, m_star):

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, stats
 
-G = 9.81
+from ..thesis import STANDARD_GRAVITY as G
+from ..thesis import TOTAL_MASS_G
 
 
 @dataclass
@@ -68,7 +69,7 @@ def fit_beverloo(angle, opening, rate, level=0.95) -> BeverlooFit:
                        float(np.sqrt(rss / y.size)))
 
 
-def empty_time_from_line(kd, slope, opening, mass=1024.65):
+def empty_time_from_line(kd, slope, opening, mass=TOTAL_MASS_G):
     """Empty time of a fill of ``mass`` g on a Beverloo line flux^(2/3) = slope (D - kd)."""
     flux = (slope * (np.asarray(opening, float) - kd)) ** 1.5
     return mass / flux

@@ -35,7 +35,8 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-G = 9.81
+from ..thesis import STANDARD_GRAVITY as G
+
 FAMILIES = ("time", "count")
 K_RANGE = (0.25, 8.0)  # where a free exponent k is searched for
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-THESIS_TOTAL_MASS_G = 1024.65
+from ..thesis import TOTAL_MASS_G as THESIS_TOTAL_MASS_G
+
 WINDOW = (0.2, 0.8)
 
 

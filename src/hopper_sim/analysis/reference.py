@@ -2,15 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-from importlib import resources
-
-import yaml
-
-
-@lru_cache(maxsize=1)
-def thesis_values() -> dict:
-    return yaml.safe_load(resources.files("hopper_sim").joinpath("data/thesis-values.yaml").read_text())
+from ..thesis import thesis_values
 
 
 def beverloo_reference() -> dict:

@@ -12,8 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
-
-G = 9.81
+from ..thesis import STANDARD_GRAVITY as G
 
 
 @dataclass

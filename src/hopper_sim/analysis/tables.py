@@ -9,13 +9,11 @@ from ..io.netcdf import scene_of
 from ..io.run_checks import RunFileError, check_run, check_scene_matches, open_run
 from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate
 from .release_study import release_label
-
-THESIS_PARTICLES = 8750
-# Thesis' colours for the number of jams in a run (figures 4-8).
-JAM_CLASSES = [(0, 4, "black"), (5, 14, "green"), (15, 34, "blue"), (35, 49, "orange"), (50, None, "red")]
+from ..thesis import JAM_CLASSES, PARTICLES as THESIS_PARTICLES
 
 
 def jam_class(n):
+    """The thesis' colour for the number of jams in a run (figures 4-8)."""
     for lo, hi, colour in JAM_CLASSES:
         if n >= lo and (hi is None or n <= hi):
             return colour

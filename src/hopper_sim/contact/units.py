@@ -19,6 +19,7 @@ from scipy.optimize import brentq
 
 from .. import materials as mat
 from ..errors import ParameterError, check_range
+from ..thesis import SMALL_DIAMETER_M
 from . import laws
 from .dispatch import normal_force
 
@@ -135,7 +136,7 @@ def _fit_by_collision(contact, name, law, target, speed, pair, hi0):
     shape = pair.get("shape", "sphere")
     thickness = pair.get("thickness") or 0.0
     m_star, r_star, r_sum, e_star = reference_pair(
-        contact, pair.get("diameter", 0.00602), pair.get("diameter2"), pair.get("wall", False),
+        contact, pair.get("diameter", SMALL_DIAMETER_M), pair.get("diameter2"), pair.get("wall", False),
         shape, thickness)
 
     def e_of(value):
@@ -165,7 +166,7 @@ def damping_ratio_for_restitution(contact, target, speed, **pair):
                              lambda *a: 1.0)
 
 
-def yield_force_for_restitution(contact, target, speed, diameter=0.00602, diameter2=None,
+def yield_force_for_restitution(contact, target, speed, diameter=SMALL_DIAMETER_M, diameter2=None,
                                 wall=False, shape="sphere", thickness=None):
     """F_y giving restitution ``target`` at ``speed``: inverts Thornton & Ning's closed form,
     which this engine's plastic law reproduces (tests/test_contact_laws.py)."""

@@ -141,7 +141,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         kind = _deep_overlap(ratio, dvx * nx + dvy * ny, r_min, limit_thr, rate)
                         if kind != OK:
                             bad, bad_kind = i, kind
-                fx, fy_ = -fn * nx, -fn * ny
+                fx, fy = -fn * nx, -fn * ny
                 if mu_pp > 0.0:
                     # t = z x n. Lever arms to the contact point split the centre distance in
                     # the ratio of the radii, so that they add up to d: angular momentum is
@@ -152,7 +152,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                                               e_pp, thick, rsum)
                     ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
                     fx -= ft * ny
-                    fy_ += ft * nx
+                    fy += ft * nx
                     ti += li * ft
                     buf[j, 2] += lj * ft
                 if roll >= 0:
@@ -163,9 +163,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     ti += m_r
                     buf[j, 2] -= m_r
                 fxi += fx
-                fyi += fy_
+                fyi += fy
                 buf[j, 0] -= fx
-                buf[j, 1] -= fy_
+                buf[j, 1] -= fy
             if has_walls:
                 for s in range(wn_idx.shape[1]):
                     w = wn_idx[i, s]
@@ -224,17 +224,17 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
             i = alive[k]
-            fx = fy_ = tq = 0.0
+            fx = fy = tq = 0.0
             for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
                 if ftouch[b, 0] <= i <= ftouch[b, 1]:
                     fx += fbuf[b, i, 0]
-                    fy_ += fbuf[b, i, 1]
+                    fy += fbuf[b, i, 1]
                     tq += fbuf[b, i, 2]
                     fbuf[b, i, 0] = 0.0
                     fbuf[b, i, 1] = 0.0
                     fbuf[b, i, 2] = 0.0
             force[i, 0] = fx
-            force[i, 1] = fy_
+            force[i, 1] = fy
             torque[i] = tq
 
 

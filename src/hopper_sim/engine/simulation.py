@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import time as _time
-import warnings
 from dataclasses import dataclass, field
 
 import numba
@@ -15,16 +14,14 @@ from .. import materials as mat
 from ..contact.units import NORMAL_LAWS, SHAPES, TANGENTIAL_LAWS, ContactModel, time_step_safety  # noqa: F401
 from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
 from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
+from ..thesis import STANDARD_GRAVITY
 from . import kernel as K
 from .neighbors import build_pair_list, build_wall_list, empty_pair_list
-from .timestep import auto_time_step
+from .timestep import auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
 PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
 INTEGRATORS = {"verlet": K.VERLET, "verlet_predicted": K.VERLET_PREDICTED, "euler": K.EXPLICIT_EULER}
-# A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
-# Hertz contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
-STABILITY_FRACTION = 0.5
 # Plate friction is viscous below its slip speed: chosen so that it takes at most this fraction
 # of a particle's velocity per step there, far inside the explicit step's stability.
 PLATE_SLIP_FRACTION = 0.05
@@ -53,7 +50,7 @@ class Engine:
     """A 2D soft-sphere DEM system: positions in the x-y plane, rotation about z."""
 
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
-                 vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -9.81),
+                 vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
                  dt=None, safety=None, impact_speed=1.0, skin=None,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
                  overlap_check=0.3, overlap_limit=0.9, speed_limit=None):
@@ -88,7 +85,7 @@ class Engine:
             self.dt = self.dt_report.dt
         else:
             self.dt = check_range("dt", dt, 0.0, None)
-            self._check_user_dt()
+            check_user_dt(self.dt, self.dt_report, stacklevel=2)  # warn at the caller of Engine()
         self.skin = 0.5 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
         self.threads = numba.get_num_threads() if threads is None else int(threads)
         numba.set_num_threads(self.threads)
@@ -126,21 +123,6 @@ class Engine:
         self.rebuild()
         self._forces_valid = False
 
-    def _check_user_dt(self):
-        """A user's dt above the stability limit is refused, one above twice the automatic
-        step is warned about, both before anything runs."""
-        r = self.dt_report
-        limit = STABILITY_FRACTION * min(r.hertz_time, r.rayleigh_time)
-        if self.dt > limit:
-            raise ParameterError(
-                f"dt = {self.dt:.3g} s is above the stability limit {limit:.3g} s "
-                f"({STABILITY_FRACTION} x min(Hertz contact time {r.hertz_time:.3g} s at "
-                f"{r.impact_speed:g} m/s, Rayleigh time {r.rayleigh_time:.3g} s)); allowed: dt <= "
-                f"{limit:.3g} s, recommended {r.dt:.3g} s")
-        if self.dt > 2 * r.dt:
-            warnings.warn(f"dt = {self.dt:.3g} s is more than twice the automatic {r.dt:.3g} s "
-                          f"(safety {r.safety}): expect errors above 1 % on contacts", stacklevel=3)
-
     def _set_params(self):
         c = self.contact
         prm = np.zeros(K.N_FLOAT_PARAMS)
@@ -176,10 +158,6 @@ class Engine:
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
         self.prm[K.DRAG] = check_range("drag", drag, 0.0, None, lo_open=False)
-
-    @property
-    def drag(self):
-        return float(self.prm[K.DRAG])
 
     def set_gravity(self, gravity):
         self.gravity = tuple(gravity)

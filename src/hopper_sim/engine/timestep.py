@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 from .. import materials as mat
+from ..errors import ParameterError
 
 # Chosen by the work-precision study (`snakemake -j2 verify`, README "Time step"): the cheapest
 # fraction whose time-step errors stay below 1 % on the binary collision and below the
@@ -21,10 +23,6 @@ class TimeStepReport:
                           # (Hertz for spheres, the line contact for disks)
     rayleigh_time: float  # Rayleigh time of the smallest particle
     impact_speed: float
-
-    @property
-    def limiting(self) -> str:
-        return "hertz" if self.hertz_time < self.rayleigh_time else "rayleigh"
 
 
 def auto_time_step(radii, masses, youngs, poisson, density, impact_speed, safety=DEFAULT_SAFETY,
@@ -54,3 +52,25 @@ def auto_time_step(radii, masses, youngs, poisson, density, impact_speed, safety
     t_h = min(times)
     t_r = mat.rayleigh_time(min(radii), density, youngs, poisson)
     return TimeStepReport(safety * min(t_h, t_r), safety, t_h, t_r, impact_speed)
+
+
+# A user's dt must resolve a contact in a few steps: at most this fraction of the shorter of the
+# contact time and the Rayleigh time (explicit schemes go unstable near a third of a period).
+STABILITY_FRACTION = 0.5
+
+
+def check_user_dt(dt, report: TimeStepReport, stacklevel=1):
+    """A user's dt above the stability limit is refused, one above twice the automatic step is
+    warned about; the engine and the scene check both call this before anything runs. The
+    warning points ``stacklevel`` frames above the caller (1: the caller itself)."""
+    limit = STABILITY_FRACTION * min(report.hertz_time, report.rayleigh_time)
+    if dt > limit:
+        raise ParameterError(
+            f"dt = {dt:.3g} s is above the stability limit {limit:.3g} s "
+            f"({STABILITY_FRACTION} x min(Hertz contact time {report.hertz_time:.3g} s at "
+            f"{report.impact_speed:g} m/s, Rayleigh time {report.rayleigh_time:.3g} s)); allowed: dt <= "
+            f"{limit:.3g} s, recommended {report.dt:.3g} s")
+    if dt > 2 * report.dt:
+        warnings.warn(f"dt = {dt:.3g} s is more than twice the automatic {report.dt:.3g} s "
+                      f"(safety {report.safety}): expect errors above 1 % on contacts",
+                      stacklevel=stacklevel + 1)

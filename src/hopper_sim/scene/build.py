@@ -12,8 +12,7 @@ from ..engine.simulation import Engine
 from ..materials import particle_mass_inertia
 from .fill import draw_radii
 from .geometry import hopper_walls, inner_half_width
-
-G = 9.81
+from ..thesis import STANDARD_GRAVITY as G
 
 
 @dataclass

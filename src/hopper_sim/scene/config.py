@@ -295,12 +295,10 @@ def check_user_dt(cfg):
     """The engine's check of a user time.dt (refused above its stability limit, warned about
     above twice the automatic step), run here before anything is built, with the engine's own
     rule and message: the same particle sizes and density as ``build`` draws for this seed."""
-    import types
-
     import numpy as np
 
-    from ..engine.simulation import Engine, particle_mass_inertia
-    from ..engine.timestep import auto_time_step
+    from ..engine.timestep import auto_time_step, check_user_dt
+    from ..materials import particle_mass_inertia
     from .build import density_of, population
 
     p, m, w, t = cfg["particles"], cfg["material"], cfg["walls"], cfg["time"]
@@ -312,7 +310,7 @@ def check_user_dt(cfg):
                             time_step_safety(m["model"], p["shape"], t["safety"]), math.inf if w["youngs"] is None else w["youngs"], w["poisson"],
                             with_walls=True, shape=p["shape"], thickness=p["thickness"])
     try:
-        Engine._check_user_dt(types.SimpleNamespace(dt=float(t["dt"]), dt_report=report))
+        check_user_dt(float(t["dt"]), report, stacklevel=_caller_level())
     except ParameterError as exc:  # the engine's message, with the key as the config spells it
         msg = str(exc)
         raise ParameterError("time." + msg if msg.startswith("dt = ") else msg) from None

@@ -63,11 +63,26 @@ class RunRecord:
     phase_seconds: dict = field(default_factory=dict)
     rebuilds: dict = field(default_factory=dict)  # counts: settle, discharge, forced
 
-    def __getattr__(self, name):
-        # jam_time, restart_time, kick_time, ... live in the monitor
-        if name in ("jam_time", "jam_detected", "restart_time", "kick_time", "kick_released"):
-            return getattr(self.monitor, name)
-        raise AttributeError(name)
+    # The jam and release times are the flow monitor's own lists, read through.
+    @property
+    def jam_time(self):
+        return self.monitor.jam_time
+
+    @property
+    def jam_detected(self):
+        return self.monitor.jam_detected
+
+    @property
+    def restart_time(self):
+        return self.monitor.restart_time
+
+    @property
+    def kick_time(self):
+        return self.monitor.kick_time
+
+    @property
+    def kick_released(self):
+        return self.monitor.kick_released
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k != "frames"}

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..thesis import STANDARD_GRAVITY
+
 KICK, TAP, NONE = "kick", "tap", "none"
 
 
@@ -41,10 +43,10 @@ class ReleasePolicy:
     speed_max: float      # m/s cap
     max_energy: float     # cap on the added energy, in units of M g d
     tap_angle: float = 0.0  # degrees from the upward vertical towards +x (taps)
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
 
     @classmethod
-    def from_config(cls, jam, gravity=9.81):
+    def from_config(cls, jam, gravity=STANDARD_GRAVITY):
         if jam["release"] == TAP:
             return cls(TAP, jam["tap_speed"], jam["tap_growth"], jam["tap_speed_max"],
                        jam["max_energy"], jam["tap_angle"], gravity)
