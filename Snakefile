@@ -25,6 +25,47 @@ include: "workflow/rules/jamming.smk"
 include: "workflow/rules/release_study.smk"
 
 
+# On a cluster (profiles/slurm) only simulations are cluster jobs: simulate, and the verify
+# stage's integrations (verify_collisions, verify_discharge_run, verify_stability_case). Every
+# other rule (tables, fits, figures, reports, targets) reads a few files and takes seconds, so it
+# runs where snakemake runs rather than waiting in the queue. tests/test_slurm.py fails on a rule
+# that is neither listed here nor one of its simulations.
+localrules:
+    all,
+    tables,
+    beverloo,
+    survival,
+    flow_laws,
+    avalanches,
+    figure_snapshot,
+    figure_empty_time,
+    figure_beverloo,
+    figure_survival,
+    figure_tau,
+    figure_mean_avalanche,
+    figure_avalanche_sizes,
+    figure_force_chains,
+    figure_velocity_field,
+    report,
+    verify,
+    verify_discharge,
+    verify_stability,
+    verify_report,
+    jamming,
+    jamming_tables,
+    jam_probability,
+    jamming_beverloo,
+    jamming_survival,
+    jamming_flow_laws,
+    figure_jamming_tau,
+    figure_jamming_mean_avalanche,
+    figure_jam_probability,
+    release_study,
+    release_study_tables,
+    release_study_summary,
+    figure_release_study,
+
+
 rule all:
     input:
         all_outputs(),

@@ -1,6 +1,8 @@
-"""The SLURM profile: the account and partition come from the environment without replacing the
-profile's default resources."""
+"""The SLURM profile: only simulations are cluster jobs, and the account and partition come from
+the environment without replacing the profile's default resources. (.ci/slurm_test.sh runs a
+micro campaign on a real one-node Slurm.)"""
 
+import json
 import re
 import subprocess
 import sys
@@ -11,6 +13,39 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 MICRO = ROOT / "tests" / "data" / "micro.yaml"
 PROFILE = ROOT / "profiles" / "slurm"
+
+# The rules whose jobs are integrations, worth a queue wait; every other rule must be local.
+SIMULATIONS = {"simulate", "verify_collisions", "verify_discharge_run", "verify_stability_case"}
+
+# Snakemake's own Workflow.is_local, asked as it is under a cluster executor (local_exec False:
+# the plugin is not loaded here). Run in a subprocess: the API changes directory and logging.
+IS_LOCAL = """
+import json, sys
+from pathlib import Path
+from snakemake.api import SnakemakeApi
+from snakemake.settings.types import ConfigSettings, OutputSettings, ResourceSettings
+from snakemake.workflow import Workflow
+
+Workflow.local_exec = property(lambda self: False)
+snakefile, configfile, workdir = sys.argv[1:]
+with SnakemakeApi(OutputSettings(quiet={"all"})) as api:
+    wf = api.workflow(ResourceSettings(), ConfigSettings(configfiles=[Path(configfile)]),
+                      snakefile=Path(snakefile), workdir=Path(workdir))._workflow
+    print("IS_LOCAL", json.dumps({r.name: wf.is_local(r) for r in wf.rules}))
+"""
+
+
+def test_only_simulations_are_cluster_jobs(tmp_path):
+    res = subprocess.run([sys.executable, "-c", IS_LOCAL, str(ROOT / "Snakefile"), str(MICRO), str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    local = json.loads(res.stdout.split("IS_LOCAL", 1)[1])
+    assert SIMULATIONS <= set(local) and len(local) > len(SIMULATIONS) + 20
+    remote = {name for name, is_local in local.items() if not is_local}
+    assert remote == SIMULATIONS, (
+        f"cluster jobs that are not simulations: {sorted(remote - SIMULATIONS)} (add them to the "
+        f"Snakefile's localrules); simulations run locally: {sorted(SIMULATIONS - remote)}")
+
 
 def dry_run(tmp_path, env):
     import os
