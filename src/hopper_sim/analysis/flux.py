@@ -30,20 +30,25 @@ def flowing_time(t, downtime):
     return t - lost
 
 
-def steady_rate(times, amounts, jam_time=(), restart_time=(0.0,), window=WINDOW, min_exits=20):
-    """Amount per flowing second between the window's fractions of the total (NaN if too few)."""
+def steady_window(times, amounts, window=WINDOW):
+    """The exits at the window's fractions of the total: (times, cumulative amounts) at both ends."""
     times = np.asarray(times, float)
     amounts = np.asarray(amounts, float)
-    if times.size < min_exits:
-        return float("nan")
     order = np.argsort(times, kind="stable")
     t, cum = times[order], np.cumsum(amounts[order])
-    lo = int(np.searchsorted(cum, window[0] * cum[-1]))
-    hi = int(np.searchsorted(cum, window[1] * cum[-1]))
-    tau = flowing_time(t[[lo, hi]], downtime_intervals(jam_time, restart_time))
+    lo, hi = np.minimum(np.searchsorted(cum, np.multiply(window, cum[-1])), cum.size - 1)
+    return t[[lo, hi]], cum[[lo, hi]]
+
+
+def steady_rate(times, amounts, jam_time=(), restart_time=(0.0,), window=WINDOW, min_exits=20):
+    """Amount per flowing second between the window's fractions of the total (NaN if too few)."""
+    if np.size(times) < min_exits:
+        return float("nan")
+    t, cum = steady_window(times, amounts, window)
+    tau = flowing_time(t, downtime_intervals(jam_time, restart_time))
     if tau[1] <= tau[0]:
         return float("nan")
-    return float((cum[hi] - cum[lo]) / (tau[1] - tau[0]))
+    return float((cum[1] - cum[0]) / (tau[1] - tau[0]))
 
 
 def steady_mass_rate(ds):
