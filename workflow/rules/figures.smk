@@ -127,7 +127,7 @@ rule figure_velocity_field:
     log:
         f"{LOGS}/figures/velocity_field.log",
     params:
-        figure="velocity_field",
+        figure="flow_field",
         code=ANALYSIS_CODE,
     script:
         "../scripts/figure.py"

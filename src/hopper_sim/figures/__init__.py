@@ -1,8 +1,8 @@
 """One function per picture of SPEC 5. Each takes (inputs, [png, pdf]) and writes both files."""
 
+from .flow_field import flow_field
 from .pictures import (avalanche_sizes, beverloo, empty_time, force_chains, jam_probability, jamming_tau,
-                       mean_avalanche, release_study, snapshot, survival, tau, velocity_field,
-                       work_precision)
+                       mean_avalanche, release_study, snapshot, survival, tau, work_precision)
 
 __all__ = ["snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
-           "jam_probability", "jamming_tau", "release_study", "force_chains", "velocity_field", "work_precision"]
+           "jam_probability", "jamming_tau", "release_study", "force_chains", "flow_field", "work_precision"]

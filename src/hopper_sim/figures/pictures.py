@@ -12,7 +12,6 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
-from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 
 from ..analysis.beverloo import empty_time_from_line  # noqa: E402
 from ..analysis.reference import beverloo_reference, empty_time_reference  # noqa: E402
@@ -399,33 +398,6 @@ def force_chains(inputs, outputs):
     ax.set_title(f"normal forces {'at a jam' if kind == 'jam' else 'while flowing'}, t = {t:.2f} s\n"
                  f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * d:g} cm, seed {cfg['seed']}"
                  f"\nline width ∝ F_n (mean {mean:.3g} N, max {top:.3g} N)", fontsize=8)
-    _save(fig, outputs)
-
-
-def velocity_field(inputs, outputs):
-    """Velocity arrows in the thesis' six speed classes (fig. 19)."""
-    ds = _read_run(inputs[0])
-    k, t = _frame_near(ds, _mid_discharge_time(ds))
-    pos, vel = ds.coordinates.values[k], ds.velocities.values[k]
-    ok = np.isfinite(pos[:, 0])
-    speed = np.hypot(*vel[ok].T)
-    fig, ax = plt.subplots(figsize=(4.5, 6))
-    cfg = _draw_hopper(ax, ds, pos)
-    cmap = ListedColormap(sns.color_palette("rocket_r", 6))
-    norm = BoundaryNorm(np.concatenate([[0.0], VELOCITY_EDGES, [100.0]]), 6)
-    unit = vel[ok] / np.where(speed > 0, speed, 1)[:, None]
-    arrow = 0.9 * 2 * float(np.mean(ds.radius))  # each arrow about a particle long
-    q = ax.quiver(pos[ok, 0], pos[ok, 1], unit[:, 0], unit[:, 1], speed, cmap=cmap, norm=norm,
-                  angles="xy", scale_units="xy", scale=1.0 / arrow, width=0.004)
-    bounds = norm.boundaries
-    labels = ["< 0.003"] + [f"{a:.3g}-{b:.3g}" for a, b in zip(VELOCITY_EDGES[:-1], VELOCITY_EDGES[1:])] + ["> 0.1"]
-    cb = fig.colorbar(q, ax=ax, shrink=0.6, ticks=0.5 * (bounds[:-1] + bounds[1:]))
-    cb.ax.set_yticklabels(labels)
-    cb.set_label("speed (m/s)")
-    ax.set_aspect("equal")
-    ax.autoscale_view()
-    ax.set_title(f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * cfg['hopper']['opening']:g} cm, "
-                 f"t = {t:.2f} s", fontsize=8)
     _save(fig, outputs)
 
 
