@@ -45,16 +45,19 @@ def _field_panel(ax, field, norm):
     return sp.lines
 
 
-def _classes_panel(ax, ds, k, norm):
+def _frame(ds, k):
+    """Time, positions (NaN where absent) and speeds of frame k."""
     t, pos, vel, ok = ff.positions_velocities(ds, [k])
-    pos, speed = pos[0], np.hypot(*vel[0].T)
-    pos = np.where(ok[0][:, None], pos, np.nan)
+    return float(t[0]), np.where(ok[0][:, None], pos[0], np.nan), np.hypot(*vel[0].T)
+
+
+def _classes_panel(ax, ds, pos, speed, norm):
     cmap = _class_colours(norm)
     bounds = np.concatenate([[0.0], VELOCITY_EDGES, [100.0]])
     col = _particles(ax, pos, ds.radius.values, cmap=cmap, norm=BoundaryNorm(bounds, 6), edgecolors="0.3",
                      linewidths=0.15)
     col.set_array(speed[np.isfinite(pos[:, 0])])
-    return col, float(t[0]), bounds
+    return col, bounds
 
 
 def flow_field(inputs, outputs):
@@ -66,21 +69,24 @@ def flow_field(inputs, outputs):
     k = int(frames[frames.size // 2])
     norm = _speed_norm(field.speed.values)
     fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(11, 5.2), gridspec_kw=dict(width_ratios=[1, 1, 0.9]))
-    _, pos, _, ok = ff.positions_velocities(ds)
-    pos = np.where(ok[..., None], pos, np.nan).reshape(-1, 2)
+    t, pos, speed = _frame(ds, k)
     cfg = _draw_hopper(a1, ds, pos)
     lines = _field_panel(a1, field, norm)
+    n = field.attrs["frames"]
+    if field.masked.values.all():
+        a1.text(0.5, 0.5, f"too few samples\n({n} frame{'s' * (n != 1)} in the window)", ha="center",
+                va="center", transform=a1.transAxes, fontsize=8)
     cb = fig.colorbar(lines, ax=a1, shrink=0.7, pad=0.02)
     cb.set_label("mean speed (m/s)")
     for e in VELOCITY_EDGES:
         cb.ax.axhline(e, color="w", lw=0.6)
-    few = "\n(few frames: raise output.frames_per_second)" if field.attrs["frames"] < 10 else ""
-    a1.set_title(f"mean velocity, {field.attrs['frames']} frames{few}, t = {field.attrs['t_start']:.2f}-"
-                 f"{field.attrs['t_end']:.2f} s\nGaussian coarse-graining, w = "
-                 f"{100 * field.attrs['kernel_width']:.2g} cm", fontsize=7)
+    few = "\nfew frames: raise output.frames_per_second" if n < 10 else ""
+    a1.set_title(f"mean velocity: {n} frame{'s' * (n != 1)}, t = {field.attrs['t_start']:.2f}-"
+                 f"{field.attrs['t_end']:.2f} s\nGaussian kernel, w = {100 * field.attrs['kernel_width']:.2g} cm"
+                 f"{few}", fontsize=7)
 
     _draw_hopper(a2, ds, pos)
-    col, t, bounds = _classes_panel(a2, ds, k, norm)
+    col, bounds = _classes_panel(a2, ds, pos, speed, norm)
     cb2 = fig.colorbar(col, ax=a2, shrink=0.7, pad=0.02, ticks=0.5 * (bounds[:-1] + bounds[1:]))
     cb2.ax.set_yticklabels(CLASS_LABELS, fontsize=6)
     cb2.set_label("speed class (m/s)")
@@ -123,4 +129,5 @@ def _profile_panel(ax, prof):
     ax.set_ylim(0, None)
     ax.set_xlabel("x (cm)")
     ax.set_ylabel("downward velocity $-v_y$ (m/s)")
-    ax.set_title(f"across the outlet (y = {100 * prof.attrs['y']:g} cm), {prof.attrs['frames']} frames", fontsize=7)
+    n = prof.attrs["frames"]
+    ax.set_title(f"across the outlet (y = {100 * prof.attrs['y']:g} cm), {n} frame{'s' * (n != 1)}", fontsize=7)
