@@ -1,5 +1,7 @@
 """The coarse-grained flow field and outlet profile, on particles moving with a known field."""
 
+import importlib
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -43,7 +45,7 @@ def test_a_varying_field_comes_back_gaussian_smoothed_at_the_kernel_width(rng=np
     harmonic by exp(-(k w)^2 / 2) = 0.64, exactly, where the samples are uniform."""
     k, u, v = 2 * np.pi / 0.02, 0.05, 0.3
     lo, hi = np.array([0.0, 0.0]), np.array([0.06, 0.06])
-    pos, vel, ok = sample(rng, 150, 2000, lo, hi,
+    pos, vel, ok = sample(rng, 50, 2000, lo, hi,
                           lambda x, y, f: (u * np.sin(k * y), -v * (1 + 0.5 * np.cos(k * x))))
     x = y = np.arange(0.0, 0.06, W / 2)
     f = ff.coarse_grain(pos, vel, ok, np.full(2000, 1e-3), x, y, W)
@@ -52,8 +54,8 @@ def test_a_varying_field_comes_back_gaussian_smoothed_at_the_kernel_width(rng=np
     inside = interior(f, lo, hi, 4 * W)
     err_y = f.vy.values - (-v * (1 + 0.5 * damp * np.cos(k * xx)))
     err_x = f.vx.values - u * damp * np.sin(k * yy)
-    assert np.abs(err_y[inside]).max() < 0.02 * v
-    assert np.abs(err_x[inside]).max() < 0.1 * u
+    assert np.abs(err_y[inside]).max() < 0.03 * v  # a kernel 20 % wider is off by 0.05 v
+    assert np.abs(err_x[inside]).max() < 0.08 * u
     # The unsmoothed field is measurably different: the test sees the kernel's width.
     raw = -v * (1 + 0.5 * np.cos(k * xx))
     assert np.abs((f.vy.values - raw)[inside]).max() > 0.1 * v
@@ -153,3 +155,15 @@ def test_long_windows_are_sampled_evenly_and_frameless_windows_fall_back():
     frames, how = ff.steady_frames(sparse)
     assert frames.tolist() == [1] and "no frame in the steady window" in how
     assert "no frame in the steady window" in ff.flow_field(sparse, width=W).attrs["window"]
+
+
+def test_figure_draws_field_classes_and_profile(tmp_path, monkeypatch):
+    fig = importlib.import_module("hopper_sim.figures.flow_field")  # the module; the package's name is the function
+
+    ds = run_like(np.random.default_rng(6), "amber")
+    ds.attrs["scene"] = ("container: {width: 0.06, height: 0.1}\nhopper: {angle: 0.0, opening: 0.04}\n"
+                         "material: {model: plastic}\nseed: 0\n")
+    monkeypatch.setattr(fig, "_read_run", lambda path: ds)
+    out = [tmp_path / "flow.png", tmp_path / "flow.pdf"]
+    fig.flow_field(["run.nc"], out)
+    assert out[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out[1].read_bytes()[:5] == b"%PDF-"
