@@ -29,7 +29,7 @@ rule verify_collisions:
         speeds=VERIFY["speeds"],
         code=PHYSICS_CODE,
     script:
-        "../scripts/verify.py"
+        "../scripts/verify_collisions.py"
 
 
 rule verify_discharge_run:
@@ -41,7 +41,7 @@ rule verify_discharge_run:
         scene=VERIFY["scene"],
         code=PHYSICS_CODE,
     script:
-        "../scripts/verify.py"
+        "../scripts/verify_discharge_run.py"
 
 
 rule verify_discharge:
@@ -56,7 +56,7 @@ rule verify_discharge:
         reference=VERIFY["reference_safety"],
         code=ANALYSIS_CODE,
     script:
-        "../scripts/verify.py"
+        "../scripts/verify_discharge.py"
 
 
 rule verify_stability_case:
@@ -67,7 +67,7 @@ rule verify_stability_case:
     params:
         code=PHYSICS_CODE,
     script:
-        "../scripts/verify.py"
+        "../scripts/verify_stability_case.py"
 
 
 rule verify_stability:
@@ -78,7 +78,7 @@ rule verify_stability:
     log:
         f"{LOGS}/verify/stability.log",
     script:
-        "../scripts/verify.py"
+        "../scripts/verify_stability.py"
 
 
 rule verify_report:
@@ -96,4 +96,4 @@ rule verify_report:
     params:
         code=ANALYSIS_CODE,
     script:
-        "../scripts/verify.py"
+        "../scripts/verify_report.py"
