@@ -35,7 +35,7 @@ def _with_jam(ds):
     out["kick_time"] = ("kick", [kick])
     out["kick_released"] = ("kick", np.array([1], np.int8))
     out["kick_speed"] = ("kick", [0.05])
-    out["kick_impulse"] = (("kick", "spatial"), [[0.0, 0.0]])
+    out["kick_impulse"] = (("kick", "xy"), [[0.0, 0.0]])
     out["kick_energy"] = ("kick", [1e-4])
     out["kick_energy_fraction"] = ("kick", [0.01])
     out["n_jams"] = ((), 1)

@@ -17,9 +17,8 @@ from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from ..analysis.beverloo import empty_time_from_line  # noqa: E402
 from ..analysis.reference import beverloo_reference, empty_time_reference  # noqa: E402
 from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
-from ..io.netcdf import scene_of  # noqa: E402
+from ..io.netcdf import positions, scene_of, snapshot_positions, velocities, wall_lines  # noqa: E402
 from ..io.run_checks import check_run, open_run  # noqa: E402
-from ..scene.geometry import hopper_walls  # noqa: E402
 
 sns.set_theme(style="ticks", context="paper")
 MODEL_MARKER = {"plastic": "o", "elastic": "D"}  # thesis figures 4-8: open circle / open diamond
@@ -45,12 +44,9 @@ def _angle_palette(angles):
 
 
 def _draw_hopper(ax, ds, pos):
-    cfg = scene_of(ds)
-    c, h = cfg["container"], cfg["hopper"]
-    top = max(c["height"], float(np.nanmax(pos[:, 1])) if np.isfinite(pos[:, 1]).any() else 0.0)
-    walls, _ = hopper_walls(c["width"], top, h["angle"], h["opening"], plate=False)
-    ax.add_collection(LineCollection(walls.segments.reshape(-1, 2, 2), colors="k", linewidths=1.2))
-    return cfg
+    """The walls of the discharge as the run file has them."""
+    ax.add_collection(LineCollection(wall_lines(ds), colors="k", linewidths=1.2))
+    return scene_of(ds)
 
 
 def _particles(ax, pos, radius, **kw):
@@ -75,7 +71,7 @@ def snapshot(inputs, outputs):
     """Configuration during discharge (thesis fig. 3, 9), particles coloured by size."""
     ds = _read_run(inputs[0])
     k, t = _frame_near(ds, _mid_discharge_time(ds))
-    pos = ds.coordinates.values[k]
+    pos = positions(ds, k)
     fig, ax = plt.subplots(figsize=(4.5, 6))
     cfg = _draw_hopper(ax, ds, pos)
     r = ds.radius.values
@@ -378,7 +374,7 @@ def force_chains(inputs, outputs):
         _save(fig, outputs)
         return
     ds = chosen
-    pos = ds.snapshot_coordinates.values[k]
+    pos = snapshot_positions(ds, k)
     cfg = _draw_hopper(ax, ds, pos)
     _particles(ax, pos, ds.radius.values, facecolors="0.85", edgecolors="0.6", linewidths=0.2)
     sel = ds.contact_snapshot.values == k
@@ -406,7 +402,7 @@ def velocity_field(inputs, outputs):
     """Velocity arrows in the thesis' six speed classes (fig. 19)."""
     ds = _read_run(inputs[0])
     k, t = _frame_near(ds, _mid_discharge_time(ds))
-    pos, vel = ds.coordinates.values[k], ds.velocities.values[k]
+    pos, vel = positions(ds, k), velocities(ds, k)
     ok = np.isfinite(pos[:, 0])
     speed = np.hypot(*vel[ok].T)
     fig, ax = plt.subplots(figsize=(4.5, 6))

@@ -1,5 +1,16 @@
 """One netCDF file per run (xarray + netCDF4): frames, exits, jams, kicks, contact forces,
-scalar results, and the resolved scene, its hash and provenance as attributes.
+scalar results, the walls, and the resolved scene, its hash and provenance as attributes.
+
+A run with frames is an AMBER netCDF trajectory (https://ambermd.org/netcdf/nctraj.xhtml) that
+particle tools (OVITO, ASE) open as it is: ``Conventions = "AMBER"``, ``coordinates`` and
+``velocities`` of ``(frame, atom, spatial)`` with ``spatial`` = x, y, z and z = 0, the container
+as the cell (``cell_origin``, ``cell_lengths``, ``cell_angles``), ``time`` a coordinate of the
+frame dimension, ``radius`` and ``atom_types`` (the size class) per atom. Two things differ from
+AMBER's units, since no reader tried converts them: lengths are in m and times in s (SI, as in
+the rest of the file; AMBER says angstrom and picosecond). A particle that has left is parked
+at ``parked_position`` (outside the cell, velocity and spin 0) with ``present`` = 0: never NaN.
+``positions`` and ``velocities`` below give the project's readers the x-y frame with NaN for
+the particles that have left, as the frames were before.
 
 Written to a temporary file beside the target, checked to open, and renamed at the end, so a
 killed run leaves nothing that looks complete. Frames stream from their spool on disk
@@ -28,13 +39,27 @@ FRAME_BLOCK = 64  # frames written per block when streaming from the spool
 TIMING_ATTRS = ("created", "wall_time_s", "particle_steps_per_second", "threads", "resumed",
                 "checkpoint_interval", "git_commit")
 TIMING_VARS = ("wall_time", "particle_steps_per_second")
-# name: (dims, spool field, units, long name)
+# name: (dims, spool field, units, long name); frames_block turns the spool's fields into them
 FRAME_VARS = {
-    "coordinates": (("frame", "atom", "spatial"), "pos", "m", "particle centre (NaN once it has left)"),
-    "velocities": (("frame", "atom", "spatial"), "vel", "m s-1", "particle velocity"),
-    "angular_velocity": (("frame", "atom"), "omega", "rad s-1", "angular velocity about z"),
+    "coordinates": (("frame", "atom", "spatial"), "pos", "m",
+                    "particle centre, z = 0 (at parked_position once it has left, see present)"),
+    "velocities": (("frame", "atom", "spatial"), "vel", "m s-1",
+                   "particle velocity, z = 0 (0 once it has left)"),
+    "angular_velocity": (("frame", "atom"), "omega", "rad s-1", "angular velocity about z (0 once it has left)"),
+    "present": (("frame", "atom"), "pos", "1", "1 while the particle is in the hopper, 0 once it has left"),
 }
+FRAME_DTYPES = {"coordinates": np.float32, "velocities": np.float32, "angular_velocity": np.float32,
+                "present": np.int8}
 FLAG_SNAPSHOT = {"flow": 0, "jam": 1}
+AMBER_ATTRS = {"Conventions": "AMBER", "ConventionVersion": "1.0", "program": "hopper_sim",
+               "programVersion": __version__}
+# AMBER's label variables, (dims, labels, long name): written as char arrays by netCDF4 (xarray
+# would add a string dimension to ``spatial``).
+LABELS = {
+    "spatial": (("spatial",), ["x", "y", "z"], "names of the spatial components"),
+    "cell_spatial": (("cell_spatial",), ["a", "b", "c"], "names of the cell lengths"),
+    "cell_angular": (("cell_angular", "label"), ["alpha", "beta", "gamma"], "names of the cell angles"),
+}
 
 
 def _var(dims, data, units, long_name, **attrs):
@@ -65,12 +90,88 @@ def provenance():
     }
 
 
+def size_classes(radius, diameters):
+    """1 + the index of the scene's mode (``particles.diameters``) nearest each particle's
+    diameter, in log: the size class, AMBER's ``atom_types``."""
+    d = np.log(2 * np.asarray(radius, float))[:, None]
+    modes = np.log(np.asarray(diameters, float))[None, :]
+    return (1 + np.argmin(np.abs(d - modes), axis=1)).astype(np.int32)
+
+
+def container_box(rec):
+    """(origin, lengths, parked position) in m, each x, y, z: the cell spans the walls and the
+    strip below the outlet where particles are still followed (down to empty.exit_margin); a
+    particle that has left waits below it."""
+    seg = np.asarray(rec.wall_segments, float)
+    xs, ys = seg[:, [0, 2]], seg[:, [1, 3]]
+    x0, x1 = float(xs.min()), float(xs.max())
+    y0 = min(float(ys.min()), -float(rec.cfg["empty"]["exit_margin"]))
+    y1 = float(ys.max())
+    origin = np.array([x0, y0, 0.0])
+    lengths = np.array([x1 - x0, y1 - y0, 0.0])  # z: no extent (AMBER: 0 = not periodic)
+    park = np.array([0.5 * (x0 + x1), y0 - 4 * float(np.max(rec.radius)), 0.0])
+    return origin, lengths, park
+
+
+def frames_block(pos, vel, omega, park):
+    """Spool fields of some frames (x-y, NaN once left) -> the run file's FRAME_VARS."""
+    pos, vel, omega = (np.asarray(a, np.float32) for a in (pos, vel, omega))
+    here = np.isfinite(pos[..., 0])
+    coords = np.zeros(pos.shape[:-1] + (3,), np.float32)
+    coords[..., :2] = np.where(here[..., None], pos, np.asarray(park[:2], np.float32))
+    vel3 = np.zeros_like(coords)
+    vel3[..., :2] = np.where(here[..., None], vel, 0)
+    return {"coordinates": coords, "velocities": vel3,
+            "angular_velocity": np.where(here, omega, 0).astype(np.float32),
+            "present": here.astype(np.int8)}
+
+
+def _xy(ds, name, flag, k):
+    """Frame (or snapshot) k of a 3-component position variable as x-y, NaN where not present."""
+    xy = np.array(ds[name].values[k][:, :2], float)
+    xy[np.asarray(ds[flag].values[k]) == 0] = np.nan
+    return xy
+
+
+def positions(ds, k):
+    """Particle centres (x, y) of frame k, NaN for the particles that have left."""
+    return _xy(ds, "coordinates", "present", k)
+
+
+def velocities(ds, k):
+    """Particle velocities (x, y) of frame k, NaN for the particles that have left."""
+    return _xy(ds, "velocities", "present", k)
+
+
+def snapshot_positions(ds, k):
+    """Particle centres (x, y) at force snapshot k, NaN for the particles that have left."""
+    return _xy(ds, "snapshot_coordinates", "snapshot_present", k)
+
+
+def wall_lines(ds):
+    """The walls there during the discharge as (walls, 2, 2) end points, m."""
+    seg = np.asarray(ds.wall_segments.values, float)[np.asarray(ds.wall_present.values) == 1]
+    return seg.reshape(-1, 2, 2)
+
+
 def to_dataset(rec, frames=True) -> xr.Dataset:
     """The run as a dataset; ``frames=False`` leaves the frames on their spool (see write_run)."""
+    if rec.wall_segments is None:
+        raise ValueError("the run record has no walls (a record of an older version?)")
     exit_p = np.asarray(rec.exit_particle, np.int64)
+    origin, lengths, park = container_box(rec)
     v = {
         "radius": _var(("atom",), rec.radius, "m", "particle radius"),
         "mass": _var(("atom",), rec.mass, "kg", "particle mass"),
+        "atom_types": _var(("atom",), size_classes(rec.radius, rec.cfg["particles"]["diameters"]), "1",
+                           "size class: 1 + index of the nearest of the scene's particles.diameters"),
+        "wall": xr.Variable(("wall",), np.array(rec.wall_names, dtype=object),
+                            {"units": "1", "long_name": "wall name"}),
+        "wall_segments": _var(("wall", "endpoints"), np.asarray(rec.wall_segments, float), "m",
+                              "wall segment from (x0, y0) to (x1, y1): x0, y0, x1, y1"),
+        "wall_present": _var(("wall",), np.asarray(rec.wall_present, np.int8), "1",
+                             "1 if the wall is there during the discharge (the slide plate is removed at t = 0)",
+                             flag_values=[0, 1]),
         "exit_time": _var(("exit",), np.asarray(rec.exit_time, float), "s",
                           "time a particle left the simulation below the outlet"),
         "exit_particle": _var(("exit",), exit_p, "1", "index of the particle that left"),
@@ -89,7 +190,7 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
                               "1 if flow resumed after this kick", flag_values=[0, 1]),
         "kick_speed": _var(("kick",), np.asarray(rec.kick_speed, float), "m s-1",
                            f"speed each particle was given ({rec.cfg['jam']['release']}; jam.release)"),
-        "kick_impulse": _var(("kick", "spatial"), np.asarray(rec.kick_impulse, float).reshape(-1, 2),
+        "kick_impulse": _var(("kick", "xy"), np.asarray(rec.kick_impulse, float).reshape(-1, 2),
                              "kg m s-1", "momentum given, summed over the particles (x, y)"),
         "kick_energy": _var(("kick",), np.asarray(rec.kick_energy, float), "J",
                             "kinetic energy the kick or tap added"),
@@ -120,14 +221,30 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
     }
     for k, (val, units, ln) in scalars.items():
         v[k] = _var((), val, units, ln)
+    coords = []
+    if rec.frame_time or rec.snapshots:
+        for name, (dims, labels, ln) in LABELS.items():
+            if name == "spatial" or rec.frame_time:
+                v[name] = xr.Variable(dims[:1], np.array(labels, dtype=object), {"units": "1", "long_name": ln})
+                coords.append(name)
     if rec.frame_time:
+        count = len(rec.frame_time)
         v["time"] = _var(("frame",), np.asarray(rec.frame_time, float), "s",
-                         "time since the plate was removed")
+                         "time since the plate was removed", standard_name="time")
+        coords.append("time")
         v["deep_contacts"] = _var(("frame",), np.asarray(rec.frame_deep_contacts, np.int64), "1",
                                   "contacts deeper than overlap.record of the smaller radius")
+        v["cell_origin"] = _var(("frame", "cell_spatial"), np.tile(origin, (count, 1)), "m",
+                                "corner of the container box (x, y, z)")
+        v["cell_lengths"] = _var(("frame", "cell_spatial"), np.tile(lengths, (count, 1)), "m",
+                                 "container box: width, height from the exit strip to the top of the walls, 0 in z")
+        v["cell_angles"] = _var(("frame", "cell_angular"), np.full((count, 3), 90.0), "degree",
+                                "angles of the container box")
         if frames:
+            block = frames_block(rec.frames.array("pos"), rec.frames.array("vel"),
+                                 rec.frames.array("omega"), park)
             for name, (dims, field, units, ln) in FRAME_VARS.items():
-                v[name] = _var(dims, np.array(rec.frames.array(field)), units, ln)
+                v[name] = _var(dims, block[name], units, ln)
     if rec.snapshots:
         sizes = [s[2]["i"].size for s in rec.snapshots]
         cat = {k: np.concatenate([s[2][k] for s in rec.snapshots]) for k in ("i", "j", "fn", "ft", "x", "y")}
@@ -136,9 +253,13 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
         v["snapshot_kind"] = _var(("snapshot",), np.array([FLAG_SNAPSHOT[s[1]] for s in rec.snapshots], np.int8),
                                   "1", "snapshot taken while flowing (0) or at a jam (1)",
                                   flag_values=[0, 1], flag_meanings="flow jam")
-        v["snapshot_coordinates"] = _var(("snapshot", "atom", "spatial"),
-                                         np.stack([s[3] for s in rec.snapshots]), "m",
-                                         "particle centres at the snapshot (NaN once left)")
+        snap = frames_block(np.stack([s[3] for s in rec.snapshots]), np.zeros((len(sizes), rec.radius.size, 2)),
+                            np.zeros((len(sizes), rec.radius.size)), park)
+        v["snapshot_coordinates"] = _var(("snapshot", "atom", "spatial"), snap["coordinates"], "m",
+                                         "particle centres at the snapshot, z = 0 "
+                                         "(at parked_position once left, see snapshot_present)")
+        v["snapshot_present"] = _var(("snapshot", "atom"), snap["present"], "1",
+                                     "1 while the particle is in the hopper at the snapshot, 0 once it has left")
         v["contact_snapshot"] = _var(("contact",), np.repeat(np.arange(len(sizes)), sizes), "1",
                                      "snapshot a contact belongs to")
         v["contact_i"] = _var(("contact",), cat["i"], "1", "first particle of the contact")
@@ -148,10 +269,13 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
         v["contact_ft"] = _var(("contact",), cat["ft"], "N", "tangential contact force")
         v["contact_x"] = _var(("contact",), cat["x"], "m", "contact point x")
         v["contact_y"] = _var(("contact",), cat["y"], "m", "contact point y")
-    ds = xr.Dataset(v)
+    ds = xr.Dataset(v).set_coords(coords)
+    if rec.frame_time:
+        ds.attrs.update(AMBER_ATTRS)  # a trajectory only if it has frames
     ds.attrs.update(provenance())
     ds.attrs.update({
         "title": "hopper_sim discharge run",
+        "parked_position": park,
         # The scene as it decides the result, without the keys that never change one
         # (fingerprint.NOT_RESULT_KEYS; threads and checkpoint interval are attributes of their
         # own), keys sorted: one text per scene, however it was given.
@@ -188,9 +312,11 @@ def write_atomic(ds: xr.Dataset, path, rec=None, check=None):
     appears complete or not at all, readable as the umask allows (not mkstemp's 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    labels = {k: ds[k] for k in LABELS if k in ds.variables}
+    ds = ds.drop_vars(list(labels))
     enc = {}
     for name, var in ds.variables.items():
-        e = dict(COMPRESS) if var.ndim > 0 and var.size > 0 else {}
+        e = dict(COMPRESS) if var.ndim > 0 and var.size > 0 and var.dtype != object else {}
         if var.dtype.kind in "iu":
             e["_FillValue"] = None
         if name in FRAME_VARS:
@@ -202,6 +328,7 @@ def write_atomic(ds: xr.Dataset, path, rec=None, check=None):
         ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
         if rec is not None and rec.frame_time and rec.frames is not None:
             _append_frames(tmp, rec)
+        _write_labels(tmp, labels)
         _check_opens(tmp, path, check)
         umask = os.umask(0)
         os.umask(umask)
@@ -212,38 +339,70 @@ def write_atomic(ds: xr.Dataset, path, rec=None, check=None):
         raise
 
 
+def _write_labels(tmp, labels):
+    """AMBER's label variables as plain char arrays (``char spatial(spatial)``)."""
+    import netCDF4
+
+    with netCDF4.Dataset(tmp, "a") as nc:
+        for name, (dims, text, ln) in LABELS.items():
+            if name not in labels:
+                continue
+            if dims[0] not in nc.dimensions:
+                nc.createDimension(dims[0], len(text))
+            width = max(len(t) for t in text)
+            if len(dims) > 1 and dims[1] not in nc.dimensions:
+                nc.createDimension(dims[1], width)
+            var = nc.createVariable(name, "S1", dims)
+            var[:] = netCDF4.stringtochar(np.array([t.ljust(width) for t in text], f"S{width}")) if len(dims) > 1 else \
+                np.array(text, "S1")
+            var.units, var.long_name = "1", ln
+
+
 def _append_frames(tmp, rec):
     import netCDF4
 
     n = rec.radius.size
+    _, _, park = container_box(rec)
     with netCDF4.Dataset(tmp, "a") as nc:
         if "spatial" not in nc.dimensions:
-            nc.createDimension("spatial", 2)
+            nc.createDimension("spatial", 3)
         count = len(rec.frame_time)
+        src = {f: rec.frames.array(f) for f in ("pos", "vel", "omega")}
+        out = {}
         for name, (dims, field, units, ln) in FRAME_VARS.items():
-            shape = (1, n) + ((2,) if "spatial" in dims else ())
-            var = nc.createVariable(name, "f4", dims, fill_value=np.float32(np.nan),
-                                    chunksizes=shape, **COMPRESS)
+            shape = (1, n) + ((3,) if "spatial" in dims else ())
+            dtype = np.dtype(FRAME_DTYPES[name])
+            var = nc.createVariable(name, dtype, dims, fill_value=False, chunksizes=shape, **COMPRESS)
             var.units, var.long_name = units, ln
-            src = rec.frames.array(field)
-            for lo in range(0, count, FRAME_BLOCK):
-                var[lo:lo + FRAME_BLOCK] = src[lo:lo + FRAME_BLOCK]
+            var.coordinates = "time"
+            out[name] = var
+        for lo in range(0, count, FRAME_BLOCK):
+            block = frames_block(*(src[f][lo:lo + FRAME_BLOCK] for f in ("pos", "vel", "omega")), park)
+            for name, var in out.items():
+                var[lo:lo + FRAME_BLOCK] = block[name]
 
 
 def _check_opens(tmp, path, check):
-    """Reopen what was written (its scalars and the last frame): a broken write fails here."""
+    """Reopen what was written (its scalars and the last frame): a broken write fails here, and
+    so does a last frame that is not finite."""
     with xr.open_dataset(tmp, engine="netcdf4", decode_timedelta=False) as ds:
         small = ds[[k for k in ds.variables if k not in FRAME_VARS]].load()
         small.attrs.update(ds.attrs)
         if "coordinates" in ds:
-            ds.coordinates[-1].load()
+            last = ds.coordinates[-1].values
+            if not np.all(np.isfinite(last)):
+                raise ValueError(f"{path}: the last frame's coordinates are not all finite")
         if check is not None:
             check(small, path)
 
 
 def read_run(path) -> xr.Dataset:
+    """The run file, loaded; with frames, ``time`` indexes them (``ds.sel(time=t, method="nearest")``)."""
     with xr.open_dataset(path, engine="netcdf4", decode_timedelta=False) as ds:
-        return ds.load()
+        ds = ds.load()
+    if "time" in ds.coords and ds["time"].dims == ("frame",):
+        ds = ds.set_xindex("time")
+    return ds
 
 
 def scene_of(ds) -> dict:

@@ -7,7 +7,9 @@ Three checks, each refusing with one line that names the file (``RunFileError``)
 - ``check_run``: it holds everything a run file holds (``io.netcdf.to_dataset``) and what it holds
   is what a simulation can record: a known status, monotone times within the run, exits matching
   the counts, each jam after its interval's restart and an empty time after the last jam and
-  restart, so that no flow interval computed from it can be negative;
+  restart, so that no flow interval computed from it can be negative; and, with frames, the
+  layout of an AMBER trajectory (3 spatial components, the container cell, a ``present`` flag
+  and no NaN in the loaded frames);
 - ``check_scene_matches``: its embedded scene is the one the config asks for.
 
 What the simulation records, and so what must not be refused (``scene.discharge``,
@@ -42,10 +44,19 @@ VARIABLES = {
     "jam_time": ("jam",), "jam_detected": ("jam",),
     "restart_time": ("restart",),
     "kick_time": ("kick",), "kick_released": ("kick",), "kick_speed": ("kick",),
-    "kick_impulse": ("kick", "spatial"), "kick_energy": ("kick",), "kick_energy_fraction": ("kick",),
+    "kick_impulse": ("kick", "xy"), "kick_energy": ("kick",), "kick_energy_fraction": ("kick",),
     "empty_time": (), "end_time": (), "emptied": (), "n_jams": (), "n_kicks": (),
     "residual_particles": (), "discharged_particles": (),
+    "atom_types": ("atom",), "wall_segments": ("wall", "endpoints"), "wall_present": ("wall",),
 }
+# With frames (a ``frame`` dimension): an AMBER trajectory (io.netcdf). The frame variables
+# themselves may be left out of what is checked (the written file's check does not load them).
+FRAME_VARIABLES = {
+    "time": ("frame",), "cell_origin": ("frame", "cell_spatial"), "cell_lengths": ("frame", "cell_spatial"),
+    "cell_angles": ("frame", "cell_angular"),
+}
+TRAJECTORY = {"coordinates": ("frame", "atom", "spatial"), "velocities": ("frame", "atom", "spatial"),
+              "angular_velocity": ("frame", "atom"), "present": ("frame", "atom")}
 
 
 class RunFileError(ValueError):
@@ -289,6 +300,50 @@ def _check_run(ds, path, remake):
 
     if "time" in ds.variables:
         _times(ds, "time", end, path, remake, "frame")
+    if "frame" in ds.dims:
+        _check_trajectory(ds, path, remake)
+
+
+def _check_trajectory(ds, path, remake):
+    """The AMBER layout of a run with frames (io.netcdf): what OVITO and ASE need to read it."""
+    if ds.attrs.get("Conventions") != "AMBER":
+        _fail(path, f"a run with frames has Conventions {ds.attrs.get('Conventions')!r}, expected 'AMBER' "
+                    f"(a run file of an older layout?)", remake)
+    missing = [v for v in FRAME_VARIABLES if v not in ds.variables]
+    if missing:
+        _fail(path, f"missing variable{'s' if len(missing) > 1 else ''} {', '.join(missing)}", remake)
+    if "time" not in ds.coords:
+        _fail(path, "time is not a coordinate of the frames", remake)
+    present = {k: d for k, d in TRAJECTORY.items() if k in ds.variables}
+    for name, dims in {**FRAME_VARIABLES, **present}.items():
+        if tuple(ds[name].dims) != dims:
+            _fail(path, f"{name} has dimensions {tuple(ds[name].dims)}, expected {dims}", remake)
+    if ds.sizes.get("spatial") != 3:
+        _fail(path, f"the spatial dimension has size {ds.sizes.get('spatial')}, expected 3 (x, y, z)", remake)
+    if present and set(present) != set(TRAJECTORY):
+        gone = sorted(set(TRAJECTORY) - set(present))
+        _fail(path, f"frames without {', '.join(gone)}", remake)
+    if present:
+        for name in ("coordinates", "velocities", "angular_velocity"):
+            a = np.asarray(ds[name].values)
+            if not np.all(np.isfinite(a)):
+                k = int(np.flatnonzero(~np.isfinite(a).reshape(a.shape[0], -1).all(axis=1))[0])
+                _fail(path, f"{name} of frame {k} is not finite (particles that have left are parked, "
+                            f"never NaN)", remake)
+        flags = np.asarray(ds.present.values)
+        if not np.all(np.isin(flags, (0, 1))):
+            _fail(path, "present holds values other than 0 and 1", remake)
+        if np.any(np.diff(flags.astype(np.int8), axis=0) > 0):
+            k = int(np.flatnonzero((np.diff(flags.astype(np.int8), axis=0) > 0).any(axis=1))[0]) + 1
+            _fail(path, f"a particle that has left is present again in frame {k}", remake)
+        left = np.flatnonzero(flags[-1] == 0)
+        stray = np.setdiff1d(left, np.asarray(ds.exit_particle.values))
+        if stray.size:
+            _fail(path, f"particle {int(stray[0])} is not present in the last frame but never left "
+                        f"(exit_particle)", remake)
+        z = np.asarray(ds.coordinates.values[..., 2])
+        if np.any(z != 0):
+            _fail(path, "coordinates have z != 0 in a 2D run", remake)
 
 
 def flatten_keys(node, prefix=""):

@@ -47,6 +47,11 @@ class RunRecord:
     frame_deep_contacts: list = field(default_factory=list)
     frames: FrameSpool | None = None                    # positions, velocities, spins on disk
     snapshots: list = field(default_factory=list)      # (time, kind, contact dict, positions)
+    # The walls as the engine has them (x0, y0, x1, y1), their names, and which are there
+    # during the discharge (the slide plate is removed at t = 0); written into the run file.
+    wall_segments: np.ndarray | None = None
+    wall_names: tuple = ()
+    wall_present: np.ndarray | None = None
     status: str = "running"
     empty_time: float = math.nan
     end_time: float = 0.0
@@ -187,6 +192,9 @@ class Discharge:
         self.fill_rebuilds = eng.rebuilds
         eng.walls.active[self.scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
         eng.invalidate()
+        rec.wall_segments = eng.walls.segments.copy()
+        rec.wall_names = tuple(eng.walls.names)
+        rec.wall_present = eng.walls.active.copy()
         self.t_start = eng.t
         self.rng = np.random.default_rng([cfg["seed"], 1])  # kicks: a stream of their own
         self.force_times = sorted(out["force_times"])
