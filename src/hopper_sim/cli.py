@@ -1,4 +1,4 @@
-"""hopper-sim: run | validate | collide | bench."""
+"""hopper-sim: run | validate | collide | bench | movie."""
 
 from __future__ import annotations
 
@@ -43,6 +43,18 @@ def _bench(args):
     from .bench import run_bench
 
     emit(run_bench(args.particles, args.steps, args.threads, args.dt, args.model, args.friction), args.json)
+
+
+def _movie(args):
+    from .figures.movie import make_movie
+    from .io.run_checks import RunFileError
+
+    try:
+        out = make_movie(args.run, args.out, fps=args.fps, duration=args.duration, colour=args.colour,
+                         width=args.width, every=args.every, speed_max=args.speed_max)
+    except (RunFileError, ValueError) as exc:
+        raise ParameterError(str(exc)) from exc
+    emit(out, args.json)
 
 
 def emit(result: dict, as_json: bool):
@@ -144,7 +156,7 @@ def build_parser():
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie}")
 
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
@@ -194,6 +206,28 @@ def build_parser():
     b.add_argument("--friction", type=finite("--friction"), default=0.5, help="mu, particles and walls")
     b.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     b.set_defaults(func=_bench)
+
+    m = sub.add_parser("movie", help="an MP4 movie of a run file (walls, particles coloured by speed or size)",
+                       description="An MP4 movie (H.264) of a run file's frames: the walls it stores, the "
+                                   "particles coloured by speed or size, a time stamp. Uses the ffmpeg "
+                                   "bundled with imageio-ffmpeg; the file appears complete or not at all.")
+    m.add_argument("run", help="run file (netCDF, with frames)")
+    m.add_argument("--out", required=True, help="MP4 file to write; its folder is created if missing")
+    rate = m.add_mutually_exclusive_group()
+    rate.add_argument("--fps", type=_positive("--fps"), default=None,
+                      help="movie frames per second, at most 60 (default: real time, the run's frame rate)")
+    rate.add_argument("--duration", type=_positive("--duration"), default=None,
+                      help="length of the movie in seconds instead of --fps (default: none)")
+    m.add_argument("--every", type=integer_at_least("--every", 1), default=1,
+                   help="use every n-th frame of the run")
+    m.add_argument("--colour", "--color", dest="colour", choices=["speed", "size"], default="speed",
+                   help="colour particles by speed |v| or by diameter")
+    m.add_argument("--speed-max", type=_positive("--speed-max"), default=None,
+                   help="top of the speed colour scale, m/s (default: the 99th percentile of the run's speeds)")
+    m.add_argument("--width", type=integer_at_least("--width", 64), default=480,
+                   help="frame width in pixels (rounded to a multiple of 16)")
+    m.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    m.set_defaults(func=_movie)
 
     from .scene import commands  # run | validate, defined beside the scene
     commands.add_parsers(sub)

@@ -1,0 +1,160 @@
+"""A movie of a run from its file alone: the walls it stores, the particles of each frame
+coloured by speed (or size), and a time stamp; H.264 MP4 through the ffmpeg that the pinned
+imageio-ffmpeg package bundles (no system ffmpeg), written atomically (temporary file, rename).
+
+``hopper-sim movie RUN.nc --out run.mp4``; the workflow makes the snapshot case's movie.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
+
+from ..io.netcdf import positions, scene_of, velocities, wall_lines  # noqa: E402
+from ..io.run_checks import check_run, open_run  # noqa: E402
+
+COLOURS = ("speed", "size")
+MAX_FPS = 60.0
+MACRO_BLOCK = 16  # H.264 frames are multiples of 16 pixels; sizes are rounded to it
+
+
+def frame_rate(ds) -> float:
+    """Frames per simulated second of a run (its output.frames_per_second)."""
+    rate = scene_of(ds).get("output", {}).get("frames_per_second")
+    if rate:
+        return float(rate)
+    t = np.asarray(ds.time.values, float)
+    if t.size < 2:
+        return 1.0
+    return float(1.0 / np.median(np.diff(t)))
+
+
+def movie_fps(ds, fps=None, duration=None, every=1) -> float:
+    """The movie's frame rate: ``fps``, or the rate that makes it last ``duration`` seconds, or
+    real time (the run's frame rate over ``every``), at most 60."""
+    if fps is None:
+        frames = len(range(0, ds.sizes["frame"], every))
+        fps = frames / duration if duration is not None else frame_rate(ds) / every
+    return float(min(fps, MAX_FPS))
+
+
+def _even(px):
+    return max(MACRO_BLOCK, int(round(px / MACRO_BLOCK)) * MACRO_BLOCK)
+
+
+def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480, every=1,
+               speed_max=None) -> dict:
+    """Write the movie of the run file ``run_path`` to ``out`` (MP4); returns what was written:
+    frames, fps, seconds, width and height in pixels, bytes.
+
+    ``every``: use every n-th frame of the run; ``fps`` or ``duration`` as in movie_fps;
+    ``colour``: "speed" (|v|, one scale for the whole movie, up to ``speed_max`` m/s or the 99th
+    percentile of the run's speeds) or "size" (diameter)."""
+    import imageio_ffmpeg
+
+    if colour not in COLOURS:
+        raise ValueError(f"colour = {colour!r} is not one of {', '.join(COLOURS)}")
+    ds = open_run(run_path)
+    check_run(ds, run_path)
+    if "coordinates" not in ds or ds.sizes.get("frame", 0) == 0:
+        raise ValueError(f"{run_path}: the run has no frames (output.frames_per_second = 0); "
+                         f"nothing to make a movie of")
+    every = max(1, int(every))
+    ks = list(range(0, ds.sizes["frame"], every))
+    rate = movie_fps(ds, fps, duration, every)
+    cfg = scene_of(ds)
+    radius = np.asarray(ds.radius.values, float)
+    walls = wall_lines(ds)
+    origin, lengths = ds.cell_origin.values[0], ds.cell_lengths.values[0]
+    x0, y0 = float(origin[0]), float(origin[1])
+    x1, y1 = x0 + float(lengths[0]), y0 + float(lengths[1])
+    pad = 2 * float(radius.max())
+
+    if colour == "speed":
+        here = ds.present.values.astype(bool)
+        speeds = np.hypot(ds.velocities.values[..., 0], ds.velocities.values[..., 1])[here]
+        vmax = speed_max if speed_max is not None else \
+            (float(np.percentile(speeds, 99)) if speeds.size else 1.0)
+        norm, cmap, label = plt.Normalize(0.0, max(vmax, 1e-6)), "viridis", "speed (m/s)"
+    else:
+        d = 200 * radius
+        norm, cmap, label = plt.Normalize(d.min(), max(d.max(), d.min() + 1e-9)), "coolwarm", "diameter (cm)"
+
+    aspect = (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad)
+    w_px = _even(width)
+    h_px = _even(0.76 * w_px * min(max(aspect, 0.3), 4.0) / 0.86)  # the axes: 76 % wide, 86 % high
+    dpi = 100
+    fig = plt.figure(figsize=(w_px / dpi, h_px / dpi), dpi=dpi)
+    ax = fig.add_axes((0.04, 0.02, 0.76, 0.86))
+    cax = fig.add_axes((0.83, 0.2, 0.04, 0.6))
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - pad, y1 + pad)
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    ax.add_collection(LineCollection(walls, colors="k", linewidths=1.5))
+    col = EllipseCollection(2 * radius, 2 * radius, np.zeros(radius.size), units="xy",
+                            offsets=np.zeros((radius.size, 2)), offset_transform=ax.transData,
+                            cmap=cmap, norm=norm, edgecolors="none")
+    ax.add_collection(col)
+    fig.colorbar(col, cax=cax, label=label)
+    title = ax.set_title("", fontsize=9)
+    where = (f"{cfg['material']['model']}, θ = {cfg['hopper']['angle']:g}°, "
+             f"D = {100 * cfg['hopper']['opening']:g} cm, seed {cfg['seed']}")
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=".mp4", dir=out.parent)
+    os.close(fd)
+    try:
+        writer = imageio_ffmpeg.write_frames(tmp, (w_px, h_px), fps=rate, codec="libx264",
+                                             pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=6,
+                                             macro_block_size=MACRO_BLOCK, ffmpeg_log_level="error",
+                                             output_params=["-movflags", "+faststart"])
+        writer.send(None)
+        try:
+            for k in ks:
+                pos = positions(ds, k)
+                here = np.isfinite(pos[:, 0])
+                col.set_offsets(np.where(here[:, None], pos, -1e3))  # gone: far outside the view
+                if colour == "speed":
+                    v = velocities(ds, k)
+                    col.set_array(np.where(here, np.hypot(v[:, 0], v[:, 1]), 0.0))
+                else:
+                    col.set_array(200 * radius)
+                t = float(ds.time.values[k])
+                title.set_text(f"{where}\nt = {t:6.2f} s, {int(here.sum())} particles in the hopper")
+                fig.canvas.draw()
+                rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+                writer.send(np.ascontiguousarray(rgb))
+        finally:
+            writer.close()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+    return {"out": str(out), "frames": len(ks), "fps": rate, "seconds": len(ks) / rate,
+            "width": w_px, "height": h_px, "bytes": out.stat().st_size}
+
+
+def probe(path) -> dict:
+    """Frames, seconds, fps and size of a movie, read back by the bundled ffmpeg."""
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = sum(1 for _ in reader)
+    return {"frames": frames, "fps": float(meta["fps"]), "width": int(meta["size"][0]),
+            "height": int(meta["size"][1]), "codec": meta.get("codec"), "seconds": float(meta["duration"])}
