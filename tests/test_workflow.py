@@ -48,6 +48,7 @@ def test_presets_dry_run(preset, tmp_path):
     assert counts["report"] == 1 and counts["beverloo"] == 1 and counts["flow_laws"] == 1
     assert counts["jam_probability"] == 1 and counts["figure_jam_probability"] == 1
     assert all(counts[f"figure_{f}"] == 1 for f in FIGURES)
+    assert counts["movie_snapshot"] == 1
 
 
 def test_slurm_profile_dry_run(tmp_path):
@@ -177,9 +178,20 @@ def test_micro_campaign_writes_every_output(micro):
     for fig in FIGURES:
         assert (res / "figures" / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (res / "figures" / f"{fig}.pdf").read_bytes()[:5] == b"%PDF-"
+    # The snapshot case's movie: one movie frame per frame of its run, linked from the report.
+    from hopper_sim.figures.movie import probe
+
+    snap = campaign.run_path(cfg["snapshot"], campaign.results_root(cfg),
+                             scene_hash(campaign.scene_for(cfg, **cfg["snapshot"])))
+    with netCDF4.Dataset(micro / snap) as nc:
+        assert nc.Conventions == "AMBER"
+        frames = nc.dimensions["frame"].size
+    movie = probe(res / "figures" / "snapshot.mp4")
+    assert movie["frames"] == frames >= 2 and movie["codec"] == "h264"
     bev = pd.read_csv(res / "tables" / "beverloo.csv")
     assert {"ours", "experiment", "thesis"} <= set(bev.source)
     report = (res / "report.md").read_text()
+    assert "](figures/snapshot.mp4)" in report
     for section in ("Empty time and jams", "Beverloo fits", "survival of flow intervals", "Run costs",
                     "What this preset leaves out", "full thesis preset", "power law against the exponential law",
                     "Avalanche sizes"):
@@ -203,6 +215,7 @@ def test_micro_campaign_html_report(micro):
         data = base64.b64encode((tables / f"{name}.csv").read_bytes()).decode()
         assert f"{name}.csv" in html and data[:60] in html, name
     assert "report.md" in html
+    assert "snapshot.mp4" in html  # the movie is a report item (download), beside the snapshot
 
 
 def variant(tmp_path, edit):

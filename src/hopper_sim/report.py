@@ -379,6 +379,11 @@ def write_report(inputs, config: dict, out):
     lines.append("## Pictures\n")
     lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
                  "![velocity field](figures/velocity_field.png)\n")
+    movie = _optional_input(inputs, "movie")
+    if movie:
+        lines.append(f"[Movie of the snapshot run](figures/{Path(movie).name}) (MP4, real time, particles "
+                     f"coloured by speed; `hopper-sim movie RUN.nc --out run.mp4` makes one of any run "
+                     f"with frames).\n")
 
     lines.extend(deep_overlap_section(runs, scene))
 

@@ -57,6 +57,7 @@ def all_outputs():
         [f"{ROOT}/report.md", f"{ROOT}/tables/runs.csv", f"{ROOT}/tables/beverloo.csv",
          f"{ROOT}/tables/tau.csv", f"{ROOT}/tables/flow_laws.csv", f"{ROOT}/tables/avalanche_tail.csv"]
         + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=FIGURES, ext=["png", "pdf"])
+        + [f"{ROOT}/figures/snapshot.mp4"]
         + JAM_OUTPUTS
         + RELEASE_OUTPUTS
     )

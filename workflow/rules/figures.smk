@@ -131,3 +131,17 @@ rule figure_velocity_field:
         code=ANALYSIS_CODE,
     script:
         "../scripts/figure.py"
+
+
+rule movie_snapshot:
+    input:
+        snapshot_run(),
+    output:
+        report(f"{ROOT}/figures/snapshot.mp4", caption="../report/movie.rst", category="Configuration snapshot"),
+    log:
+        f"{LOGS}/figures/snapshot_movie.log",
+    params:
+        width=480,
+        code=campaign.code_fingerprint(*campaign.ANALYSIS, "figures/movie.py"),
+    script:
+        "../scripts/movie.py"

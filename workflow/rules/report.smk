@@ -14,6 +14,7 @@ rule report:
         release_study=RELEASE_TABLE,  # [] when the preset has no release study
         figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES
                        + (["release_study"] if RELEASE_FILES else [])),
+        movie=f"{ROOT}/figures/snapshot.mp4",
         thesis_config=THESIS_CONFIG,
     output:
         report(f"{ROOT}/report.md", caption="../report/tables/report_md.rst", category="Report"),
