@@ -128,7 +128,7 @@ def frames_block(pos, vel, omega, park):
 
 def _xy(ds, name, flag, k):
     """Frame (or snapshot) k of a 3-component position variable as x-y, NaN where not present."""
-    xy = np.array(ds[name].values[k][:, :2], float)
+    xy = np.array(ds[name][k].values[:, :2], float)  # one frame, also from a lazily opened file
     xy[np.asarray(ds[flag].values[k]) == 0] = np.nan
     return xy
 
