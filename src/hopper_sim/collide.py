@@ -8,7 +8,7 @@ the end of contact by linear interpolation of the overlap, so the figures are se
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from . import materials as mat
