@@ -38,6 +38,7 @@ localrules:
     flow_laws,
     avalanches,
     figure_snapshot,
+    movie_snapshot,
     figure_empty_time,
     figure_beverloo,
     figure_survival,

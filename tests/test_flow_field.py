@@ -118,7 +118,11 @@ def run_like(rng, layout="today"):
         present[:, 0] = 0
         data.update(coordinates=(("time", "atom", "spatial"), np.concatenate([park, z], -1)),
                     velocities=(("time", "atom", "spatial"), np.concatenate([np.nan_to_num(vel), z], -1)),
-                    present=(("time", "atom"), present))
+                    present=(("time", "atom"), present),
+                    # the walls, as run files store them: side walls and the bottom beside the outlet
+                    wall_segments=(("wall", "endpoints"), [[-0.03, 0.0, -0.03, 0.1], [0.03, 0.0, 0.03, 0.1],
+                                                          [-0.03, 0.0, -0.02, 0.0], [0.02, 0.0, 0.03, 0.0]]),
+                    wall_present=("wall", np.ones(4, np.int8)))
         return xr.Dataset(data, coords={"time": ("time", t)}, attrs={"opening_m": 0.04})
     return xr.Dataset(data, attrs={"opening_m": 0.04})
 
