@@ -39,6 +39,7 @@ localrules:
     avalanches,
     figure_snapshot,
     movie_snapshot,
+    thesis_cost,
     figure_empty_time,
     figure_beverloo,
     figure_survival,

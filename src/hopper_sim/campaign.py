@@ -247,3 +247,17 @@ def memory_mb(scene) -> int:
     snapshots = len(out["force_times"]) + (50 if out["forces_at_jams"] is None else out["forces_at_jams"])
     return int(1000 + n * 2e-3 + snapshots * n * 3 * 100 / 1e6)
 
+
+
+def study_cost(cfg) -> list[dict]:
+    """What a preset asks for, part by part (grid, jamming, release study): runs and expected
+    particle-steps, every run once (a run two parts share counts for the first). The report
+    turns it into core-hours with the throughput its own runs measured."""
+    seen, rows = set(), []
+    for part, files in (("grid", run_files(cfg)), ("jamming", jamming_run_files(cfg)),
+                        ("release_study", release_run_files(cfg))):
+        new = {path: scene for path, scene in files.items() if path not in seen}
+        seen.update(new)
+        rows.append(dict(part=part, runs=len(new), particle_steps=sum(
+            expected_particle_steps(sc, scene_dt(sc)) for sc in new.values())))
+    return rows

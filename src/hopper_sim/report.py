@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from . import campaign
 from . import materials as mat
@@ -30,15 +29,12 @@ def _ci(v, lo, hi, f="{:.3g}"):
     return f"{f.format(v)} [{f.format(lo)}, {hi_s}]"
 
 
-def full_study_cost(thesis_cfg: dict, throughput: float) -> dict:
-    """Expected particle-steps and core-hours of a preset, from measured throughput: every run it
-    asks for (grid, jamming and release studies), each once."""
-    scenes = {**campaign.run_files(thesis_cfg), **campaign.jamming_run_files(thesis_cfg),
-              **campaign.release_run_files(thesis_cfg)}
-    total = sum(campaign.expected_particle_steps(sc, campaign.scene_dt(sc)) for sc in scenes.values())
-    grid = len(campaign.run_files(thesis_cfg))
-    return {"runs": len(scenes), "grid_runs": grid, "particle_steps": total,
-            "core_hours": total / throughput / 3600}
+def full_study_cost(cost: pd.DataFrame, throughput: float) -> dict:
+    """Core-hours of a preset from its cost table (``campaign.study_cost``: runs and expected
+    particle-steps per part) at a measured throughput (particle-steps per second per core)."""
+    total = float(cost.particle_steps.sum())
+    return {"runs": int(cost.runs.sum()), "grid_runs": int(cost.runs[cost.part == "grid"].sum()),
+            "particle_steps": total, "core_hours": total / throughput / 3600}
 
 
 def plastic_overlap_depths(scene, yield_force, depths=(0.1, 0.3)):
@@ -395,10 +391,9 @@ def write_report(inputs, config: dict, out):
     per_core = float((runs.particle_steps_per_second / runs.threads ** 0.9).median())
     lines.append(f"Total wall time of the runs: {runs.wall_time.sum() / 60:.1f} min (job time, summed); "
                  f"median throughput {per_core / 1e6:.2f} million particle-steps per second per core.\n")
-    thesis_path = Path(inputs.thesis_config) if hasattr(inputs, "thesis_config") else Path("config/thesis.yaml")
-    if thesis_path.exists():
-        thesis_cfg = yaml.safe_load(thesis_path.read_text())
-        est = full_study_cost(thesis_cfg, per_core)
+    thesis_cost = _optional_input(inputs, "thesis_cost")
+    if thesis_cost:
+        est = full_study_cost(pd.read_csv(thesis_cost), per_core)
         lines.append(f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "
                      f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release "
                      f"studies) is expected to cost about "

@@ -1,3 +1,18 @@
+rule thesis_cost:
+    """What config/thesis.yaml asks for (runs, expected particle-steps per part), for the report's
+    estimate of the full study's cost."""
+    input:
+        THESIS_CONFIG,
+    output:
+        f"{ROOT}/tables/thesis_cost.csv",
+    log:
+        f"{LOGS}/thesis_cost.log",
+    params:
+        code=campaign.code_fingerprint("campaign.py", *campaign.PHYSICS),
+    script:
+        "../scripts/thesis_cost.py"
+
+
 rule report:
     input:
         runs=f"{ROOT}/tables/runs.csv",
@@ -15,7 +30,7 @@ rule report:
         figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES
                        + (["release_study"] if RELEASE_FILES else [])),
         movie=f"{ROOT}/figures/snapshot.mp4",
-        thesis_config=THESIS_CONFIG,
+        thesis_cost=f"{ROOT}/tables/thesis_cost.csv",
     output:
         report(f"{ROOT}/report.md", caption="../report/tables/report_md.rst", category="Report"),
     log:

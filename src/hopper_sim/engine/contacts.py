@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..contact.dispatch import normal_force, tangential_stiffness
-from . import kernel as K
+from . import kernel
 from .neighbors import segment_contact
 
 
@@ -16,8 +16,8 @@ from .neighbors import segment_contact
 def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, walls, corners,
                  wn_idx, wn_xi, wn_pl, prm, iprm):
     """The kernel's forces (``contact.dispatch``), on a copy of each contact's history."""
-    law, shape, tmodel = iprm[K.NORMAL_MODEL], iprm[K.SHAPE], iprm[K.TANGENTIAL_MODEL]
-    beta, gamma, f_yield, thick = prm[K.BETA], prm[K.GAMMA], prm[K.FYIELD], prm[K.THICKNESS]
+    law, shape, tmodel = iprm[kernel.NORMAL_MODEL], iprm[kernel.SHAPE], iprm[kernel.TANGENTIAL_MODEL]
+    beta, gamma, f_yield, thick = prm[kernel.BETA], prm[kernel.GAMMA], prm[kernel.FYIELD], prm[kernel.THICKNESS]
     hist = np.zeros((1, nb_pl.shape[1]))
     n_max = nb_j.size + wn_idx.size
     out_i = np.empty(n_max, np.int64)
@@ -37,13 +37,13 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
             alpha = rsum - d
             nx, ny = dx / d, dy / d
             r_star = radius[i] * radius[j] / rsum
-            kn = 4.0 / 3.0 * prm[K.ESTAR_PP] * math.sqrt(r_star)
+            kn = 4.0 / 3.0 * prm[kernel.ESTAR_PP] * math.sqrt(r_star)
             hist[0, :] = nb_pl[e, :]
             adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
-            fn = normal_force(law, shape, alpha, adot, kn, prm[K.ESTAR_PP], thick, rsum, mass[i],
+            fn = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PP], thick, rsum, mass[i],
                               mass[j], beta, gamma, f_yield, hist, 0)
-            kt = tangential_stiffness(tmodel, shape, prm[K.KT_RATIO], kn, alpha,
-                                      prm[K.KT_REF] * r_star, prm[K.ESTAR_PP], thick, rsum)
+            kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn, alpha,
+                                      prm[kernel.KT_REF] * r_star, prm[kernel.ESTAR_PP], thick, rsum)
             li = d * radius[i] / rsum
             out_i[m], out_j[m] = i, j
             out[m, 0], out[m, 1] = fn, -kt * nb_xi[e]
@@ -57,13 +57,13 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
             if d >= radius[i] or d <= 0.0:
                 continue
             alpha = radius[i] - d
-            kn = 4.0 / 3.0 * prm[K.ESTAR_PW] * math.sqrt(radius[i])
+            kn = 4.0 / 3.0 * prm[kernel.ESTAR_PW] * math.sqrt(radius[i])
             hist[0, :] = wn_pl[i, s, :]
             adot = (vel[i, 0] * (qx - pos[i, 0]) + vel[i, 1] * (qy - pos[i, 1])) / d
-            fn = normal_force(law, shape, alpha, adot, kn, prm[K.ESTAR_PW], thick, radius[i],
+            fn = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PW], thick, radius[i],
                               mass[i], 0.0, beta, gamma, f_yield, hist, 0)
-            kt = tangential_stiffness(tmodel, shape, prm[K.KT_RATIO], kn, alpha,
-                                      prm[K.KT_REF] * radius[i], prm[K.ESTAR_PW], thick, radius[i])
+            kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn, alpha,
+                                      prm[kernel.KT_REF] * radius[i], prm[kernel.ESTAR_PW], thick, radius[i])
             out_i[m], out_j[m] = i, -1 - w
             out[m, 0], out[m, 1] = fn, -kt * wn_xi[i, s]
             out[m, 2], out[m, 3] = qx, qy

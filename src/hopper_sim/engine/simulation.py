@@ -15,13 +15,13 @@ from ..contact.units import NORMAL_LAWS, SHAPES, TANGENTIAL_LAWS, ContactModel, 
 from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
 from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
-from . import kernel as K
+from . import kernel
 from .neighbors import build_pair_list, build_wall_list, empty_pair_list
 from .timestep import auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
 PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
-INTEGRATORS = {"verlet": K.VERLET, "verlet_predicted": K.VERLET_PREDICTED, "euler": K.EXPLICIT_EULER}
+INTEGRATORS = {"verlet": kernel.VERLET, "verlet_predicted": kernel.VERLET_PREDICTED, "euler": kernel.EXPLICIT_EULER}
 # Plate friction is viscous below its slip speed: chosen so that it takes at most this fraction
 # of a particle's velocity per step there, far inside the explicit step's stability.
 PLATE_SLIP_FRACTION = 0.05
@@ -94,7 +94,7 @@ class Engine:
         self.fbuf = np.zeros((self.chunks, n, 3))  # zero between force calls (see the kernel)
         self.ftouch = np.zeros((self.chunks, 2), np.int64)
         self._where = np.zeros(3)  # step, x, y of the deepest overlap within one kernel call
-        self.worst = np.zeros((self.chunks, K.N_WORST))
+        self.worst = np.zeros((self.chunks, kernel.N_WORST))
         self.history = contact.history_width  # floats of history per contact
         self.overlap_record = check_range("overlap.record", overlap_record, 0.0, 1.0)
         self.overlap_check = check_range("overlap.check", overlap_check, 0.0, 1.0)
@@ -125,43 +125,43 @@ class Engine:
 
     def _set_params(self):
         c = self.contact
-        prm = np.zeros(K.N_FLOAT_PARAMS)
-        prm[K.DT] = self.dt
-        prm[K.GX], prm[K.GY] = self.gravity
-        prm[K.ESTAR_PP], prm[K.ESTAR_PW] = c.e_star_pp, c.e_star_pw
-        prm[K.BETA] = c.damping if c.model == "elastic" else 0.0
-        prm[K.FYIELD] = c.yield_force if c.model == "plastic" else math.inf
-        prm[K.GAMMA] = c.damping_ratio if c.model == "restitution" else 0.0
-        prm[K.THICKNESS] = self.thickness if self.shape == "disk" else 0.0
-        prm[K.MU_ROLL] = c.rolling_friction if c.rolling != "none" else 0.0
-        prm[K.PLATE_ACCEL] = c.plate_friction * c.plate_load * math.hypot(*self.gravity)
-        prm[K.PLATE_SLIP] = prm[K.PLATE_ACCEL] * self.dt / PLATE_SLIP_FRACTION
-        prm[K.MU_PP], prm[K.MU_PW] = c.friction, c.wall_friction
-        prm[K.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
-        prm[K.KT_REF] = c.tangential_reference_overlap
-        prm[K.SKIN] = self.skin
-        prm[K.OVERLAP_RECORD] = self.overlap_record
-        prm[K.OVERLAP_CHECK] = self.overlap_check
-        prm[K.OVERLAP_LIMIT] = self.overlap_limit
+        prm = np.zeros(kernel.N_FLOAT_PARAMS)
+        prm[kernel.DT] = self.dt
+        prm[kernel.GX], prm[kernel.GY] = self.gravity
+        prm[kernel.ESTAR_PP], prm[kernel.ESTAR_PW] = c.e_star_pp, c.e_star_pw
+        prm[kernel.BETA] = c.damping if c.model == "elastic" else 0.0
+        prm[kernel.FYIELD] = c.yield_force if c.model == "plastic" else math.inf
+        prm[kernel.GAMMA] = c.damping_ratio if c.model == "restitution" else 0.0
+        prm[kernel.THICKNESS] = self.thickness if self.shape == "disk" else 0.0
+        prm[kernel.MU_ROLL] = c.rolling_friction if c.rolling != "none" else 0.0
+        prm[kernel.PLATE_ACCEL] = c.plate_friction * c.plate_load * math.hypot(*self.gravity)
+        prm[kernel.PLATE_SLIP] = prm[kernel.PLATE_ACCEL] * self.dt / PLATE_SLIP_FRACTION
+        prm[kernel.MU_PP], prm[kernel.MU_PW] = c.friction, c.wall_friction
+        prm[kernel.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
+        prm[kernel.KT_REF] = c.tangential_reference_overlap
+        prm[kernel.SKIN] = self.skin
+        prm[kernel.OVERLAP_RECORD] = self.overlap_record
+        prm[kernel.OVERLAP_CHECK] = self.overlap_check
+        prm[kernel.OVERLAP_LIMIT] = self.overlap_limit
         # Runaway: a deep contact closing fast enough to gain a tenth of the radius within the
         # shortest contact time the scene can have. Slow plastic flattening is far below it.
-        prm[K.OVERLAP_RATE] = 0.1 / self.dt_report.hertz_time
-        prm[K.V_LIMIT] = self.speed_limit
-        iprm = np.zeros(K.N_INT_PARAMS, np.int64)
-        iprm[K.NORMAL_MODEL] = NORMAL_LAWS[c.model].code
-        iprm[K.TANGENTIAL_MODEL] = TANGENTIAL_LAWS[c.tangential].code
-        iprm[K.INTEGRATOR] = INTEGRATORS[self.integrator]
-        iprm[K.SHAPE] = SHAPES[self.shape]
-        iprm[K.ROLL_COLUMN] = c.rolling_column
+        prm[kernel.OVERLAP_RATE] = 0.1 / self.dt_report.hertz_time
+        prm[kernel.V_LIMIT] = self.speed_limit
+        iprm = np.zeros(kernel.N_INT_PARAMS, np.int64)
+        iprm[kernel.NORMAL_MODEL] = NORMAL_LAWS[c.model].code
+        iprm[kernel.TANGENTIAL_MODEL] = TANGENTIAL_LAWS[c.tangential].code
+        iprm[kernel.INTEGRATOR] = INTEGRATORS[self.integrator]
+        iprm[kernel.SHAPE] = SHAPES[self.shape]
+        iprm[kernel.ROLL_COLUMN] = c.rolling_column
         self.prm, self.iprm = prm, iprm
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
-        self.prm[K.DRAG] = check_range("drag", drag, 0.0, None, lo_open=False)
+        self.prm[kernel.DRAG] = check_range("drag", drag, 0.0, None, lo_open=False)
 
     def set_gravity(self, gravity):
         self.gravity = tuple(gravity)
-        self.prm[K.GX], self.prm[K.GY] = self.gravity
+        self.prm[kernel.GX], self.prm[kernel.GY] = self.gravity
 
     @property
     def n(self):
@@ -204,8 +204,8 @@ class Engine:
         """Forces at the current state without advancing the tangential springs (dt = 0), so
         re-evaluating after a change by hand does not count a step twice."""
         prm = self.prm.copy()
-        prm[K.DT] = 0.0
-        K.compute_forces(self.pos, self.vel, self.omega, self.radius, self.mass, self.alive, *self.nb,
+        prm[kernel.DT] = 0.0
+        kernel.compute_forces(self.pos, self.vel, self.omega, self.radius, self.mass, self.alive, *self.nb,
                          self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
                          self.ftouch, self.force, self.torque, prm, self.iprm, self.worst)
         self._forces_valid = True
@@ -219,7 +219,7 @@ class Engine:
         left = nsteps
         while left > 0:
             started = _time.perf_counter()
-            done, status, bad, ratio, ratio_part, deep_max, deep = K.advance(
+            done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance(
                 self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, inv_m,
                 inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
                 self.walls.corners, *self.wn, self.fbuf, self.ftouch, self.prm, self.iprm, left,
@@ -235,12 +235,12 @@ class Engine:
             self.step += done
             self.t = self.step * self.dt
             left -= done
-            if status == K.NEED_REBUILD:
+            if status == kernel.NEED_REBUILD:
                 self.rebuild()
                 self._resume = True
                 continue
             self._resume = False
-            if status != K.OK:
+            if status != kernel.OK:
                 self._blow_up(status, bad, ratio)
         return self
 
@@ -249,7 +249,7 @@ class Engine:
         times = (f"Hertz contact time {self.dt_report.hertz_time:.3g} s, Rayleigh time "
                  f"{self.dt_report.rayleigh_time:.3g} s")
         where = f"blow-up at step {self.step} (t = {self.t:.6g} s): particle {particle}"
-        if status == K.OVERLAP:
+        if status == kernel.OVERLAP:
             # Slow or fast, past this depth the contact law describes nothing physical.
             raise SimulationError(
                 f"{where} has an overlap beyond overlap.limit = {self.overlap_limit:g} of the "
@@ -257,7 +257,7 @@ class Engine:
                 f"load is more than this material can carry (raise material.youngs or, for the "
                 f"plastic law, material.yield_force); with dt = {self.dt:.3g} s ({times}) it is "
                 f"not a time-step problem unless dt is above {safe:.3g} s")
-        if status == K.OVERLAP_RUNAWAY and self.dt <= self.dt_report.dt:
+        if status == kernel.OVERLAP_RUNAWAY and self.dt <= self.dt_report.dt:
             # The automatic dt resolves the contact: the impact itself is beyond the law's range.
             raise SimulationError(
                 f"{where} has a runaway overlap ({ratio:.3g} of the smaller radius and still closing "
@@ -265,10 +265,10 @@ class Engine:
                 f"the contact ({times}): the impact is too violent for the contact law at this "
                 f"stiffness; a smaller dt (safe: {safe:.3g} s) will not change that, a stiffer "
                 f"material (material.youngs) or slower impacts will")
-        what = {K.NON_FINITE: "non-finite velocity",
-                K.OVERLAP_RUNAWAY: f"runaway overlap ({ratio:.3g} of the smaller radius and still "
+        what = {kernel.NON_FINITE: "non-finite velocity",
+                kernel.OVERLAP_RUNAWAY: f"runaway overlap ({ratio:.3g} of the smaller radius and still "
                                    f"closing by more than a tenth of it per contact time)",
-                K.RUNAWAY: f"runaway speed (above {self.speed_limit:g} m/s)"}[status]
+                kernel.RUNAWAY: f"runaway speed (above {self.speed_limit:g} m/s)"}[status]
         raise SimulationError(f"{where} has a {what} with dt = {self.dt:.3g} s; a safe dt is "
                               f"{safe:.3g} s or less ({times})")
 
