@@ -169,5 +169,5 @@ def test_figure_draws_field_classes_and_profile(tmp_path, monkeypatch):
                          "material: {model: plastic}\nseed: 0\n")
     monkeypatch.setattr(fig, "_read_run", lambda path: ds)
     out = [tmp_path / "flow.png", tmp_path / "flow.pdf"]
-    fig.flow_field(["run.nc"], out)
+    fig.flow_field(out, run="run.nc")
     assert out[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out[1].read_bytes()[:5] == b"%PDF-"

@@ -2,6 +2,7 @@
 import hopper_sim
 from hopper_sim import campaign
 from hopper_sim.contact.units import NORMAL_LAWS
+from hopper_sim.figures import catalogue as figure_catalogue
 from snakemake.utils import validate
 
 validate(config, schema="../schemas/config.schema.yaml")
@@ -27,12 +28,12 @@ RELEASE_FILES = list(RELEASE_SCENES)
 ALL_RUN_SCENES = {**RUN_SCENES, **JAM_SCENES, **RELEASE_SCENES}
 PHYSICS_CODE = campaign.code_fingerprint(*campaign.PHYSICS)
 ANALYSIS_CODE = campaign.code_fingerprint(*campaign.ANALYSIS)
-FIGURES = ["snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
-           "force_chains", "velocity_field"]
+# The figures each part of a preset draws, from the one catalogue (hopper_sim.figures.catalogue).
+FIGURES = [f.name for f in figure_catalogue.FIGURES if f.study == "grid"]
 # What the jamming study makes (nothing when the preset has no jamming: key).
 JAM_TABLES = {t: f"{ROOT}/tables/{t}.csv" for t in ("jam_probability", "jamming_tau", "jamming_flow_laws")
               } if JAM_FILES else {}
-JAM_FIGURES = ["jam_probability", "jamming_tau", "jamming_mean_avalanche"] if JAM_FILES else []
+JAM_FIGURES = [f.name for f in figure_catalogue.FIGURES if f.study == "jamming"] if JAM_FILES else []
 JAM_OUTPUTS = list(JAM_TABLES.values()) + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=JAM_FIGURES,
                                                   ext=["png", "pdf"])
 # What the release-policy study makes (nothing when the preset has no release_study: key).

@@ -41,20 +41,3 @@ rule release_study_summary:
         order=lambda wc: campaign.release_order(config),
     script:
         "../scripts/release_study.py"
-
-
-rule figure_release_study:
-    input:
-        runs=f"{ROOT}/tables/release_study_runs.csv",
-        summary=f"{ROOT}/tables/release_study.csv",
-    output:
-        png=report(f"{ROOT}/figures/release_study.png", caption="../report/release_study.rst",
-                   category="Jamming"),
-        pdf=f"{ROOT}/figures/release_study.pdf",
-    log:
-        f"{LOGS}/figures/release_study.log",
-    params:
-        figure="release_study",
-        code=ANALYSIS_CODE,
-    script:
-        "../scripts/figure.py"

@@ -7,4 +7,4 @@ with logged(snakemake):
     from hopper_sim import figures
 
     draw = getattr(figures, snakemake.params.figure)
-    draw(snakemake.input, [snakemake.output.png, snakemake.output.pdf])
+    draw([snakemake.output.png, snakemake.output.pdf], **dict(snakemake.input.items()))

@@ -1,4 +1,5 @@
-"""One function per picture of SPEC 5. Each takes (inputs, [png, pdf]) and writes both files."""
+"""One function per picture of SPEC 5. Each takes ([png, pdf], **inputs by name) and writes both
+files; ``catalogue.FIGURES`` lists which inputs each is drawn from."""
 
 from .flow_field import flow_field
 from .pictures import (avalanche_sizes, beverloo, empty_time, force_chains, jam_probability, jamming_tau,

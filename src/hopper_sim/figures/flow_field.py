@@ -60,9 +60,9 @@ def _classes_panel(ax, ds, pos, speed, norm):
     return col, bounds
 
 
-def flow_field(inputs, outputs):
+def flow_field(outputs, run):
     """Mean flow field, six speed classes and outlet profile of the snapshot run."""
-    ds = _read_run(inputs[0])
+    ds = _read_run(run)
     field = ff.flow_field(ds)
     prof = ff.outlet_profile(ds)
     frames, _ = ff.steady_frames(ds)

@@ -18,6 +18,7 @@ from ..analysis.reference import beverloo_reference, empty_time_reference  # noq
 from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
 from ..io.netcdf import positions, scene_of, snapshot_positions, wall_lines  # noqa: E402
 from ..io.run_checks import check_run, open_run  # noqa: E402
+from ..thesis import JAM_CLASSES, STANDARD_GRAVITY  # noqa: E402
 
 sns.set_theme(style="ticks", context="paper")
 MODEL_MARKER = {"plastic": "o", "elastic": "D", "restitution": "s"}  # thesis figs 4-8: circle / diamond
@@ -36,6 +37,12 @@ def _save(fig, outputs):
     for path in outputs:
         fig.savefig(path, dpi=160, bbox_inches="tight")
     plt.close(fig)
+
+
+def _jam_class_label(lo, hi):
+    if lo == 0:
+        return f"≤ {hi} jams"
+    return f"≥ {lo}" if hi is None else f"{lo}-{hi}"
 
 
 def _angle_palette(angles):
@@ -66,9 +73,9 @@ def _mid_discharge_time(ds):
     return float(ex[ex.size // 3]) if ex.size else 0.0
 
 
-def snapshot(inputs, outputs):
+def snapshot(outputs, run):
     """Configuration during discharge (thesis fig. 3, 9), particles coloured by size."""
-    ds = _read_run(inputs[0])
+    ds = _read_run(run)
     k, t = _frame_near(ds, _mid_discharge_time(ds))
     pos = positions(ds, k)
     fig, ax = plt.subplots(figsize=(4.5, 6))
@@ -86,10 +93,10 @@ def snapshot(inputs, outputs):
     _save(fig, outputs)
 
 
-def empty_time(inputs, outputs):
+def empty_time(outputs, runs):
     """Empty time against D per angle (thesis figs. 4-8), coloured by the jam-count classes,
     with the experiment's quoted times and Beverloo line and the thesis' DEM lines."""
-    runs = pd.read_csv(inputs[0])
+    runs = pd.read_csv(runs)
     angles = sorted(runs.angle.unique())
     fig, axes = plt.subplots(1, len(angles), figsize=(3.6 * len(angles), 3.4), squeeze=False)
     ref = beverloo_reference()
@@ -129,8 +136,8 @@ def empty_time(inputs, outputs):
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    classes = [plt.Line2D([], [], ls="", marker="s", color=c, label=lab) for lab, c in
-               (("≤ 4 jams", "black"), ("5-14", "green"), ("15-34", "blue"), ("35-49", "orange"), ("≥ 50", "red"))]
+    classes = [plt.Line2D([], [], ls="", marker="s", color=c, label=_jam_class_label(lo, hi))
+               for lo, hi, c in JAM_CLASSES]
     fig.legend(handles + classes + [plt.Line2D([], [], ls="", marker="^", mfc="none", color="k",
                                                label="not emptied (end time)")],
                [*labels, *(c.get_label() for c in classes), "not emptied (end time)"],
@@ -138,10 +145,9 @@ def empty_time(inputs, outputs):
     _save(fig, outputs)
 
 
-def beverloo(inputs, outputs):
+def beverloo(outputs, runs, fit):
     """flux^(2/3) against D with the fitted lines (thesis figs. 10-12)."""
-    runs = pd.read_csv(inputs.runs if hasattr(inputs, "runs") else inputs[0])
-    fit = pd.read_csv(inputs.fit if hasattr(inputs, "fit") else inputs[1])
+    runs, fit = pd.read_csv(runs), pd.read_csv(fit)
     models = sorted(runs.model.unique())
     pal = _angle_palette(set(runs.angle) | {0.0, 15.0, 60.0})
     fig, axes = plt.subplots(1, len(models), figsize=(4.2 * len(models), 3.6), squeeze=False)
@@ -168,10 +174,9 @@ def beverloo(inputs, outputs):
     _save(fig, outputs)
 
 
-def survival(inputs, outputs):
+def survival(outputs, curve, tau):
     """Kaplan-Meier survival of flow intervals with its 95 % band and exp(-t/tau) (figs. 13-15)."""
-    curve = pd.read_csv(inputs.curve if hasattr(inputs, "curve") else inputs[0])
-    tau = pd.read_csv(inputs.tau if hasattr(inputs, "tau") else inputs[1])
+    curve, tau = pd.read_csv(curve), pd.read_csv(tau)
     fig, ax = plt.subplots(figsize=(4.5, 3.4))
     studies = list(dict.fromkeys(curve.study))
     pal = dict(zip(studies, sns.color_palette("deep", max(1, len(studies)))))
@@ -193,11 +198,14 @@ def survival(inputs, outputs):
     _save(fig, outputs)
 
 
-def tau(inputs, outputs, title="mean flow time between jams (▲: no jam, lower bound)"):
+def tau(outputs, tau, law, laws=None):
     """tau against D per angle and model, with the eq. 4.5 law fitted where possible."""
-    tau_df = pd.read_csv(inputs.tau if hasattr(inputs, "tau") else inputs[0])
-    law = pd.read_csv(inputs.law if hasattr(inputs, "law") else inputs[1])
-    laws = pd.read_csv(inputs.laws) if hasattr(inputs, "laws") else None
+    _draw_tau(outputs, tau, law, laws, title="mean flow time between jams (▲: no jam, lower bound)")
+
+
+def _draw_tau(outputs, tau, law, laws, title):
+    tau_df, law = pd.read_csv(tau), pd.read_csv(law)
+    laws = pd.read_csv(laws) if laws is not None else None
     grid = tau_df[tau_df.study.isna() | (tau_df.study == "")]
     fig, ax = plt.subplots(figsize=(4.5, 3.4))
     pal = _angle_palette(set(grid.angle))
@@ -213,7 +221,7 @@ def tau(inputs, outputs, title="mean flow time between jams (▲: no jam, lower 
         if len(fit) and np.isfinite(fit.alpha.iloc[0]):
             f = fit.iloc[0]
             d = np.linspace(g.opening.min(), g.opening.max(), 50)
-            ax.plot(100 * d, f.prefactor * np.sqrt(f.d / 9.81) * ((d - f.kd) / f.d) ** f.alpha, color=pal[a],
+            ax.plot(100 * d, f.prefactor * np.sqrt(f.d / STANDARD_GRAVITY) * ((d - f.kd) / f.d) ** f.alpha, color=pal[a],
                     ls="--", lw=0.8, label=f"eq. 4.5 least squares, α = {f.alpha:.1f}")
         if laws is not None:
             _ml_law_lines(ax, laws, "tau", a, m, g.opening, pal[a])
@@ -225,9 +233,9 @@ def tau(inputs, outputs, title="mean flow time between jams (▲: no jam, lower 
     _save(fig, outputs)
 
 
-def jamming_tau(inputs, outputs):
+def jamming_tau(outputs, tau, law, laws=None):
     """The jamming study's tau: its runs end at their first jam, so tau is the mean time to it."""
-    tau(inputs, outputs, title="mean flow time to the first jam (▲: no jam, lower bound)")
+    _draw_tau(outputs, tau, law, laws, title="mean flow time to the first jam (▲: no jam, lower bound)")
 
 
 ML_LAW_STYLE = {"power": ("-", "ML power law"), "exponential k=2": (":", "ML exp(C (D/d)²)")}
@@ -251,10 +259,9 @@ def _ml_law_lines(ax, laws, quantity, angle, model, openings, colour):
                 label=f"{name} {model} {angle:g}°, {shape}, ΔAIC = {r.delta_aic:.1f}")
 
 
-def mean_avalanche(inputs, outputs):
+def mean_avalanche(outputs, tau, laws):
     """<s>, the mean number of particles discharged between jams, against D with both ML laws."""
-    tau_df = pd.read_csv(inputs.tau)
-    laws = pd.read_csv(inputs.laws)
+    tau_df, laws = pd.read_csv(tau), pd.read_csv(laws)
     grid = tau_df[tau_df.study.isna() | (tau_df.study == "")]
     fig, ax = plt.subplots(figsize=(4.5, 3.4))
     pal = _angle_palette(set(grid.angle))
@@ -273,12 +280,11 @@ def mean_avalanche(inputs, outputs):
     _save(fig, outputs)
 
 
-def avalanche_sizes(inputs, outputs):
+def avalanche_sizes(outputs, curve, tail):
     """Kaplan-Meier P(S > s) of avalanche sizes per case, log axis, with the fitted geometric tail."""
     from ..analysis.avalanches import tail_line
 
-    curve = pd.read_csv(inputs.curve)
-    tail = pd.read_csv(inputs.tail)
+    curve, tail = pd.read_csv(curve), pd.read_csv(tail)
     fig, ax = plt.subplots(figsize=(4.5, 3.4))
     cases = tail[tail.jams >= 3]  # a curve of fewer jams says little
     pal = dict(zip(range(len(cases)), sns.color_palette("deep", max(1, len(cases)))))
@@ -301,9 +307,9 @@ def avalanche_sizes(inputs, outputs):
     _save(fig, outputs)
 
 
-def jam_probability(inputs, outputs):
+def jam_probability(outputs, table):
     """J(D/d) with Wilson 95 % intervals, one panel per angle."""
-    table = pd.read_csv(inputs[0])
+    table = pd.read_csv(table)
     angles = sorted(set(table.angle))
     fig, axes = plt.subplots(1, max(1, len(angles)), figsize=(2.6 * max(1, len(angles)), 3.0),
                              sharey=True, squeeze=False)
@@ -321,9 +327,9 @@ def jam_probability(inputs, outputs):
     _save(fig, outputs)
 
 
-def release_study(inputs, outputs):
+def release_study(outputs, runs, summary):
     """Empty time per run under each release policy, one panel per case, mean jams above."""
-    runs, summary = pd.read_csv(inputs.runs), pd.read_csv(inputs.summary)
+    runs, summary = pd.read_csv(runs), pd.read_csv(summary)
     cases = list(summary[["angle", "opening", "model"]].drop_duplicates().itertuples(index=False))
     order = list(dict.fromkeys(summary.release))
     fig, axes = plt.subplots(1, max(1, len(cases)), figsize=(2.4 * max(1, len(cases)), 3.4), sharey=True,
@@ -356,9 +362,9 @@ def release_study(inputs, outputs):
     _save(fig, outputs)
 
 
-def force_chains(inputs, outputs):
+def force_chains(outputs, runs):
     """Contact normal forces at a jam as a network (thesis fig. 17)."""
-    paths = list(inputs.runs if hasattr(inputs, "runs") else inputs)
+    paths = [runs] if isinstance(runs, str) else list(runs)
     chosen, k, kind = None, None, "flow"
     for p in paths:
         ds = _read_run(p)
