@@ -186,10 +186,10 @@ def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
 
 
 def check_all(cfg):
-    """Resolve every run's scene (grid, jamming and release studies) before any job starts: a
-    bad value fails the whole workflow, naming the run. The run lists (``run_files`` and its
-    kin) make the same check as they resolve; this one needs no preset name or paths."""
-    for scenes in (_grid_scenes, _jamming_scenes, _release_scenes):
+    """Resolve every run's scene (grid, jamming, release studies and calibration) before any job
+    starts: a bad value fails the whole workflow, naming the run. The run lists (``run_files``
+    and its kin) make the same check as they resolve; this one needs no preset name or paths."""
+    for scenes in (_grid_scenes, _jamming_scenes, _release_scenes, _calibration_scenes):
         for _ in scenes(cfg):
             pass
 
@@ -247,3 +247,115 @@ def memory_mb(scene) -> int:
     snapshots = len(out["force_times"]) + (50 if out["forces_at_jams"] is None else out["forces_at_jams"])
     return int(1000 + n * 2e-3 + snapshots * n * 3 * 100 / 1e6)
 
+
+
+# --- The calibration's designed runs (``calibration:``; snakemake -j2 calibrate) ----------------
+
+def set_dotted(scene: dict, key: str, value) -> dict:
+    """scene with ``key`` ('friction.particle') set to value, creating the sections on the way."""
+    node = scene
+    *path, last = key.split(".")
+    for k in path:
+        node = node.setdefault(k, {})
+    node[last] = value
+    return scene
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """A copy of base with over's keys laid on it, section by section."""
+    out = copy.deepcopy(base or {})
+    for k, v in (over or {}).items():
+        out[k] = deep_merge(out.get(k) or {}, v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+            else copy.deepcopy(v)
+    return out
+
+
+def calibration_design(cfg) -> list[dict]:
+    """The design points of ``calibration:``: a seeded space-filling design over the free
+    parameters' ranges (scipy.stats.qmc: Latin hypercube, or scrambled Sobol), as
+    [{parameter key: value}], values rounded to 6 significant digits so that a path's scene
+    spells them as the config does."""
+    from scipy.stats import qmc
+
+    cal = cfg["calibration"]
+    keys = list(cal["parameters"])
+    lo = [float(cal["parameters"][k][0]) for k in keys]
+    hi = [float(cal["parameters"][k][1]) for k in keys]
+    design = cal.get("design", {})
+    n, seed, method = int(design.get("points", 10)), int(design.get("seed", 0)), design.get("method", "lhs")
+    sampler = (qmc.Sobol(len(keys), scramble=True, seed=seed) if method == "sobol"
+               else qmc.LatinHypercube(len(keys), seed=seed))
+    unit = sampler.random(n)
+    pts = qmc.scale(unit, lo, hi)
+    return [{k: float(f"{v:.6g}") for k, v in zip(keys, row)} for row in pts]
+
+
+def calibration_cases(cfg) -> list[dict]:
+    """The (angle, opening) cases every design point runs: the fitted ones (each angle with
+    each opening) and the checks (``calibration.checks``, predicted but never fitted)."""
+    cal = cfg["calibration"]
+    cases = {(fmt(a), fmt(d)): "fit" for a, d in itertools.product(cal["angles"], cal["openings"])}
+    for c in cal.get("checks", []):
+        cases.setdefault((fmt(c["angle"]), fmt(c["opening"])), "check")
+    return [dict(angle=a, opening=d, role=r) for (a, d), r in cases.items()]
+
+
+def calibration_runs(cfg) -> list[dict]:
+    """Every run of the calibration: each design point (and the reference, point -1: the base
+    scene without the model's keys, i.e. the thesis' model where the base is the thesis scene)
+    at each case and seed. Each run carries its scene overrides (``over``) and parameters."""
+    cal = cfg.get("calibration")
+    if not cal:
+        return []
+    points = [(-1, {})] if cal.get("reference", True) else []
+    points += list(enumerate(calibration_design(cfg)))
+    out = []
+    for (p, values), case, s in itertools.product(points, calibration_cases(cfg), _seeds(cal)):
+        over = {} if p < 0 else deep_merge(cal.get("model"), {})
+        for k, v in values.items():
+            set_dotted(over, k, v)
+        out.append(dict(case, seed=int(s), point=p, values=values, over=over))
+    return out
+
+
+def calibration_scene(cfg, run, threads=1) -> dict:
+    """The resolved scene of one calibration run: the study's scene (unset keys: the thesis
+    scene's, not the preset's ``scene:``), the model's keys and the point's parameter values."""
+    base = deep_merge(cfg["calibration"].get("scene"), run["over"])
+    return _resolve_run(base, run["angle"], run["opening"], run["seed"], threads)
+
+
+def _calibration_scenes(cfg):
+    """(run, scene) of each calibration run, the run's model read from its resolved scene."""
+    for r, scene in _resolved(calibration_runs(cfg), lambda r: calibration_scene(cfg, r),
+                              lambda r: f"calibration run point={r['point']} {r['values']} "
+                                        f"angle={r['angle']} opening={r['opening']} seed={r['seed']}"):
+        yield dict(r, model=scene["material"]["model"]), scene
+
+
+def calibration_run_files(cfg) -> dict:
+    """{path: resolved scene} of the calibration's runs, in the campaign's run layout."""
+    return _files(cfg, _calibration_scenes(cfg))
+
+
+def calibration_listing(cfg) -> list[dict]:
+    """One row per calibration run: point, role, angle, opening, seed, scene hash, path and the
+    parameter values (NaN for the reference), to join with the runs table on the scene hash."""
+    root = results_root(cfg)
+    keys = list(cfg["calibration"]["parameters"])
+    rows = []
+    for r, scene in _calibration_scenes(cfg):
+        h = scene_hash(scene)
+        rows.append(dict(point=r["point"], role=r["role"], angle=float(r["angle"]),
+                         opening=float(r["opening"]), seed=r["seed"], model=r["model"],
+                         scene_hash=h, path=run_path(r, root, h),
+                         **{k: r["values"].get(k, math.nan) for k in keys}))
+    return rows
+
+
+def calibration_cost(cfg, throughput=PARTICLE_STEPS_PER_CORE_S) -> dict:
+    """Expected particle-steps and core-hours of the calibration's runs (each once), from the
+    scheduling estimate of ``expected_particle_steps`` at ``throughput`` per core."""
+    scenes = calibration_run_files(cfg)
+    total = sum(expected_particle_steps(sc, scene_dt(sc)) for sc in scenes.values())
+    return {"runs": len(scenes), "particle_steps": total, "core_hours": total / throughput / 3600}

@@ -104,3 +104,61 @@ properties:
       stability_cases: {type: [array, "null"], items: {type: string}, default: null,
                         description: "case slugs to run (null: all)"}
     default: {}
+  calibration:
+    description: fit free contact parameters to the experiment's Beverloo lines (snakemake -j2 calibrate; not part of the default target)
+    type: object
+    additionalProperties: false
+    required: [parameters, angles, openings, seeds]
+    properties:
+      scene: {type: object, default: {},
+              description: "the base scene of every designed run (keys of the scene config); unset keys take the thesis scene's values, not the preset's scene:. Give it a small container that keeps the flux"}
+      model: {type: object, default: {},
+              description: "scene keys of the model being calibrated, laid on scene: (e.g. particles.shape: disk, material.model: elastic, plates.load: 0.2); the reference runs leave them out"}
+      parameters:
+        description: "free parameters: dotted scene key -> [low, high]"
+        type: object
+        minProperties: 1
+        additionalProperties:
+          type: array
+          minItems: 2
+          maxItems: 2
+          items: {type: number}
+      design:
+        type: object
+        additionalProperties: false
+        properties:
+          points: {type: integer, minimum: 3, default: 10}
+          method: {enum: [lhs, sobol], default: lhs}
+          seed: {type: integer, minimum: 0, default: 0}
+        default: {}
+      seeds:
+        description: "n (seeds 0 to n - 1) or a list of seeds, run at every design point and case"
+        oneOf:
+          - {type: integer, minimum: 1}
+          - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+      angles: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 80},
+               description: "degrees; the experiment's Beverloo lines are at 15 and 60"}
+      openings: {type: array, minItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "m"}
+      checks:
+        description: "cases run at every design point but never fitted: their empty time is predicted (the thesis' quoted 0 deg / 2.9 cm)"
+        type: array
+        default: []
+        items:
+          type: object
+          additionalProperties: false
+          required: [angle, opening]
+          properties:
+            angle: {type: number, minimum: 0, maximum: 80}
+            opening: {type: number, exclusiveMinimum: 0}
+      reference: {type: boolean, default: true,
+                  description: "also run the base scene without model: (the thesis' model) at every case and seed"}
+      flux_ratio: {type: number, exclusiveMinimum: 0, default: 1.0,
+                   description: "the experiment's flux (fill / empty time, full size) over the steady rate of the same discharge; the prediction compared with the experiment is flux_ratio x steady flux"}
+      holdout:
+        type: object
+        additionalProperties: false
+        properties:
+          fit: {type: array, items: {type: number}, default: [15]}
+          predict: {type: array, items: {type: number}, default: [60]}
+        default: {}
+      bootstrap: {type: integer, minimum: 10, default: 200, description: "bootstrap replicates over seeds for the 95 % intervals"}

@@ -1,0 +1,503 @@
+"""Calibration of free contact parameters to the experiment's Beverloo lines (issue 11).
+
+Designed runs (a seeded Latin hypercube or Sobol design over the free parameters, several seeds
+per point) give the steady flux at each case (angle, opening). Per case, a Gaussian process
+(scikit-learn ``GaussianProcessRegressor``) is the smooth surrogate of the flux over the
+parameters: an anisotropic RBF kernel times a constant, **plus a WhiteKernel**. The white term
+is the seed-to-seed scatter of one run, estimated by the likelihood from the replicates and the
+design together, so the surrogate's mean is a smoothed seed average instead of an interpolation
+of noisy runs (a spline or RBF interpolant of scipy would pass through every noisy run, or need
+a hand-chosen smoothing). The GP also gives the scatter itself, which weights the fit.
+
+Weights: the thesis gives no uncertainty for the experiment's lines (only kd and slopes), so each
+case's residual is weighted by the seed-to-seed standard deviation of one run (the experiment is
+one discharge per case, assumed to scatter as one of ours): the WhiteKernel's sd relative to the
+case's mean flux, pooled over the cases (one case's replicates alone give a noisy estimate),
+times the case's mean flux. The estimate minimises
+sum_i ((r m_i(theta) - t_i) / (r sigma_i))^2, where m_i is the surrogate mean, t_i the
+experiment's line at the case, r the ``flux_ratio`` (the experiment's fill / empty time over a
+run's steady rate) and sigma_i the white-noise sd; a grid over the parameter box, then
+L-BFGS-B from the best grid point.
+
+95 % intervals: bootstrap over seeds. Each replicate resamples, with replacement, the seeds of
+every (design point, case) (spread by sqrt(n/(n-1)) about the point's mean, which the plain
+bootstrap of n seeds shrinks; a point needs 2 seeds or more to contribute), refits every surrogate with the kernel found on the data (its
+hyperparameters fixed), draws the experiment's value at each case from N(t_i, (r sigma_i)^2)
+(one realisation per case, as above), and minimises again; the interval is the 2.5-97.5
+percentile range of the replicates' optima. The same replicates give the bands of the
+calibrated predictions (flux per case, Beverloo kd and slopes, empty times).
+
+Pure functions on arrays and data frames; the workflow's script reads and writes the files.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .beverloo import fit_beverloo
+from .reference import beverloo_reference, empty_time_reference, thesis_values
+
+LEVEL = 0.95
+
+
+# --- the experiment's side ----------------------------------------------------------------------
+
+def experiment_areal_density() -> float:
+    """g per cm^2 of particle cross-section in the experiment: its total mass over the summed
+    disk areas of its particles (counts, diameters and number fractions from thesis-values)."""
+    a = thesis_values()["apparatus"]
+    mean_area = sum(f * np.pi * d ** 2 / 4 for f, d in zip(a["number_fractions"], a["diameters"]))
+    return a["total_mass"] / (a["particles"] * mean_area / sum(a["number_fractions"]))
+
+
+def experiment_flux(area_rate_m2_s):
+    """A run's steady 2D volumetric rate (m^2/s) as the experiment's mass flux (g/s): the same
+    cross-section rate of the experiment's disks. Independent of the model's shape and density,
+    so spheres and disks compare alike."""
+    return np.asarray(area_rate_m2_s, float) * 1e4 * experiment_areal_density()
+
+
+def line_flux(kd_cm, slope, opening_cm):
+    """Flux (g/s) on a Beverloo line flux^(2/3) = slope (D - kd), D in cm (0 below kd)."""
+    return np.clip(slope * (np.asarray(opening_cm, float) - kd_cm), 0.0, None) ** 1.5
+
+
+def experiment_targets(cases: pd.DataFrame) -> np.ndarray:
+    """The experiment's flux (g/s) at each case (columns angle in degrees, opening in m) from its
+    published Beverloo line; NaN at an angle the thesis gives no experimental slope for."""
+    ref = beverloo_reference()["experiment"]
+    slopes = {float(k): v for k, v in ref["slope_by_angle"].items()}
+    return np.array([line_flux(ref["kd"], slopes[float(a)], 100 * d) if float(a) in slopes else np.nan
+                     for a, d in zip(cases.angle, cases.opening)])
+
+
+def total_mass_g() -> float:
+    return float(thesis_values()["apparatus"]["total_mass"])
+
+
+# --- surrogates ---------------------------------------------------------------------------------
+
+def _kernel(k):
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    return (ConstantKernel(1.0, (1e-2, 1e2)) * RBF(np.full(k, 0.5), (0.05, 20.0))
+            + WhiteKernel(0.1, (1e-6, 2.0)))
+
+
+@dataclass
+class Surrogate:
+    """The GP of one case on the unit cube of the parameters: its kernel (hyperparameters from
+    scikit-learn's maximum-likelihood fit), the training points, its own y scaling, and the
+    posterior solved once (Cholesky), so that predictions and bootstrap refits are plain numpy."""
+    kernel: object
+    x: np.ndarray
+    y_mean: float
+    y_std: float
+    alpha: np.ndarray = field(repr=False)
+    chol: np.ndarray = field(repr=False)
+    y_scaled: np.ndarray = field(repr=False)
+
+    @property
+    def noise_level(self) -> float:
+        return float(self.kernel.k2.noise_level)
+
+    @property
+    def noise_sd(self) -> float:
+        """Seed-to-seed sd of one run (the WhiteKernel's level), in the data's units."""
+        return float(np.sqrt(self.noise_level) * self.y_std)
+
+    def predict(self, u, return_std=False):
+        """Posterior mean (and the sd of that mean: the white term is the scatter of a run, not
+        of the mean) at unit-cube points u."""
+        u = np.atleast_2d(np.asarray(u, float))
+        ks = self.kernel.k1(u, self.x)
+        m = self.y_mean + self.y_std * (ks @ self.alpha)
+        if not return_std:
+            return m
+        from scipy.linalg import solve_triangular
+
+        v = solve_triangular(self.chol, ks.T, lower=True)
+        var = np.clip(self.kernel.k1.diag(u) - np.sum(v ** 2, axis=0), 0.0, None)
+        return m, self.y_std * np.sqrt(var)
+
+
+def _posterior(kernel, x, y, y_mean, y_std) -> Surrogate:
+    from scipy.linalg import cho_solve, cholesky
+
+    k = kernel(x) + 1e-10 * np.eye(len(x))
+    chol = cholesky(k, lower=True)
+    ys = (y - y_mean) / y_std
+    return Surrogate(kernel, x, y_mean, y_std, cho_solve((chol, True), ys), chol, ys)
+
+
+def fit_surrogate(u, y, kernel=None, scale=None, random_state=0, restarts=1) -> Surrogate:
+    """A GP of y over the unit-cube points u: the kernel's hyperparameters fitted by maximum
+    likelihood (scikit-learn, from the default start and ``restarts`` random ones), or ``kernel`` (with its y ``scale``, (mean, sd))
+    taken as it is, as the bootstrap refits do."""
+    u, y = np.atleast_2d(np.asarray(u, float)), np.asarray(y, float)
+    if kernel is not None:
+        return _posterior(kernel, u, y, *scale)
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    m, s = float(np.mean(y)), float(np.std(y))
+    s = s if s > 0 else 1.0
+    gp = GaussianProcessRegressor(_kernel(u.shape[1]), n_restarts_optimizer=restarts, normalize_y=False,
+                                  random_state=random_state)
+    gp.fit(u, (y - m) / s)
+    return _posterior(gp.kernel_, u, y, m, s)
+
+
+# --- the fit ------------------------------------------------------------------------------------
+
+def _unit(x, bounds):
+    lo, hi = np.asarray(bounds, float).T
+    return (np.asarray(x, float) - lo) / (hi - lo)
+
+
+def _from_unit(u, bounds):
+    lo, hi = np.asarray(bounds, float).T
+    return lo + np.asarray(u, float) * (hi - lo)
+
+
+def _grid(k, n=None):
+    """Candidate points on the unit cube: a regular grid (1 or 2 parameters) or a Sobol set."""
+    if k == 1:
+        return np.linspace(0, 1, n or 401)[:, None]
+    if k == 2:
+        g = np.linspace(0, 1, n or 41)
+        return np.array(list(itertools.product(g, g)))
+    from scipy.stats import qmc
+
+    return qmc.Sobol(k, seed=0).random(2 ** 12)
+
+
+def minimise(surrogates, targets, sigmas, ratio=1.0, grid=None, refine=3):
+    """The unit-cube point minimising sum ((ratio m_i(u) - t_i) / sigma_i)^2 over the cases
+    given, and that minimum: the best point of a grid over the box, then ``refine`` rounds of a
+    finer grid (11 points a side) around the best point so far, within the box."""
+    k = surrogates[0].x.shape[1]
+    grid = _grid(k) if grid is None else grid
+    t, s = np.asarray(targets, float), np.asarray(sigmas, float)
+
+    def chi2(u):
+        pred = np.stack([ratio * sg.predict(u) for sg in surrogates], axis=1)
+        return np.sum(((pred - t) / s) ** 2, axis=1)
+
+    values = chi2(grid)
+    best = int(np.argmin(values))
+    u, v = grid[best], float(values[best])
+    step = 1.0 / (len(grid) - 1) if k == 1 else (1.0 / (round(len(grid) ** 0.5) - 1) if k == 2 else 0.1)
+    for _ in range(refine):
+        axes = [np.clip(np.linspace(x - step, x + step, 11), 0.0, 1.0) for x in u]
+        local = np.array(list(itertools.product(*axes)))
+        lv = chi2(local)
+        j = int(np.argmin(lv))
+        if lv[j] < v:
+            u, v = local[j], float(lv[j])
+        step /= 5.0
+    return u, v
+
+
+def _resample(y, rows, rng):
+    """y with each design point's seeds drawn with replacement from its own, spread about the
+    point's mean by sqrt(n / (n - 1)) so that a resample of n seeds has their variance (the plain
+    bootstrap shrinks it by (n - 1) / n: half, for 2 seeds). A point of one seed is kept."""
+    out = np.array(y, float)
+    for r in rows:
+        n = len(r)
+        if n > 1:
+            mean = y[r].mean()
+            out[r] = mean + np.sqrt(n / (n - 1)) * (y[r[rng.integers(0, n, n)]] - mean)
+    return out
+
+
+@dataclass
+class Calibration:
+    """What a fit found: the estimate and 95 % interval of each parameter, the bootstrap
+    replicates' optima (rows) and the prediction (flux, g/s, in the experiment's definition) at
+    every case at the estimate and in each replicate."""
+    names: list
+    bounds: list
+    estimate: dict
+    interval: dict
+    chi2: float
+    cases: pd.DataFrame                 # angle, opening, role, target, sigma, fitted, prediction, lo, hi
+    boot: np.ndarray                    # (replicates, parameters)
+    boot_predictions: np.ndarray        # (replicates, cases)
+    surrogates: list = field(repr=False, default_factory=list)
+    ratio: float = 1.0
+
+    def predict(self, values) -> np.ndarray:
+        """The experiment-definition flux at every case for parameter values {name: value}."""
+        u = _unit([values[n] for n in self.names], self.bounds)[None, :]
+        return np.array([self.ratio * float(sg.predict(u)[0]) for sg in self.surrogates])
+
+
+def case_table(obs: pd.DataFrame) -> pd.DataFrame:
+    """The distinct cases of the observations, in a fixed order, with the role column."""
+    cols = ["angle", "opening"] + (["role"] if "role" in obs else [])
+    cases = obs[cols].drop_duplicates(["angle", "opening"]).sort_values(["angle", "opening"])
+    if "role" not in cases:
+        cases["role"] = "fit"
+    return cases.reset_index(drop=True)
+
+
+def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, ratio=1.0,
+              n_boot=200, rng=0, cases=None) -> Calibration:
+    """Fit the parameters ``names`` (within ``bounds``, [(lo, hi)]) to the targets.
+
+    ``obs``: one row per run with columns point, angle, opening, seed, flux (a run's steady flux
+    in g/s) and one column per parameter (design runs only). ``targets``: the value to match at
+    each case of ``case_table(obs)`` (default: the experiment's lines); a case is fitted when its
+    role is 'fit', its target is finite and (if given) its angle is in ``fit_angles``; the others
+    are predicted only. ``ratio``: the prediction compared with a target is ratio x flux."""
+    rng = np.random.default_rng(rng)
+    cases = case_table(obs) if cases is None else cases.reset_index(drop=True)
+    t = experiment_targets(cases) if targets is None else np.asarray(targets, float)
+    fitted = (cases.role.to_numpy() == "fit") & np.isfinite(t)
+    if fit_angles is not None:
+        fitted &= np.isin(cases.angle.to_numpy(float), np.asarray(fit_angles, float))
+    if not fitted.any():
+        raise ValueError("no case to fit: none has a finite target among the fitted angles")
+    groups = []
+    for a, d in zip(cases.angle, cases.opening):
+        g = obs[np.isclose(obs.angle, a) & np.isclose(obs.opening, d) & np.isfinite(obs.flux)]
+        if len(g) < 3:
+            raise ValueError(f"case angle={a:g} opening={d:g} has {len(g)} finite runs; a surrogate "
+                             "needs at least 3")
+        groups.append(g)
+    surrogates = [fit_surrogate(_unit(g[names].to_numpy(float), bounds), g.flux.to_numpy(float))
+                  for g in groups]
+    # One run's scatter, pooled over the cases as a relative sd (each case's WhiteKernel alone
+    # rests on a few replicates), times each case's mean flux.
+    cv = float(np.sqrt(np.mean([(sg.noise_sd / sg.y_mean) ** 2 for sg in surrogates])))
+    sig = np.array([ratio * cv * abs(sg.y_mean) for sg in surrogates])
+    idx = np.flatnonzero(fitted)
+    grid = _grid(len(names))
+    u_hat, chi2 = minimise([surrogates[i] for i in idx], t[idx], sig[idx], ratio, grid)
+    pred = np.array([ratio * float(sg.predict(u_hat[None, :])[0]) for sg in surrogates])
+
+    boot, boot_pred = [], []
+    # each case's rows by design point, to resample the seeds of every point
+    blocks = [[np.flatnonzero(g.point.to_numpy() == p) for p in np.unique(g.point.to_numpy())] for g in groups]
+    for _ in range(n_boot):
+        refits = []
+        for sg, rows in zip(surrogates, blocks):
+            refits.append(fit_surrogate(sg.x, sg.y_mean + sg.y_std * _resample(sg.y_scaled, rows, rng),
+                                        kernel=sg.kernel, scale=(sg.y_mean, sg.y_std)))
+        tb = t[idx] + rng.normal(0.0, sig[idx])
+        ub, _ = minimise([refits[i] for i in idx], tb, sig[idx], ratio, grid)
+        boot.append(ub)
+        boot_pred.append([ratio * float(r.predict(ub[None, :])[0]) for r in refits])
+    boot = _from_unit(np.array(boot).reshape(-1, len(names)), bounds)
+    boot_pred = np.array(boot_pred).reshape(-1, len(cases))
+    est = dict(zip(names, _from_unit(u_hat, bounds).tolist()))
+    q = [50 * (1 - LEVEL), 50 * (1 + LEVEL)]
+    interval = {n: tuple(np.percentile(boot[:, j], q)) if n_boot else (np.nan, np.nan)
+                for j, n in enumerate(names)}
+    lo, hi = (np.percentile(boot_pred, q, axis=0) if n_boot else (np.full(len(cases), np.nan),) * 2)
+    table = cases.copy()
+    table["target"] = t
+    table["sigma"] = sig
+    table["fitted"] = fitted
+    table["prediction"] = pred
+    table["lo"], table["hi"] = lo, hi
+    table["residual"] = t - pred
+    table["z"] = (t - pred) / sig
+    return Calibration(list(names), [tuple(b) for b in bounds], est, interval, chi2, table, boot,
+                       boot_pred, surrogates, ratio)
+
+
+# --- what the calibration says about the experiment's numbers -----------------------------------
+
+def beverloo_of(angles, openings_m, flux):
+    """(kd cm, {angle: slope}) of a joint Beverloo fit to fluxes (g/s) at openings (m); None
+    where it cannot be fitted."""
+    try:
+        f = fit_beverloo(angles, 100 * np.asarray(openings_m, float), flux)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    return f
+
+
+def calibrated_numbers(cal: Calibration) -> pd.DataFrame:
+    """The calibrated model's kd, slopes, empty times of the quoted cases and flux per case, each
+    with its bootstrap 95 % interval (long format: quantity, angle, opening, value, lo, hi)."""
+    c = cal.cases
+    use = c.role.to_numpy() == "fit"
+    rows = []
+
+    def numbers(pred):
+        out = {}
+        f = beverloo_of(c.angle[use], c.opening[use], pred[use])
+        if f is not None:
+            out[("kd", np.nan, np.nan)] = f.kd
+            for a, s in f.slopes.items():
+                out[("slope", a, np.nan)] = s
+        for q in empty_time_reference():
+            hit = np.isclose(c.angle, q["angle_deg"]) & np.isclose(100 * c.opening, q["opening"])
+            if hit.any():
+                out[("empty_time", float(q["angle_deg"]), q["opening"] / 100)] = \
+                    total_mass_g() / pred[np.flatnonzero(hit)[0]]
+        for a, d, p in zip(c.angle, c.opening, pred):
+            out[("flux", float(a), float(d))] = p
+        return out
+
+    best = numbers(c.prediction.to_numpy(float))
+    reps = [numbers(p) for p in cal.boot_predictions]
+    for key, v in best.items():
+        vals = np.array([r.get(key, np.nan) for r in reps], float)
+        vals = vals[np.isfinite(vals)]
+        lo, hi = np.percentile(vals, [50 * (1 - LEVEL), 50 * (1 + LEVEL)]) if vals.size else (np.nan, np.nan)
+        rows.append(dict(quantity=key[0], angle=key[1], opening=key[2], value=v, lo=lo, hi=hi))
+    return pd.DataFrame(rows)
+
+
+def observed_numbers(obs: pd.DataFrame, ratio=1.0) -> pd.DataFrame:
+    """The same numbers from runs themselves (the reference runs: ours with the thesis' model):
+    seed means of ratio x flux with t-intervals, their Beverloo fit with its 95 % intervals."""
+    from scipy import stats
+
+    rows = []
+    per = obs.groupby(["angle", "opening", "role"]).flux.agg(["mean", "std", "count"]).reset_index()
+    per["mean"] *= ratio
+    per["std"] *= ratio
+    tq = stats.t.ppf(0.5 + LEVEL / 2, np.maximum(per["count"] - 1, 1))
+    half = np.where(per["count"] > 1, tq * per["std"] / np.sqrt(per["count"]), np.nan)
+    for r, h in zip(per.itertuples(), half):
+        rows.append(dict(quantity="flux", angle=r.angle, opening=r.opening, value=r.mean, lo=r.mean - h,
+                         hi=r.mean + h))
+        for q in empty_time_reference():
+            if np.isclose(r.angle, q["angle_deg"]) and np.isclose(100 * r.opening, q["opening"]):
+                rows.append(dict(quantity="empty_time", angle=r.angle, opening=r.opening,
+                                 value=total_mass_g() / r.mean, lo=total_mass_g() / (r.mean + h),
+                                 hi=total_mass_g() / (r.mean - h) if r.mean > h else np.inf))
+    fit = per[per.role == "fit"]
+    f = beverloo_of(fit.angle, fit.opening, fit["mean"])
+    if f is not None:
+        rows.append(dict(quantity="kd", angle=np.nan, opening=np.nan, value=f.kd, lo=f.kd_ci[0], hi=f.kd_ci[1]))
+        for a, s in f.slopes.items():
+            rows.append(dict(quantity="slope", angle=a, opening=np.nan, value=s, lo=f.slopes_ci[a][0],
+                             hi=f.slopes_ci[a][1]))
+    return pd.DataFrame(rows)
+
+
+def published_numbers(source, cases: pd.DataFrame) -> pd.DataFrame:
+    """The experiment's ('experiment') or the thesis DEM's ('plastic', 'elastic') published kd,
+    slopes, quoted empty times and the flux its line gives at each case (no intervals)."""
+    ref = beverloo_reference()[source]
+    slopes = {float(k): v for k, v in ref["slope_by_angle"].items()}
+    rows = [dict(quantity="kd", angle=np.nan, opening=np.nan, value=ref["kd"])]
+    rows += [dict(quantity="slope", angle=a, opening=np.nan, value=s) for a, s in slopes.items()]
+    rows += [dict(quantity="empty_time", angle=float(q["angle_deg"]), opening=q["opening"] / 100,
+                  value=q[source]) for q in empty_time_reference()]
+    rows += [dict(quantity="flux", angle=float(a), opening=float(d),
+                  value=float(line_flux(ref["kd"], slopes[float(a)], 100 * d)))
+             for a, d in zip(cases.angle, cases.opening) if float(a) in slopes]
+    df = pd.DataFrame(rows)
+    df["lo"], df["hi"] = np.nan, np.nan
+    return df
+
+
+SOURCES = {"experiment": "experiment", "thesis": "thesis DEM (plastic)",
+           "reference": "ours, thesis' model", "calibrated": "ours, calibrated",
+           "holdout": "ours, calibrated on 15° only"}
+
+
+def fidelity_table(cal: Calibration, reference_obs: pd.DataFrame | None = None,
+                   holdout: Calibration | None = None) -> pd.DataFrame:
+    """Experiment, thesis DEM, ours with the thesis' model (reference runs, if any) and ours
+    calibrated (and the hold-out fit, if any), side by side: one row per source and number."""
+    parts = [published_numbers("experiment", cal.cases).assign(source="experiment"),
+             published_numbers("plastic", cal.cases).assign(source="thesis")]
+    if reference_obs is not None and len(reference_obs):
+        parts.append(observed_numbers(reference_obs, cal.ratio).assign(source="reference"))
+    parts.append(calibrated_numbers(cal).assign(source="calibrated"))
+    if holdout is not None:
+        parts.append(calibrated_numbers(holdout).assign(source="holdout"))
+    df = pd.concat(parts, ignore_index=True)
+    return df[["source", "quantity", "angle", "opening", "value", "lo", "hi"]]
+
+
+def parameter_table(fits: dict) -> pd.DataFrame:
+    """One row per fit ('all', 'holdout') and parameter: estimate, 95 % interval, chi^2."""
+    rows = []
+    for name, cal in fits.items():
+        for p in cal.names:
+            lo, hi = cal.interval[p]
+            rows.append(dict(fit=name, parameter=p, estimate=cal.estimate[p], lo=lo, hi=hi,
+                             low_bound=dict(zip(cal.names, cal.bounds))[p][0],
+                             high_bound=dict(zip(cal.names, cal.bounds))[p][1], chi2=cal.chi2,
+                             fitted_cases=int(cal.cases.fitted.sum()), bootstrap=len(cal.boot)))
+    return pd.DataFrame(rows)
+
+
+def point_table(fits: dict) -> pd.DataFrame:
+    """Every case of every fit: target, prediction with its band, residual and z = residual / sigma."""
+    return pd.concat([cal.cases.assign(fit=name) for name, cal in fits.items()], ignore_index=True)
+
+
+# --- the inputs and the preset ------------------------------------------------------------------
+
+def observations(runs: pd.DataFrame, listing: pd.DataFrame) -> pd.DataFrame:
+    """The runs table of the calibration's files joined with its listing (point, role, parameter
+    values) on the scene hash; ``flux``: the steady rate as the experiment's mass flux (g/s)."""
+    obs = listing.drop(columns=["angle", "opening", "seed", "model"], errors="ignore").merge(
+        runs, on="scene_hash", how="left", validate="one_to_one")
+    missing = obs.steady_area_rate.isna() & obs.status.isna()
+    if missing.any():
+        raise ValueError(f"{int(missing.sum())} calibration runs are missing from the runs table, "
+                         f"e.g. {obs.path[missing].iloc[0]}")
+    obs["flux"] = experiment_flux(obs.steady_area_rate)
+    return obs
+
+
+def calibrated_preset(cfg: dict, cal: Calibration, digits=4) -> dict:
+    """The preset ``cfg`` (its grid, studies and scenes) with the calibrated model: the
+    calibration's ``model:`` keys and the estimates (``digits`` significant digits) in its
+    ``scene:`` and its release study's scene, its grid, survival, snapshot and release-study model
+    the calibrated one; without the ``calibration:`` key, under the name 'calibrated'."""
+    from ..campaign import deep_merge, set_dotted
+
+    calib = cfg["calibration"]
+    over = deep_merge(calib.get("model"), {})
+    values = {k: float(f"{v:.{digits}g}") for k, v in cal.estimate.items()}
+    for k, v in values.items():
+        set_dotted(over, k, v)
+    out = copy.deepcopy({k: v for k, v in cfg.items() if k != "calibration"})
+    model = over.get("material", {}).get("model")
+    out["scene"] = deep_merge(out.get("scene"), over)
+    if model is None:
+        model = out["scene"].get("material", {}).get("model", "plastic")
+    out["grid"]["models"] = [model]
+    for st in out.get("survival", []):
+        st["model"] = model
+    out["snapshot"]["model"] = model
+    if out.get("release_study"):
+        out["release_study"]["scene"] = deep_merge(out["release_study"].get("scene"), over)
+        out["release_study"]["model"] = model
+    text = "; ".join(f"{k} = {values[k]:g} [{cal.interval[k][0]:.3g}, {cal.interval[k][1]:.3g}]"
+                     for k in cal.names)
+    name = cfg.get("preset", {}).get("name", "preset")
+    model_keys = ", ".join(f"{k}: {v}" for k, v in _flat(calib.get("model") or {}).items()) or "the base model"
+    out["preset"] = dict(out.get("preset", {}), name="calibrated", quick=False, description=(
+        f"The '{name}' preset with the model calibrated to the experiment's Beverloo lines by "
+        f"snakemake calibrate ({model_keys}; {text}, 95 % bootstrap intervals)."),
+        leaves_out=(cfg.get("preset", {}).get("leaves_out", "") + " The grid runs the calibrated model "
+                    "only.").strip())
+    return out
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out

@@ -1,0 +1,172 @@
+"""The calibration's fit (hopper_sim.analysis.calibration) on synthetic data with a known optimum:
+designed "runs" of a known flux law flux(mu; angle, D) plus seed noise, whose value at mu* is the
+experiment's Beverloo line; and the design and run lists of campaign."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import qmc
+
+from hopper_sim import campaign
+from hopper_sim.analysis import calibration as cal
+from hopper_sim.analysis.reference import beverloo_reference, thesis_values
+
+EXP = beverloo_reference()["experiment"]
+SLOPE = {float(k): v for k, v in EXP["slope_by_angle"].items()}
+MU_TRUE = 0.55
+NAME = "friction.particle"
+BOUNDS = [(0.2, 0.9)]
+OPENINGS = (0.029, 0.035, 0.041, 0.045)
+
+
+def law(mu, angle, opening, shift=0.0):
+    """Flux (g/s): the experiment's line at mu* (+ shift at 60 deg), steeper and with a smaller kd
+    at lower friction."""
+    star = MU_TRUE + (shift if angle == 60.0 else 0.0)
+    return cal.line_flux(EXP["kd"] + 1.0 * (mu - star), SLOPE[angle] * (1 + 0.8 * (star - mu)), 100 * opening)
+
+
+def runs(rng, points=8, seeds=3, angles=(15.0, 60.0), openings=OPENINGS, noise=0.03, shift=0.0):
+    mus = qmc.scale(qmc.LatinHypercube(1, seed=int(rng.integers(2**31))).random(points), [0.2], [0.9])[:, 0]
+    rows = [dict(point=p, angle=a, opening=d, seed=s, role="fit", flux=law(mu, a, d, shift) * (1 + noise * rng.normal()),
+                 **{NAME: mu})
+            for p, mu in enumerate(mus) for a in angles for d in openings for s in range(seeds)]
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture(scope="module")
+def fit():
+    obs = runs(np.random.default_rng(1))
+    return obs, cal.calibrate(obs, [NAME], BOUNDS, n_boot=100, rng=0)
+
+
+def test_the_fit_recovers_the_known_friction_within_its_interval(fit):
+    _, c = fit
+    est, (lo, hi) = c.estimate[NAME], c.interval[NAME]
+    assert abs(est - MU_TRUE) < 0.02
+    assert lo <= MU_TRUE <= hi and lo <= est <= hi
+    assert 0.002 < hi - lo < 0.1  # an interval, not a point, and not the whole range
+    assert len(c.boot) == 100 and c.cases.fitted.all()
+
+
+def test_residuals_are_the_targets_less_the_calibrated_predictions(fit):
+    obs, c = fit
+    pts = c.cases
+    # the targets are the experiment's lines at each case
+    for r in pts.itertuples():
+        assert r.target == pytest.approx(float(cal.line_flux(EXP["kd"], SLOPE[r.angle], 100 * r.opening)))
+    assert np.allclose(pts.residual, pts.target - pts.prediction)
+    assert np.allclose(pts.z, pts.residual / pts.sigma)
+    assert np.allclose(pts.prediction, c.predict(c.estimate))
+    # sigma is the seed scatter of one run (3 % of the flux), found by the WhiteKernel
+    assert np.all((pts.sigma > 0.015 * pts.target) & (pts.sigma < 0.06 * pts.target))
+    assert np.all(np.abs(pts.z) < 2.5) and c.chi2 < 3 * len(pts)
+    assert np.all((pts.lo <= pts.prediction) & (pts.prediction <= pts.hi))
+    # a wrong estimate has larger residuals: the optimum is an optimum
+    worse = c.predict({NAME: c.estimate[NAME] + 0.1})
+    assert np.sum(((worse - pts.target) / pts.sigma) ** 2) > c.chi2 + 10
+
+
+def test_the_interval_covers_the_truth_in_most_repetitions():
+    """The experiment is one noisy realisation too: targets = law(mu*) x (1 + noise)."""
+    rng = np.random.default_rng(7)
+    covered, reps = 0, 8
+    for k in range(reps):
+        obs = runs(rng, points=6, seeds=2, angles=(15.0,), openings=(0.029, 0.037, 0.045))
+        cases = cal.case_table(obs)
+        targets = [law(MU_TRUE, a, d) * (1 + 0.03 * rng.normal()) for a, d in zip(cases.angle, cases.opening)]
+        c = cal.calibrate(obs, [NAME], BOUNDS, targets=targets, n_boot=40, rng=k)
+        lo, hi = c.interval[NAME]
+        covered += lo <= MU_TRUE <= hi
+    assert covered >= 6  # 95 % nominal; 5 of 8 or fewer happens with probability 0.6 %
+
+
+def test_the_holdout_fit_on_15_degrees_predicts_60_degrees():
+    obs = runs(np.random.default_rng(3), points=6, seeds=2)
+    ho = cal.calibrate(obs, [NAME], BOUNDS, fit_angles=[15], n_boot=30, rng=0)
+    pts = ho.cases
+    assert pts.fitted.tolist() == [a == 15.0 for a in pts.angle]
+    assert abs(ho.estimate[NAME] - MU_TRUE) < 0.03
+    predicted = pts[pts.angle == 60.0]
+    assert np.all(np.abs(predicted.z) < 3)  # the 60 deg line follows from the 15 deg one
+    # where the 60 deg line has another optimum, the hold-out check says so
+    bad = runs(np.random.default_rng(3), points=6, seeds=2, shift=0.2)
+    ho_bad = cal.calibrate(bad, [NAME], BOUNDS, fit_angles=[15], n_boot=0)
+    miss = ho_bad.cases[ho_bad.cases.angle == 60.0]
+    assert np.all(np.abs(miss.z) > 3) and np.all(miss.residual < 0)  # the model flows too fast there
+
+
+def test_the_calibrated_numbers_sit_on_the_experiments_line(fit):
+    _, c = fit
+    nums = cal.calibrated_numbers(c).set_index(["quantity", "angle"])
+    kd = nums.loc[("kd", np.nan)] if ("kd", np.nan) in nums.index else nums[nums.index.get_level_values(0) == "kd"].iloc[0]
+    assert abs(float(kd.value) - EXP["kd"]) < 0.15 and kd.lo <= kd.value <= kd.hi
+    for a, s in SLOPE.items():
+        row = nums.loc[("slope", a)]
+        assert float(row.value) == pytest.approx(s, rel=0.05)
+    empty = nums.loc[("empty_time", 60.0)]
+    flux60 = c.cases.set_index(["angle", "opening"]).loc[(60.0, 0.045), "prediction"]
+    assert float(empty.value) == pytest.approx(1024.65 / flux60)
+    table = cal.fidelity_table(c)
+    assert set(table.source) == {"experiment", "thesis", "calibrated"}
+    exp = table[(table.source == "experiment") & (table.quantity == "empty_time")]
+    assert sorted(exp.value) == sorted(q["experiment"] for q in thesis_values()["empty_time"])
+
+
+def test_two_parameters_are_recovered():
+    """flux depends on mu (slope) and on the plate friction (kd): one optimum in the box."""
+    rng = np.random.default_rng(5)
+    star = (0.55, 0.3)
+    pts = qmc.scale(qmc.LatinHypercube(2, seed=0).random(14), [0.2, 0.0], [0.9, 0.6])
+    rows = []
+    for p, (mu, mp) in enumerate(pts):
+        for a in (15.0,):
+            for d in OPENINGS:
+                f = cal.line_flux(EXP["kd"] + 1.5 * (mp - star[1]), SLOPE[a] * (1 + 0.8 * (star[0] - mu)), 100 * d)
+                for s in range(2):
+                    rows.append(dict(point=p, angle=a, opening=d, seed=s, role="fit",
+                                     flux=f * (1 + 0.02 * rng.normal()), mu=mu, mp=mp))
+    c = cal.calibrate(pd.DataFrame(rows), ["mu", "mp"], [(0.2, 0.9), (0.0, 0.6)], n_boot=20, rng=0)
+    assert c.estimate["mu"] == pytest.approx(star[0], abs=0.04)
+    assert c.estimate["mp"] == pytest.approx(star[1], abs=0.06)
+    assert c.interval["mu"][0] <= star[0] <= c.interval["mu"][1]
+
+
+def test_the_experiment_flux_of_an_area_rate():
+    """The experiment's whole fill, as disk cross-section, leaving in T seconds is 1024.65 g / T."""
+    a = thesis_values()["apparatus"]
+    area_m2 = a["particles"] * sum(f * np.pi * (d / 100) ** 2 / 4 for f, d in zip(a["number_fractions"], a["diameters"]))
+    assert float(cal.experiment_flux(area_m2 / 16.0)) == pytest.approx(a["total_mass"] / 16.0)
+
+
+CFG = {"preset": {"name": "t"}, "calibration": {
+    "scene": {"container": {"width": 0.10, "height": 0.20}, "particles": {"count": 60}},
+    "model": {"particles": {"shape": "disk"}, "material": {"model": "elastic"}, "plates": {"load": 0.2}},
+    "parameters": {"friction.particle": [0.2, 0.9], "plates.friction": [0.0, 0.6]},
+    "design": {"points": 5, "seed": 3}, "seeds": 2, "angles": [15, 60], "openings": [0.03, 0.04],
+    "checks": [{"angle": 0, "opening": 0.03}]}}
+
+
+def test_the_design_is_a_seeded_latin_hypercube_within_the_ranges():
+    d = campaign.calibration_design(CFG)
+    assert d == campaign.calibration_design(CFG) and len(d) == 5
+    mu = np.array([p["friction.particle"] for p in d])
+    assert np.all((mu >= 0.2) & (mu <= 0.9))
+    assert sorted(np.floor((mu - 0.2) / 0.7 * 5).astype(int)) == [0, 1, 2, 3, 4]  # one per stratum
+    other = dict(CFG, calibration=dict(CFG["calibration"], design={"points": 5, "seed": 4}))
+    assert campaign.calibration_design(other) != d
+
+
+def test_the_calibration_runs_are_campaign_runs_with_their_own_scenes():
+    files = campaign.calibration_run_files(CFG)
+    listing = pd.DataFrame(campaign.calibration_listing(CFG))
+    # (5 points + the reference) x (4 fitted cases + 1 check) x 2 seeds, each its own scene
+    assert len(files) == len(listing) == 6 * 5 * 2 == listing.scene_hash.nunique()
+    assert set(listing.path) == set(files)
+    design = listing[listing.point >= 0]
+    assert (design.model == "elastic").all() and (listing[listing.point < 0].model == "plastic").all()
+    one = files[design.path.iloc[0]]
+    assert one["particles"]["shape"] == "disk" and one["plates"]["load"] == 0.2
+    assert one["friction"]["particle"] == design["friction.particle"].iloc[0]
+    assert sorted(listing.role.unique()) == ["check", "fit"]
+    assert all(p.startswith("results/t/runs/angle~") for p in files)
