@@ -23,6 +23,7 @@ include: "workflow/rules/report.smk"
 include: "workflow/rules/verify.smk"
 include: "workflow/rules/jamming.smk"
 include: "workflow/rules/release_study.smk"
+include: "workflow/rules/calibrate.smk"
 
 
 rule all:

@@ -166,6 +166,54 @@ def test_the_jamming_target_runs_its_study_and_writes_j_with_intervals(tmp_path)
     assert res.returncode != 0 and "no jamming: key" in res.stdout + res.stderr
 
 
+# A tiny calibration: one free parameter, 3 design points, 1 seed, 15 and 60 deg at 2 openings,
+# 60 particles in the micro container; with the reference runs of the thesis' model, 16 runs.
+CALIBRATION = dict(scene=dict(container=dict(width=0.10, height=0.20), particles=dict(count=60),
+                              time=dict(max_time=4.0), jam=dict(window=0.15, max_failed_kicks=3),
+                              output=dict(frames_per_second=0, force_times=[], forces_at_jams=0)),
+                   parameters={"friction.particle": [0.2, 0.9]}, design=dict(points=3, seed=0), seeds=1,
+                   angles=[15, 60], openings=[0.035, 0.045], bootstrap=20)
+
+
+def test_the_calibrate_target_fits_and_writes_a_preset_that_runs(tmp_path):
+    from snakemake.utils import validate
+
+    cfg = yaml.safe_load(MICRO.read_text())
+    cfg["calibration"] = CALIBRATION
+    preset = tmp_path / "calibration.yaml"
+    preset.write_text(yaml.safe_dump(cfg))
+    counts = job_counts(snakemake(tmp_path, "-n", "calibrate", "--configfile", str(preset)).stdout)
+    assert counts["simulate"] == 16 and "tables" not in counts and "report" not in counts
+    snakemake(tmp_path, "-j2", "calibrate", "--configfile", str(preset))
+    root = tmp_path / "results" / "micro"
+    for path in campaign.calibration_run_files(cfg):  # campaign runs: layout and scene hash
+        assert (tmp_path / path).exists()
+    par = pd.read_csv(root / "tables" / "calibration.csv").set_index("fit")
+    assert sorted(par.index) == ["all", "holdout"] and (par.parameter == "friction.particle").all()
+    assert ((0.2 <= par.estimate) & (par.estimate <= 0.9) & (par.lo <= par.estimate + 1e-9)
+            & (par.estimate <= par.hi + 1e-9)).all()
+    pts = pd.read_csv(root / "tables" / "calibration_points.csv")
+    assert len(pts) == 8 and pts.residual.to_numpy() == pytest.approx((pts.target - pts.prediction).to_numpy())
+    ho = pts[pts.fit == "holdout"]
+    assert ho.fitted.tolist() == [a == 15.0 for a in ho.angle]
+    fid = pd.read_csv(root / "tables" / "calibration_fidelity.csv")
+    assert {"experiment", "thesis", "reference", "calibrated", "holdout"} <= set(fid.source)
+    assert (root / "figures" / "calibration.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # The calibrated preset: the micro preset with the estimate, valid, and a campaign of its own.
+    out = yaml.safe_load((root / "calibrated.yaml").read_text())
+    assert "calibration" not in out and out["preset"]["name"] == "calibrated"
+    assert out["scene"]["friction"]["particle"] == pytest.approx(par.loc["all", "estimate"], rel=1e-3)
+    assert out["grid"]["models"] == ["plastic"] and out["grid"]["openings"] == cfg["grid"]["openings"]
+    validate(out, str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
+    campaign.check_all(out)
+    calibrated = tmp_path / "calibrated.yaml"
+    calibrated.write_text((root / "calibrated.yaml").read_text())
+    counts = job_counts(snakemake(tmp_path, "-n", "--configfile", str(calibrated)).stdout)
+    assert counts["simulate"] == len(campaign.run_files(out)) and counts["report"] == 1
+    res = snakemake(tmp_path, "-n", "calibrate", "--configfile", str(MICRO), check=False)
+    assert res.returncode != 0 and "no calibration: key" in res.stdout + res.stderr
+
+
 def test_micro_campaign_writes_every_output(micro):
     res = micro / "results" / "micro"  # the preset's own root
     runs = pd.read_csv(res / "tables" / "runs.csv")

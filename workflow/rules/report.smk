@@ -15,6 +15,7 @@ rule report:
         figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES
                        + (["release_study"] if RELEASE_FILES else [])),
         thesis_config=THESIS_CONFIG,
+        calibration=lambda wc: calibration_report_inputs(wc),  # [] until snakemake calibrate made them
     output:
         report(f"{ROOT}/report.md", caption="../report/tables/report_md.rst", category="Report"),
     log:

@@ -27,7 +27,8 @@ hyperparameters fixed), draws the experiment's value at each case from N(t_i, (r
 percentile range of the replicates' optima. The same replicates give the bands of the
 calibrated predictions (flux per case, Beverloo kd and slopes, empty times).
 
-Pure functions on arrays and data frames; the workflow's script reads and writes the files.
+Pure functions on arrays and data frames; ``run_calibration`` takes the runs table and explicit
+output paths for the workflow's thin script (workflow/scripts/calibrate.py).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from __future__ import annotations
 import copy
 import itertools
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -490,7 +492,7 @@ def calibrated_preset(cfg: dict, cal: Calibration, digits=4) -> dict:
         f"snakemake calibrate ({model_keys}; {text}, 95 % bootstrap intervals)."),
         leaves_out=(cfg.get("preset", {}).get("leaves_out", "") + " The grid runs the calibrated model "
                     "only.").strip())
-    return out
+    return {"preset": out.pop("preset"), **out}
 
 
 def _flat(d, prefix=""):
@@ -501,3 +503,36 @@ def _flat(d, prefix=""):
         else:
             out[f"{prefix}{k}"] = v
     return out
+
+
+def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parameters, points, fidelity,
+                    preset) -> dict:
+    """The calibrate rule's work: join the runs with the design, fit on every fitted case
+    ('all') and on the hold-out angles alone ('holdout', when the design has both the fitted
+    and the predicted angles), and write the parameter, point and fidelity tables and the
+    calibrated preset to the paths given. Returns {fit name: Calibration}."""
+    import yaml
+
+    calib = cfg["calibration"]
+    names = list(calib["parameters"])
+    bounds = [tuple(map(float, calib["parameters"][k])) for k in names]
+    ratio = float(calib.get("flux_ratio", 1.0))
+    n_boot = int(calib.get("bootstrap", 200))
+    obs = observations(runs, listing)
+    design, ref = obs[obs.point >= 0], obs[obs.point < 0]
+    fits = {"all": calibrate(design, names, bounds, ratio=ratio, n_boot=n_boot, rng=0)}
+    hold = calib.get("holdout", {})
+    fit_a, pred_a = hold.get("fit", [15]), hold.get("predict", [60])
+    angles = set(design.angle.astype(float))
+    if set(map(float, fit_a)) & angles and set(map(float, pred_a)) & angles:
+        fits["holdout"] = calibrate(design, names, bounds, fit_angles=fit_a, ratio=ratio, n_boot=n_boot, rng=1)
+    parameter_table(fits).to_csv(parameters, index=False)
+    point_table(fits).to_csv(points, index=False)
+    fidelity_table(fits["all"], ref, fits.get("holdout")).to_csv(fidelity, index=False)
+    cal_preset = calibrated_preset(cfg, fits["all"])
+    Path(preset).write_text(
+        "# Written by snakemake calibrate (hopper_sim.analysis.calibration.calibrated_preset):\n"
+        f"# the '{cfg.get('preset', {}).get('name', 'preset')}' preset with the calibrated model.\n"
+        "# snakemake -j2 --configfile THIS_FILE runs it.\n"
+        + yaml.safe_dump(cal_preset, sort_keys=False, allow_unicode=True, width=100))
+    return fits

@@ -1,0 +1,79 @@
+# snakemake -j2 calibrate: fit the free contact parameters of calibration: to the experiment's
+# Beverloo lines (README "Calibration"). Its runs are ordinary campaign runs (rule simulate, same
+# layout and scene-hash identity); it is not part of the default target.
+
+# {path: resolved scene} of the designed runs (and the reference runs of the thesis' model).
+CALIB_SCENES = campaign.calibration_run_files(config)
+CALIB_FILES = list(CALIB_SCENES)
+ALL_RUN_SCENES.update(CALIB_SCENES)  # rule simulate finds a run's scene there
+CALIB_TABLES = {t: f"{ROOT}/tables/{t}.csv" for t in ("calibration", "calibration_points", "calibration_fidelity")}
+CALIB_OUTPUTS = (list(CALIB_TABLES.values()) + [f"{ROOT}/calibrated.yaml"]
+                 + expand(f"{ROOT}/figures/calibration.{{ext}}", ext=["png", "pdf"]))
+
+
+def calibrate_inputs(wildcards=None):
+    if not CALIB_FILES:
+        raise ValueError("this preset has no calibration: key, so the calibrate target has nothing "
+                         "to run; add one (config/README.md, 'calibration')")
+    return CALIB_OUTPUTS
+
+
+def calibration_report_inputs(wildcards=None):
+    """The report's fidelity section reads the calibration's tables where they have been made
+    (snakemake calibrate); the default target never makes them."""
+    return [CALIB_TABLES[k] for k in ("calibration", "calibration_points", "calibration_fidelity")
+            if CALIB_FILES and Path(CALIB_TABLES[k]).exists()]
+
+
+rule calibrate:
+    input:
+        calibrate_inputs,
+
+
+rule calibration_tables:
+    input:
+        CALIB_FILES,
+    output:
+        runs=f"{ROOT}/tables/calibration_runs.csv",
+        intervals=f"{ROOT}/tables/calibration_intervals.csv",
+    log:
+        f"{LOGS}/analyse/calibration_tables.log",
+    params:
+        code=ANALYSIS_CODE,
+        scenes=json.dumps(CALIB_SCENES, sort_keys=True),
+    script:
+        "../scripts/tables.py"
+
+
+rule calibration_fit:
+    input:
+        runs=f"{ROOT}/tables/calibration_runs.csv",
+    output:
+        parameters=report(CALIB_TABLES["calibration"], caption="../report/tables/calibration.rst",
+                          category="Calibration"),
+        points=CALIB_TABLES["calibration_points"],
+        fidelity=report(CALIB_TABLES["calibration_fidelity"],
+                        caption="../report/tables/calibration_fidelity.rst", category="Calibration"),
+        preset=f"{ROOT}/calibrated.yaml",
+    log:
+        f"{LOGS}/analyse/calibration_fit.log",
+    params:
+        code=ANALYSIS_CODE,
+        config=config,
+    script:
+        "../scripts/calibrate.py"
+
+
+rule figure_calibration:
+    input:
+        points=CALIB_TABLES["calibration_points"], fidelity=CALIB_TABLES["calibration_fidelity"],
+    output:
+        png=report(f"{ROOT}/figures/calibration.png", caption="../report/calibration.rst", category="Calibration"),
+        pdf=f"{ROOT}/figures/calibration.pdf",
+    log:
+        f"{LOGS}/figures/calibration.log",
+    params:
+        figure="calibration",
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/figure.py"
