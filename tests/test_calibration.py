@@ -170,3 +170,28 @@ def test_the_calibration_runs_are_campaign_runs_with_their_own_scenes():
     assert one["friction"]["particle"] == design["friction.particle"].iloc[0]
     assert sorted(listing.role.unique()) == ["check", "fit"]
     assert all(p.startswith("results/t/runs/angle~") for p in files)
+
+
+def test_the_reports_fidelity_section_sets_the_sources_side_by_side(fit, tmp_path):
+    from types import SimpleNamespace
+
+    from hopper_sim.report import fidelity_section
+
+    obs, c = fit
+    ho = cal.calibrate(obs, [NAME], BOUNDS, fit_angles=[15], n_boot=10, rng=0)
+    ref = obs[obs.point == 0].assign(point=-1)  # stands in for the thesis-model runs
+    fits = {"all": c, "holdout": ho}
+    paths = [tmp_path / f"{n}.csv" for n in ("calibration", "calibration_points", "calibration_fidelity")]
+    cal.parameter_table(fits).to_csv(paths[0], index=False)
+    cal.point_table(fits).to_csv(paths[1], index=False)
+    cal.fidelity_table(c, ref, ho).to_csv(paths[2], index=False)
+    text = "\n".join(fidelity_section(SimpleNamespace(calibration=[str(p) for p in paths])))
+    assert text.startswith("## Fidelity")
+    header = next(line for line in text.splitlines() if "experiment" in line and "ours, calibrated" in line)
+    for col in ("thesis DEM (plastic)", "ours, thesis' model", "ours, calibrated on 15° only"):
+        assert col in header
+    kd = next(line for line in text.splitlines() if line.startswith("| kd (cm)"))
+    assert "0.95" in kd and "1.51" in kd
+    assert "empty time (s) 60° / 4.5 cm" in text and "Hold-out" in text
+    assert fidelity_section(SimpleNamespace(calibration=[])) == []
+    assert fidelity_section(SimpleNamespace()) == []

@@ -277,6 +277,62 @@ def release_study_section(table: pd.DataFrame, config: dict) -> list[str]:
     return lines
 
 
+def fidelity_section(inputs) -> list[str]:
+    """The calibration's fidelity (snakemake calibrate; nothing when its tables are not made):
+    the calibrated parameters, then experiment, thesis DEM, ours with the thesis' model and ours
+    calibrated side by side, the residual of every data point and the hold-out check."""
+    paths = getattr(inputs, "calibration", None) or []
+    paths = [paths] if isinstance(paths, str) else list(paths)
+    named = {Path(p).stem: p for p in paths}
+    if not {"calibration", "calibration_points", "calibration_fidelity"} <= set(named):
+        return []
+    from .analysis.calibration import SOURCES
+
+    par, pts, fid = (pd.read_csv(named[k]) for k in ("calibration", "calibration_points", "calibration_fidelity"))
+    lines = ["## Fidelity: calibrated against the experiment\n",
+             "`snakemake -j2 calibrate` (README \"Calibration\"): designed runs over the free parameters, "
+             "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
+             "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
+             "are the experiment's definition (its fill over the empty time), from the steady rate of the "
+             "calibration's small container times `calibration.flux_ratio`; empty times are 1024.65 g "
+             "over that flux. The calibrated preset is `calibrated.yaml` beside this report.\n"]
+    lines.append(_md(pd.DataFrame({
+        "fit": par.fit, "parameter": par.parameter,
+        "estimate [95 %]": [_ci(v, a, b, "{:.3g}") for v, a, b in zip(par.estimate, par.lo, par.hi)],
+        "range": [f"{a:g}–{b:g}" for a, b in zip(par.low_bound, par.high_bound)],
+        "χ²": par.chi2.round(2), "fitted cases": par.fitted_cases})))
+
+    def label(r):
+        if r.quantity == "kd":
+            return "kd (cm)"
+        if r.quantity == "slope":
+            return f"slope {r.angle:g}°"
+        what = "empty time (s)" if r.quantity == "empty_time" else "flux (g/s)"
+        return f"{what} {r.angle:g}° / {100 * r.opening:g} cm"
+
+    fid = fid.assign(number=[label(r) for r in fid.itertuples()],
+                     text=[_ci(v, a, b) for v, a, b in zip(fid.value, fid.lo, fid.hi)])
+    rank = fid.quantity.map({"kd": 0, "slope": 1, "empty_time": 2, "flux": 3})
+    order = list(dict.fromkeys(fid.assign(rank=rank).sort_values(["rank", "angle", "opening"]).number))
+    table = fid.pivot_table(index="number", columns="source", values="text", aggfunc="first").reindex(order)
+    table = table[[s for s in SOURCES if s in table.columns]].rename(columns=SOURCES).fillna("—")
+    lines.append(_md(table.reset_index().rename(columns={"number": ""})))
+    lines.append("Residual of every data point (experiment − calibrated prediction; z: over one run's "
+                 "seed scatter; fitted: used by that fit, else predicted):\n")
+    lines.append(_md(pd.DataFrame({
+        "fit": pts.fit, "θ (deg)": pts.angle, "D (cm)": 100 * pts.opening, "fitted": pts.fitted,
+        "experiment (g/s)": pts.target.round(2), "prediction [95 %]": [_ci(v, a, b) for v, a, b in
+                                                                        zip(pts.prediction, pts.lo, pts.hi)],
+        "residual": pts.residual.round(2), "z": pts.z.round(2)})))
+    ho = pts[(pts.fit == "holdout") & ~pts.fitted.astype(bool) & pts.target.notna()]
+    if len(ho):
+        lines.append(f"Hold-out: calibrated on the {', '.join(f'{a:g}°' for a in sorted(pts[(pts.fit == 'holdout') & pts.fitted.astype(bool)].angle.unique()))} "
+                     f"line alone, the model predicts the other cases with |z| up to {ho.z.abs().max():.1f} "
+                     f"(rms {np.sqrt(np.mean(ho.z ** 2)):.1f}).\n")
+    lines.append("![calibration](figures/calibration.png)\n")
+    return lines
+
+
 def _optional_input(inputs, name):
     """The path of a named input that is there only for some presets (an empty list if not)."""
     value = getattr(inputs, name, None) or []
@@ -375,6 +431,8 @@ def write_report(inputs, config: dict, out):
     release_table = _optional_input(inputs, "release_study")
     if release_table:
         lines.extend(release_study_section(pd.read_csv(release_table), config))
+
+    lines.extend(fidelity_section(inputs))
 
     lines.append("## Pictures\n")
     lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
