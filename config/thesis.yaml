@@ -55,3 +55,42 @@ release_study:
     - {release: tap}
     - {release: tap, tap_speed: 0.025, max_energy: 0.125}
     - {release: kick}
+# Calibration to the experiment (snakemake -j2 calibrate --configfile config/thesis.yaml
+# --set-threads simulate=1; not part of the default target; README "Calibration"). The model: the
+# experiment's disks between its plates: disks (Hertz line contacts; elastic, since Thornton &
+# Ning is for spheres) with face friction on the plates at a load of 0.2 of each disk's weight;
+# free: the particle friction mu (0.2-0.9) and the plate friction (0-1, i.e. mu_p N up to 0.2 m g).
+# Steady flux in the quick preset's 25 cm container (the rate is kept: the width exceeds 2.5 D and
+# D + 30 d), at the experiment's two Beverloo lines, 15 and 60 deg, D = 2.9, 3.7, 4.5 cm; 16 Latin
+# hypercube points x 2 seeds, and the thesis' model (spheres, plastic, mu 0.5) as the reference:
+# (16 + 1) x 6 x 2 = 204 runs of 1500 particles. Cost, from measured times: the quick preset's
+# plastic runs of these cases (runs table, 1 thread each) take 101 s for the six cases; disks take
+# 3x as long (half the time step, 0.65x the particle-steps per second, measured on a 300-particle
+# scene), plus ~3 s of start-up per job: 32 x 321 s + 2 x 119 s = 10 500 core-s = 2.9 core-hours,
+# about 1.5 h on 2 cores with --set-threads simulate=1 (two runs at once; up to ~1.8 h if the
+# plate friction slows the flow by 20 %, as it did on that scene at mu_p = 0.5). The scheduling
+# estimate (hopper_sim.campaign.calibration_cost at 5.34 M particle-steps/s per core, the
+# generous one SLURM jobs ask for) is 7.1 core-hours. The fit itself takes seconds. The final
+# check is the calibrated preset (results/thesis/calibrated.yaml -> config/calibrated.yaml): its
+# full-size grid runs the quoted 60 deg / 4.5 cm and 0 deg / 2.9 cm cases.
+calibration:
+  scene:
+    container: {width: 0.25, height: 0.5}
+    particles: {count: 1500}
+    time: {max_time: 60.0}
+    output: {frames_per_second: 0, force_times: [], forces_at_jams: 0}
+  model:
+    particles: {shape: disk}
+    material: {model: elastic}
+    plates: {load: 0.2}
+  parameters:
+    friction.particle: [0.2, 0.9]
+    plates.friction: [0.0, 1.0]
+  design: {points: 16, method: lhs, seed: 0}
+  seeds: 2
+  angles: [15, 60]
+  openings: [0.029, 0.037, 0.045]
+  reference: true
+  flux_ratio: 1.0
+  holdout: {fit: [15], predict: [60]}
+  bootstrap: 200

@@ -195,3 +195,31 @@ def test_the_reports_fidelity_section_sets_the_sources_side_by_side(fit, tmp_pat
     assert "empty time (s) 60° / 4.5 cm" in text and "Hold-out" in text
     assert fidelity_section(SimpleNamespace(calibration=[])) == []
     assert fidelity_section(SimpleNamespace()) == []
+
+
+def test_the_calibrated_thesis_preset_is_a_valid_campaign(fit):
+    """The thesis preset with disks and the estimates: its grid, survival, snapshot and release
+    study run the calibrated model; every one of its scenes resolves."""
+    from pathlib import Path
+
+    import yaml
+    from snakemake.utils import validate
+
+    root = Path(__file__).resolve().parents[1]
+    thesis = yaml.safe_load((root / "config" / "thesis.yaml").read_text())
+    _, c = fit
+    names = list(thesis["calibration"]["parameters"])
+    fake = cal.Calibration(names, [tuple(thesis["calibration"]["parameters"][n]) for n in names],
+                           {names[0]: 0.61234567, names[1]: 0.25}, {names[0]: (0.5, 0.7), names[1]: (0.1, 0.4)},
+                           1.0, c.cases, c.boot, c.boot_predictions)
+    out = cal.calibrated_preset(thesis, fake)
+    assert list(out)[0] == "preset" and out["preset"]["name"] == "calibrated" and "calibration" not in out
+    assert out["scene"]["friction"]["particle"] == 0.6123 and out["scene"]["plates"] == {"load": 0.2, "friction": 0.25}
+    assert out["scene"]["particles"] == {"count": 8750, "shape": "disk"}
+    assert out["grid"]["models"] == ["elastic"] and out["grid"]["openings"] == thesis["grid"]["openings"]
+    assert {s["model"] for s in out["survival"]} == {"elastic"} and out["snapshot"]["model"] == "elastic"
+    assert out["release_study"]["scene"]["particles"]["shape"] == "disk"
+    assert out["jamming"] == thesis["jamming"]
+    validate(out, str(root / "workflow" / "schemas" / "config.schema.yaml"))
+    campaign.check_all(out)
+    assert len(campaign.run_files(out)) == len(thesis["grid"]["angles"]) * len(thesis["grid"]["openings"]) + 38
