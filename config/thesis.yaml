@@ -72,7 +72,9 @@ release_study:
 # estimate (hopper_sim.campaign.calibration_cost at 5.34 M particle-steps/s per core, the
 # generous one SLURM jobs ask for) is 7.1 core-hours. The fit itself takes seconds. The final
 # check is the calibrated preset (results/thesis/calibrated.yaml -> config/calibrated.yaml): its
-# full-size grid runs the quoted 60 deg / 4.5 cm and 0 deg / 2.9 cm cases.
+# full-size grid runs the quoted 60 deg / 4.5 cm and 0 deg / 2.9 cm cases. Adding
+# checks: [{angle: 0, opening: 0.029}] predicts the 0 deg / 2.9 cm empty time in the hold-out
+# table too, for 34 more runs, ~1 core-hour (past the 2-hour budget on 2 cores).
 calibration:
   scene:
     container: {width: 0.25, height: 0.5}

@@ -223,3 +223,35 @@ def test_the_calibrated_thesis_preset_is_a_valid_campaign(fit):
     validate(out, str(root / "workflow" / "schemas" / "config.schema.yaml"))
     campaign.check_all(out)
     assert len(campaign.run_files(out)) == len(thesis["grid"]["angles"]) * len(thesis["grid"]["openings"]) + 38
+
+
+def test_a_bad_parameter_range_or_key_is_refused_naming_it():
+    from hopper_sim.errors import ParameterError
+
+    bad = dict(CFG, calibration=dict(CFG["calibration"], parameters={"friction.particle": [0.9, 0.2]}))
+    with pytest.raises(ParameterError, match=r"calibration.parameters.friction.particle = \[0.9, 0.2\]"):
+        campaign.calibration_design(bad)
+    bad = dict(CFG, calibration=dict(CFG["calibration"], parameters={"friction.particel": [0.2, 0.9]}))
+    with pytest.raises(ParameterError, match="calibration run point=0 .*friction"):
+        campaign.calibration_run_files(bad)
+
+
+def test_a_model_that_cannot_reach_the_experiment_gets_wider_intervals_and_is_named(fit, tmp_path):
+    """60 deg has its optimum elsewhere: fitting both lines leaves chi2/dof >> 1; the interval
+    widens by the Birge ratio and the report names the point that resists."""
+    from types import SimpleNamespace
+
+    from hopper_sim.report import fidelity_section
+
+    obs, good = fit
+    bad = cal.calibrate(runs(np.random.default_rng(1), shift=0.2), [NAME], BOUNDS, n_boot=60, rng=0)
+    assert good.birge == pytest.approx(1.0) and bad.birge > 3
+    width = lambda c: c.interval[NAME][1] - c.interval[NAME][0]  # noqa: E731
+    assert width(bad) > 2 * width(good)
+    fits = {"all": bad}
+    paths = [tmp_path / f"{n}.csv" for n in ("calibration", "calibration_points", "calibration_fidelity")]
+    cal.parameter_table(fits).to_csv(paths[0], index=False)
+    cal.point_table(fits).to_csv(paths[1], index=False)
+    cal.fidelity_table(bad).to_csv(paths[2], index=False)
+    text = "\n".join(fidelity_section(SimpleNamespace(calibration=[str(p) for p in paths])))
+    assert "the point that resists most is θ = " in text and "Birge" in text

@@ -281,6 +281,10 @@ def calibration_design(cfg) -> list[dict]:
     keys = list(cal["parameters"])
     lo = [float(cal["parameters"][k][0]) for k in keys]
     hi = [float(cal["parameters"][k][1]) for k in keys]
+    for k, a, b in zip(keys, lo, hi):
+        if not a < b:
+            raise scene_config.ParameterError(f"calibration.parameters.{k} = [{a:g}, {b:g}]: the range "
+                                              "must have low < high")
     design = cal.get("design", {})
     n, seed, method = int(design.get("points", 10)), int(design.get("seed", 0)), design.get("method", "lhs")
     sampler = (qmc.Sobol(len(keys), scramble=True, seed=seed) if method == "sobol"

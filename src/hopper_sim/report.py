@@ -300,7 +300,21 @@ def fidelity_section(inputs) -> list[str]:
         "fit": par.fit, "parameter": par.parameter,
         "estimate [95 %]": [_ci(v, a, b, "{:.3g}") for v, a, b in zip(par.estimate, par.lo, par.hi)],
         "range": [f"{a:g}–{b:g}" for a, b in zip(par.low_bound, par.high_bound)],
-        "χ²": par.chi2.round(2), "fitted cases": par.fitted_cases})))
+        "χ²": par.chi2.round(2), "fitted cases": par.fitted_cases,
+        "χ²/dof": (par.chi2 / par.dof).round(2) if "dof" in par else np.nan})))
+    edge = par[np.isclose(par.estimate, par.low_bound) | np.isclose(par.estimate, par.high_bound)]
+    if len(edge):
+        lines.append("At the edge of its range (widen it in `calibration.parameters`): "
+                     + ", ".join(f"{r.parameter} ({r.fit})" for r in edge.itertuples()) + ".\n")
+    bad = par[(par.chi2 / par.get("dof", 1)) > 4].drop_duplicates("fit")
+    fitted_pts = pts[pts.fitted.astype(bool) & pts.target.notna()]
+    for r in bad.itertuples():
+        worst = fitted_pts[fitted_pts.fit == r.fit].sort_values("z", key=abs).iloc[-1]
+        lines.append(f"Fit '{r.fit}': χ²/dof = {r.chi2 / getattr(r, 'dof', 1):.1f}: no value in the ranges "
+                     f"brings the model within the seed scatter of the experiment (the intervals are widened "
+                     f"by the Birge ratio √(χ²/dof)); the point that resists most is θ = {worst.angle:g}°, "
+                     f"D = {100 * worst.opening:g} cm (z = {worst.z:.1f}, the model "
+                     f"{'too slow' if worst.residual > 0 else 'too fast'}).\n")
 
     def label(r):
         if r.quantity == "kd":

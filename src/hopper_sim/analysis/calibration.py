@@ -25,7 +25,10 @@ bootstrap of n seeds shrinks; a point needs 2 seeds or more to contribute), refi
 hyperparameters fixed), draws the experiment's value at each case from N(t_i, (r sigma_i)^2)
 (one realisation per case, as above), and minimises again; the interval is the 2.5-97.5
 percentile range of the replicates' optima. The same replicates give the bands of the
-calibrated predictions (flux per case, Beverloo kd and slopes, empty times).
+calibrated predictions (flux per case, Beverloo kd and slopes, empty times). Where the model
+cannot reach the experiment (chi^2 per degree of freedom above 1), the draws of the experiment's
+value are widened by the Birge ratio sqrt(chi^2 / dof): the misfit counts as unexplained error,
+so a model that misses gets wider intervals, not confidently wrong ones.
 
 Pure functions on arrays and data frames; ``run_calibration`` takes the runs table and explicit
 output paths for the workflow's thin script (workflow/scripts/calibrate.py).
@@ -233,6 +236,7 @@ class Calibration:
     boot_predictions: np.ndarray        # (replicates, cases)
     surrogates: list = field(repr=False, default_factory=list)
     ratio: float = 1.0
+    birge: float = 1.0                  # sqrt(chi2 / dof), at least 1: the scale of the target draws
 
     def predict(self, values) -> np.ndarray:
         """The experiment-definition flux at every case for parameter values {name: value}."""
@@ -283,6 +287,11 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
     grid = _grid(len(names))
     u_hat, chi2 = minimise([surrogates[i] for i in idx], t[idx], sig[idx], ratio, grid)
     pred = np.array([ratio * float(sg.predict(u_hat[None, :])[0]) for sg in surrogates])
+    # Where the model cannot reach the experiment within the seed scatter (chi^2 per degree of
+    # freedom above 1), the misfit is error the scatter does not explain: the experiment's value
+    # is drawn with the scatter scaled by the Birge ratio sqrt(chi^2 / dof), never below 1.
+    dof = max(1, idx.size - len(names))
+    birge = max(1.0, float(np.sqrt(chi2 / dof)))
 
     boot, boot_pred = [], []
     # each case's rows by design point, to resample the seeds of every point
@@ -292,7 +301,7 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
         for sg, rows in zip(surrogates, blocks):
             refits.append(fit_surrogate(sg.x, sg.y_mean + sg.y_std * _resample(sg.y_scaled, rows, rng),
                                         kernel=sg.kernel, scale=(sg.y_mean, sg.y_std)))
-        tb = t[idx] + rng.normal(0.0, sig[idx])
+        tb = t[idx] + rng.normal(0.0, birge * sig[idx])
         ub, _ = minimise([refits[i] for i in idx], tb, sig[idx], ratio, grid)
         boot.append(ub)
         boot_pred.append([ratio * float(r.predict(ub[None, :])[0]) for r in refits])
@@ -312,7 +321,7 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
     table["residual"] = t - pred
     table["z"] = (t - pred) / sig
     return Calibration(list(names), [tuple(b) for b in bounds], est, interval, chi2, table, boot,
-                       boot_pred, surrogates, ratio)
+                       boot_pred, surrogates, ratio, birge)
 
 
 # --- what the calibration says about the experiment's numbers -----------------------------------
@@ -435,7 +444,9 @@ def parameter_table(fits: dict) -> pd.DataFrame:
             rows.append(dict(fit=name, parameter=p, estimate=cal.estimate[p], lo=lo, hi=hi,
                              low_bound=dict(zip(cal.names, cal.bounds))[p][0],
                              high_bound=dict(zip(cal.names, cal.bounds))[p][1], chi2=cal.chi2,
-                             fitted_cases=int(cal.cases.fitted.sum()), bootstrap=len(cal.boot)))
+                             fitted_cases=int(cal.cases.fitted.sum()),
+                             dof=max(1, int(cal.cases.fitted.sum()) - len(cal.names)), birge=cal.birge,
+                             bootstrap=len(cal.boot)))
     return pd.DataFrame(rows)
 
 
