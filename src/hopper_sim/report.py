@@ -283,7 +283,7 @@ def fidelity_section(inputs) -> list[str]:
     calibrated side by side, the residual of every data point and the hold-out check."""
     paths = getattr(inputs, "calibration", None) or []
     paths = [paths] if isinstance(paths, str) else list(paths)
-    named = {Path(p).stem: p for p in paths}
+    named = {Path(p).stem: p for p in paths if str(p).endswith(".csv")}
     if not {"calibration", "calibration_points", "calibration_fidelity"} <= set(named):
         return []
     from .analysis.calibration import SOURCES

@@ -19,10 +19,11 @@ def calibrate_inputs(wildcards=None):
 
 
 def calibration_report_inputs(wildcards=None):
-    """The report's fidelity section reads the calibration's tables where they have been made
-    (snakemake calibrate); the default target never makes them."""
-    return [CALIB_TABLES[k] for k in ("calibration", "calibration_points", "calibration_fidelity")
-            if CALIB_FILES and Path(CALIB_TABLES[k]).exists()]
+    """The report's fidelity section reads the calibration's tables, and shows its figure, where
+    snakemake calibrate has made them (the default target never makes them); as the report's
+    inputs they are in the HTML report too."""
+    paths = list(CALIB_TABLES.values()) + [f"{ROOT}/figures/calibration.png"]
+    return [p for p in paths if CALIB_FILES and Path(p).exists()]
 
 
 rule calibrate:
