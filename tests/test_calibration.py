@@ -170,6 +170,8 @@ def test_the_calibration_runs_are_campaign_runs_with_their_own_scenes():
     assert one["friction"]["particle"] == design["friction.particle"].iloc[0]
     assert sorted(listing.role.unique()) == ["check", "fit"]
     assert all(p.startswith("results/t/runs/angle~") for p in files)
+    cost = campaign.calibration_cost(CFG)
+    assert cost["runs"] == 60 and 0 < cost["core_hours"] < 1
 
 
 def test_the_reports_fidelity_section_sets_the_sources_side_by_side(fit, tmp_path):
