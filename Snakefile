@@ -23,6 +23,7 @@ include: "workflow/rules/report.smk"
 include: "workflow/rules/verify.smk"
 include: "workflow/rules/jamming.smk"
 include: "workflow/rules/release_study.smk"
+include: "workflow/rules/calibrate.smk"
 
 
 # On a cluster (profiles/slurm) only simulations are cluster jobs: simulate, and the verify
@@ -66,6 +67,10 @@ localrules:
     release_study_tables,
     release_study_summary,
     figure_release_study,
+    calibrate,
+    calibration_tables,
+    calibration_fit,
+    figure_calibration,
 
 
 rule all:

@@ -31,6 +31,7 @@ rule report:
                        + (["release_study"] if RELEASE_FILES else [])),
         movie=f"{ROOT}/figures/snapshot.mp4",
         thesis_cost=f"{ROOT}/tables/thesis_cost.csv",
+        calibration=lambda wc: calibration_report_inputs(wc),  # [] until snakemake calibrate made them
     output:
         report(f"{ROOT}/report.md", caption="../report/tables/report_md.rst", category="Report"),
     log:

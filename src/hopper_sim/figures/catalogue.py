@@ -18,7 +18,7 @@ class Figure:
     inputs: tuple  # (argument, source) pairs
     caption: str   # workflow/report/<caption>.rst
     category: str  # the HTML report's section
-    study: str = "grid"  # drawn when the preset has this study: grid, jamming or release_study
+    study: str = "grid"  # drawn when the preset has this study: grid, jamming, release_study or calibration
 
 
 FIGURES = (
@@ -41,6 +41,8 @@ FIGURES = (
            "mean_avalanche", "Jamming", "jamming"),
     Figure("release_study", "release_study", (("runs", "release_study_runs"), ("summary", "release_study")),
            "release_study", "Jamming", "release_study"),
+    Figure("calibration", "calibration", (("points", "calibration_points"), ("fidelity", "calibration_fidelity")),
+           "calibration", "Calibration", "calibration"),
 )
 
 
