@@ -175,7 +175,6 @@ def test_the_calibration_runs_are_campaign_runs_with_their_own_scenes():
 
 
 def test_the_reports_fidelity_section_sets_the_sources_side_by_side(fit, tmp_path):
-    from types import SimpleNamespace
 
     from hopper_sim.report import fidelity_section
 
@@ -187,7 +186,7 @@ def test_the_reports_fidelity_section_sets_the_sources_side_by_side(fit, tmp_pat
     cal.parameter_table(fits).to_csv(paths[0], index=False)
     cal.point_table(fits).to_csv(paths[1], index=False)
     cal.fidelity_table(c, ref, ho).to_csv(paths[2], index=False)
-    text = "\n".join(fidelity_section(SimpleNamespace(calibration=[str(p) for p in paths])))
+    text = "\n".join(fidelity_section([str(p) for p in paths]))
     assert text.startswith("## Fidelity")
     header = next(line for line in text.splitlines() if "experiment" in line and "ours, calibrated" in line)
     for col in ("thesis DEM (plastic)", "ours, thesis' model", "ours, calibrated on 15° only"):
@@ -195,8 +194,8 @@ def test_the_reports_fidelity_section_sets_the_sources_side_by_side(fit, tmp_pat
     kd = next(line for line in text.splitlines() if line.startswith("| kd (cm)"))
     assert "0.95" in kd and "1.51" in kd
     assert "empty time (s) 60° / 4.5 cm" in text and "Hold-out" in text
-    assert fidelity_section(SimpleNamespace(calibration=[])) == []
-    assert fidelity_section(SimpleNamespace()) == []
+    assert fidelity_section([]) == []
+    assert fidelity_section(None) == []
 
 
 def test_the_calibrated_thesis_preset_is_a_valid_campaign(fit):
@@ -241,7 +240,6 @@ def test_a_bad_parameter_range_or_key_is_refused_naming_it():
 def test_a_model_that_cannot_reach_the_experiment_gets_wider_intervals_and_is_named(fit, tmp_path):
     """60 deg has its optimum elsewhere: fitting both lines leaves chi2/dof >> 1; the interval
     widens by the Birge ratio and the report names the point that resists."""
-    from types import SimpleNamespace
 
     from hopper_sim.report import fidelity_section
 
@@ -255,5 +253,5 @@ def test_a_model_that_cannot_reach_the_experiment_gets_wider_intervals_and_is_na
     cal.parameter_table(fits).to_csv(paths[0], index=False)
     cal.point_table(fits).to_csv(paths[1], index=False)
     cal.fidelity_table(bad).to_csv(paths[2], index=False)
-    text = "\n".join(fidelity_section(SimpleNamespace(calibration=[str(p) for p in paths])))
+    text = "\n".join(fidelity_section([str(p) for p in paths]))
     assert "the point that resists most is θ = " in text and "Birge" in text

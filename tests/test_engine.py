@@ -134,11 +134,12 @@ def test_history_survives_rebuilds_exactly_once():
     assert b.rebuilds > 300 > a.rebuilds
     np.testing.assert_array_equal(a.pos, b.pos)
     np.testing.assert_array_equal(a.omega, b.omega)
-    xi_a, xi_b = a.nb[2][0], b.nb[2][0]  # the pair is the first entry of particle 0's row
+    xi_a, xi_b = a.tangential_spring(0, 1), b.tangential_spring(0, 1)
     assert xi_a != 0.0 and xi_a == xi_b
-    assert a.wn[1][0, 0] != 0.0 and a.wn[1][0, 0] == b.wn[1][0, 0]
+    floor = -1 - 0  # wall 0
+    assert a.tangential_spring(0, floor) != 0.0 and a.tangential_spring(0, floor) == b.tangential_spring(0, floor)
     # A list with the pair twice would double the force: count the entries.
-    assert b.pair_entries() == 1 and np.count_nonzero(b.wn[0][b.alive] >= 0) == 1
+    assert b.pair_entries() == 1 and b.wall_entries() == 1
 
 
 def test_neighbour_list_forces_equal_brute_force():

@@ -273,12 +273,12 @@ def release_study_section(table: pd.DataFrame, config: dict) -> list[str]:
     return lines
 
 
-def fidelity_section(inputs) -> list[str]:
+def fidelity_section(paths) -> list[str]:
     """The calibration's fidelity (snakemake calibrate; nothing when its tables are not made):
     the calibrated parameters, then experiment, thesis DEM, ours with the thesis' model and ours
-    calibrated side by side, the residual of every data point and the hold-out check."""
-    paths = getattr(inputs, "calibration", None) or []
-    paths = [paths] if isinstance(paths, str) else list(paths)
+    calibrated side by side, the residual of every data point and the hold-out check. ``paths``:
+    the calibration's tables (and figure) that exist."""
+    paths = _paths(paths)
     named = {Path(p).stem: p for p in paths if str(p).endswith(".csv")}
     if not {"calibration", "calibration_points", "calibration_fidelity"} <= set(named):
         return []
@@ -343,18 +343,29 @@ def fidelity_section(inputs) -> list[str]:
     return lines
 
 
-def _optional_input(inputs, name):
-    """The path of a named input that is there only for some presets (an empty list if not)."""
-    value = getattr(inputs, name, None) or []
-    value = [value] if isinstance(value, str) else list(value)
-    return value[0] if value else None
+def _paths(value):
+    """A path, a list of paths or nothing, as a list."""
+    if not value:
+        return []
+    return [value] if isinstance(value, (str, Path)) else list(value)
 
 
-def write_report(inputs, config: dict, out):
-    runs = pd.read_csv(inputs.runs)
-    bev = pd.read_csv(inputs.beverloo)
-    tau = pd.read_csv(inputs.tau)
-    law = pd.read_csv(inputs.law)
+def _optional(value):
+    """The path of an input that only some presets have (given as a path or a list), or None."""
+    paths = _paths(value)
+    return paths[0] if paths else None
+
+
+def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, avalanche_tail=None,
+                 jam_probability=None, jamming_tau=None, jamming_laws=None, release_study=None,
+                 calibration=None, movie=None, thesis_cost=None, **_redraw_when_changed):
+    """report.md from the preset's tables (paths); the optional ones are None or an empty list
+    when the preset has no such part. Further inputs (the figures, the intervals) are accepted
+    only so that the report is remade when they change."""
+    runs = pd.read_csv(runs)
+    bev = pd.read_csv(beverloo)
+    tau = pd.read_csv(tau)
+    law = pd.read_csv(law)
     preset = config.get("preset", {})
     lines = [f"# hopper_sim campaign report: {preset.get('name', 'preset')}\n",
              preset.get("description", "").strip() + "\n"]
@@ -428,26 +439,25 @@ def write_report(inputs, config: dict, out):
         "τ (s) [95 %]": [_ci(a, b, c) for a, b, c in zip(grid.tau, grid.tau_lo, grid.tau_hi)]})))
     lines.append(_md(law))
     lines.append("![tau](figures/tau.png)\n")
-    if hasattr(inputs, "laws"):
-        lines.extend(flow_law_section(pd.read_csv(inputs.laws), tau))
-    if hasattr(inputs, "avalanche_tail"):
-        lines.extend(avalanche_section(pd.read_csv(inputs.avalanche_tail)))
-    jam_table, jam_tau, jam_laws = (_optional_input(inputs, k) for k in
-                                    ("jam_probability", "jamming_tau", "jamming_laws"))
+    if _optional(laws):
+        lines.extend(flow_law_section(pd.read_csv(_optional(laws)), tau))
+    if _optional(avalanche_tail):
+        lines.extend(avalanche_section(pd.read_csv(_optional(avalanche_tail))))
+    jam_table, jam_tau, jam_laws = (_optional(k) for k in (jam_probability, jamming_tau, jamming_laws))
     if jam_table:
         lines.extend(jam_probability_section(pd.read_csv(jam_table), config))
     if jam_tau and jam_laws:
         lines.extend(jamming_law_section(pd.read_csv(jam_laws), pd.read_csv(jam_tau)))
-    release_table = _optional_input(inputs, "release_study")
+    release_table = _optional(release_study)
     if release_table:
         lines.extend(release_study_section(pd.read_csv(release_table), config))
 
-    lines.extend(fidelity_section(inputs))
+    lines.extend(fidelity_section(calibration))
 
     lines.append("## Pictures\n")
     lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
                  "![velocity field](figures/velocity_field.png)\n")
-    movie = _optional_input(inputs, "movie")
+    movie = _optional(movie)
     if movie:
         lines.append(f"[Movie of the snapshot run](figures/{Path(movie).name}) (MP4, real time, particles "
                      f"coloured by speed; `hopper-sim movie RUN.nc --out run.mp4` makes one of any run "
@@ -463,7 +473,7 @@ def write_report(inputs, config: dict, out):
     per_core = float((runs.particle_steps_per_second / runs.threads ** 0.9).median())
     lines.append(f"Total wall time of the runs: {runs.wall_time.sum() / 60:.1f} min (job time, summed); "
                  f"median throughput {per_core / 1e6:.2f} million particle-steps per second per core.\n")
-    thesis_cost = _optional_input(inputs, "thesis_cost")
+    thesis_cost = _optional(thesis_cost)
     if thesis_cost:
         est = full_study_cost(pd.read_csv(thesis_cost), per_core)
         lines.append(f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "

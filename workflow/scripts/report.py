@@ -6,4 +6,4 @@ from _log import logged  # noqa: E402
 with logged(snakemake):
     from hopper_sim.report import write_report
 
-    write_report(snakemake.input, dict(snakemake.params.config), snakemake.output[0])
+    write_report(snakemake.output[0], dict(snakemake.params.config), **dict(snakemake.input.items()))

@@ -192,6 +192,22 @@ class Engine:
         """Number of pairs in the neighbour list."""
         return int(self.nb[0][self.alive].sum())
 
+    def wall_entries(self):
+        """Number of (particle, wall) slots in the wall list."""
+        return int(np.count_nonzero(self.wn[0][self.alive] >= 0))
+
+    def tangential_spring(self, i, j):
+        """The tangential spring of the list entry of particles i and j (a wall: j = -1 - wall
+        index), or None where the lists hold no such entry."""
+        if j < 0:
+            slots = np.flatnonzero(self.wn[0][i] == -1 - j)
+            return float(self.wn[1][i, slots[0]]) if slots.size else None
+        i, j = min(i, j), max(i, j)
+        cap = self.nb[1].size // max(self.n, 1)
+        row = self.nb[1][i * cap:i * cap + self.nb[0][i]]
+        hit = np.flatnonzero(row == j)
+        return float(self.nb[2][i * cap + hit[0]]) if hit.size else None
+
     def invalidate(self):
         """Call after changing state by hand (velocities, walls, removals)."""
         if self._resume:
