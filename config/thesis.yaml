@@ -63,18 +63,13 @@ release_study:
 # Steady flux in the quick preset's 25 cm container (the rate is kept: the width exceeds 2.5 D and
 # D + 30 d), at the experiment's two Beverloo lines, 15 and 60 deg, D = 2.9, 3.7, 4.5 cm; 16 Latin
 # hypercube points x 2 seeds, and the thesis' model (spheres, plastic, mu 0.5) as the reference:
-# (16 + 1) x 6 x 2 = 204 runs of 1500 particles. Cost, from measured times: the quick preset's
-# plastic runs of these cases (runs table, 1 thread each) take 101 s for the six cases; disks take
-# 3x as long (half the time step, 0.65x the particle-steps per second, measured on a 300-particle
-# scene), plus ~3 s of start-up per job: 32 x 321 s + 2 x 119 s = 10 500 core-s = 2.9 core-hours,
-# about 1.5 h on 2 cores with --set-threads simulate=1 (two runs at once; up to ~1.8 h if the
-# plate friction slows the flow by 20 %, as it did on that scene at mu_p = 0.5). The scheduling
-# estimate (hopper_sim.campaign.calibration_cost at 5.34 M particle-steps/s per core, the
-# generous one SLURM jobs ask for) is 7.1 core-hours. The fit itself takes seconds. The final
-# check is the calibrated preset (results/thesis/calibrated.yaml -> config/calibrated.yaml): its
-# full-size grid runs the quoted 60 deg / 4.5 cm and 0 deg / 2.9 cm cases. Adding
-# checks: [{angle: 0, opening: 0.029}] predicts the 0 deg / 2.9 cm empty time in the hold-out
-# table too, for 34 more runs, ~1 core-hour (past the 2-hour budget on 2 cores).
+# (12 + 1) x 6 x 2 = 156 runs of 1500 particles, about 3.5 core-hours (1.8 h on 2 cores with
+# --set-threads simulate=1), from the measured cost below. The scheduling estimate
+# (hopper_sim.campaign.calibration_cost, the generous one SLURM jobs ask for) is higher. The fit
+# itself takes seconds. The final check is the calibrated preset (results/thesis/calibrated.yaml
+# -> config/calibrated.yaml): its full-size grid runs the quoted 60 deg / 4.5 cm and
+# 0 deg / 2.9 cm cases. Adding checks: [{angle: 0, opening: 0.029}] predicts the 0 deg / 2.9 cm
+# empty time in the hold-out table too, for 26 more runs (past the 2-hour budget on 2 cores).
 calibration:
   scene:
     container: {width: 0.25, height: 0.5}
@@ -88,7 +83,10 @@ calibration:
   parameters:
     friction.particle: [0.2, 0.9]
     plates.friction: [0.0, 1.0]
-  design: {points: 16, method: lhs, seed: 0}
+  # Measured (2026-12-15): the 56 runs of a 6-point design at 2.9 and 4.5 cm took 1.27 core-hours
+  # (81 s a run on average, the 2.9 cm runs the slowest), 39 min on 2 cores. 12 points at the three
+  # openings are 156 runs, about 3.5 core-hours: 1.8 h on 2 cores, inside the 2-hour budget.
+  design: {points: 12, method: lhs, seed: 0}
   seeds: 2
   angles: [15, 60]
   openings: [0.029, 0.037, 0.045]
