@@ -22,7 +22,7 @@ from .laws import (
 )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def reduced_mass(m_i, m_j):
     return m_i if m_j == 0.0 else m_i * m_j / (m_i + m_j)
 
@@ -59,7 +59,7 @@ def tangential_stiffness(model, shape, ratio, kn, alpha, alpha_ref, e_star, thic
     return ratio * 1.5 * kn * math.sqrt(a)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_star, thickness, r_sum):
     """k_r = 2.25 mu_r^2 R*^2 k_s, k_s = F_el / alpha the secant normal stiffness (LIGGGHTS
     ``epsd2``: 2.25 kn rmu^2 reff^2 with its Hertz kn = 4/3 Y* sqrt(R* delta))."""

@@ -88,7 +88,7 @@ SPHERE = 0
 DISK = 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def line_contact_compression(alpha, r_sum):
     """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (Johnson, Contact
     Mechanics, eq. 5.36, for two bodies of one material): alpha = q (ln(4 r_sum / q) - 1), with
@@ -113,7 +113,7 @@ def line_contact_compression(alpha, r_sum):
     return 4.0 * r_sum * math.exp(-t)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def line_contact_force(alpha, e_star, thickness, r_sum):
     """Elastic force and incremental stiffness dF/dalpha of a disk line contact."""
     q = line_contact_compression(alpha, r_sum)
@@ -122,7 +122,7 @@ def line_contact_force(alpha, e_star, thickness, r_sum):
     return scale * q, scale / slope if slope > 1e-12 else scale * 1e12
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def viscous_restitution_force(f_elastic, k_incremental, alpha_dot, gamma, m_star):
     """F_el + gamma sqrt(m* dF_el/dalpha) alpha_dot, clamped at zero.
 
@@ -134,7 +134,7 @@ def viscous_restitution_force(f_elastic, k_incremental, alpha_dot, gamma, m_star
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rolling_torque(torque, omega_rel, dt, k_roll, cap):
     """Elastic-plastic rolling resistance (LIGGGHTS ``epsd2``): the torque spring advances by
     -k_r omega_rel dt and is capped at mu_r R* F_n. Returns the new torque (on particle i)."""
@@ -146,7 +146,7 @@ def rolling_torque(torque, omega_rel, dt, k_roll, cap):
     return torque
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def plate_friction(vx, vy, force_scale, slip_speed):
     """Coulomb friction of the front and back plates against the in-plane velocity:
     -F v / sqrt(|v|^2 + v_s^2). Below the slip speed it is a viscous drag F / v_s, kept weak

@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiffness
-from ..contact.laws import cundall_strack_force, plate_friction, rolling_torque
+from ..contact.laws import DISK, RESTITUTION, SPHERE, cundall_strack_force, plate_friction, rolling_torque
 from .neighbors import segment_contact
 
 # Float parameters, prm[...]
@@ -70,7 +70,7 @@ def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
 @njit(cache=True, parallel=True)
 def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
-                   worst):
+                   worst, disks, rolling, plates):
     """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst.
 
     Chunk c accumulates into fbuf[c] and records in ftouch[c] the range of particle indices it
@@ -78,18 +78,26 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
     numbering a chunk's partners are its own particles' neighbours in index, so the cost of the
     fixed work split does not grow with the number of chunks. Every buffer is zero between calls.
     ``nb_pl``/``wn_pl`` are the contacts' history rows (plastic state, rolling torque).
+
+    ``disks``, ``rolling`` and ``plates`` are None where the scene does not use that sub-model
+    (else a small array, see ``Engine``): numba compiles a version per combination with the
+    unused ones pruned, so the thesis' spheres pay nothing for them.
     """
     nchunk = fbuf.shape[0]
     n = alive.size
     cap = nb_j.size // pos.shape[0]
     dt = prm[DT]
-    law, shape, tmodel = iprm[NORMAL_MODEL], iprm[SHAPE], iprm[TANGENTIAL_MODEL]
+    law, tmodel = iprm[NORMAL_MODEL], iprm[TANGENTIAL_MODEL]
+    if disks is not None:
+        shape, thick = DISK, disks[0]
+    else:
+        shape, thick = SPHERE, 0.0
+    uses_mass = law == RESTITUTION
     roll = iprm[ROLL_COLUMN]
     n_hist = nb_pl.shape[1]
-    beta, gamma, f_yield, thick = prm[BETA], prm[GAMMA], prm[FYIELD], prm[THICKNESS]
+    beta, gamma, f_yield = prm[BETA], prm[GAMMA], prm[FYIELD]
     e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
     mu_pp, mu_pw, mu_roll = prm[MU_PP], prm[MU_PW], prm[MU_ROLL]
-    plate_accel, plate_slip = prm[PLATE_ACCEL], prm[PLATE_SLIP]
     kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
     kn_pp0 = 4.0 / 3.0 * e_pp
     kn_pw0 = 4.0 / 3.0 * e_pw
@@ -129,8 +137,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                 t_lo, t_hi = min(t_lo, j), max(t_hi, j)
                 r_star = ri * rj / rsum
                 kn = kn_pp0 * math.sqrt(r_star)
+                # the partner's mass only where the law reads it: one memory load less per contact
                 fn = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick, rsum,
-                                  mi, mass[j], beta, gamma, f_yield, nb_pl, e)
+                                  mi, mass[j] if uses_mass else 1.0, beta, gamma, f_yield, nb_pl, e)
                 r_min = min(ri, rj)
                 ratio = alpha / r_min
                 if ratio > w_ratio:
@@ -155,7 +164,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     fy += ft * nx
                     ti += li * ft
                     buf[j, 2] += lj * ft
-                if roll >= 0:
+                if rolling is not None:
                     kr = rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_pp, thick, rsum)
                     m_r = rolling_torque(nb_pl[e, roll], wi - omega[j], dt, kr,
                                          mu_roll * r_star * fn)
@@ -201,13 +210,13 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         fxi -= ft * ny
                         fyi += ft * nx
                         ti += d * ft
-                    if roll >= 0:
+                    if rolling is not None:
                         kr = rolling_stiffness(shape, mu_roll, ri, kn, alpha, e_pw, thick, ri)
                         m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
                         wn_pl[i, s, roll] = m_r
                         ti += m_r
-            if plate_accel > 0.0:
-                fpx, fpy = plate_friction(vxi, vyi, plate_accel * mi, plate_slip)
+            if plates is not None:
+                fpx, fpy = plate_friction(vxi, vyi, plates[0] * mi, plates[1])
                 fxi += fpx
                 fyi += fpy
             buf[i, 0] += fxi
@@ -336,7 +345,7 @@ def _health(vel, alive, v_limit):
 @njit(cache=True)
 def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive, pos_ref,
             nb_count, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
-            fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where):
+            fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where, disks, rolling, plates):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
     its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
     ``where`` gets (step within the call, x, y) of the deepest overlap when it is reached.
@@ -376,7 +385,7 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
                   rotate, vmax2)
         compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
-                       iprm, worst)
+                       iprm, worst, disks, rolling, plates)
         if predicted:
             # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
             _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,

@@ -154,14 +154,22 @@ class Engine:
         iprm[kernel.SHAPE] = SHAPES[self.shape]
         iprm[kernel.ROLL_COLUMN] = c.rolling_column
         self.prm, self.iprm = prm, iprm
+        # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled in).
+        self.units = (np.array([prm[kernel.THICKNESS]]) if self.shape == "disk" else None,
+                      np.array([prm[kernel.MU_ROLL]]) if c.rolling_column >= 0 else None,
+                      np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_SLIP]])
+                      if prm[kernel.PLATE_ACCEL] > 0.0 else None)
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
         self.prm[kernel.DRAG] = check_range("drag", drag, 0.0, None, lo_open=False)
 
     def set_gravity(self, gravity):
+        """New gravity; the plates' load, a fraction of the weight, follows it."""
+        drag = self.prm[kernel.DRAG]
         self.gravity = tuple(gravity)
-        self.prm[kernel.GX], self.prm[kernel.GY] = self.gravity
+        self._set_params()
+        self.prm[kernel.DRAG] = drag
 
     @property
     def n(self):
@@ -223,7 +231,7 @@ class Engine:
         prm[kernel.DT] = 0.0
         kernel.compute_forces(self.pos, self.vel, self.omega, self.radius, self.mass, self.alive, *self.nb,
                          self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
-                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst)
+                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst, *self.units)
         self._forces_valid = True
 
     def run(self, nsteps):
@@ -239,7 +247,7 @@ class Engine:
                 self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, inv_m,
                 inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
                 self.walls.corners, *self.wn, self.fbuf, self.ftouch, self.prm, self.iprm, left,
-                self._resume, self.worst, self._where)
+                self._resume, self.worst, self._where, *self.units)
             self.time_kernel += _time.perf_counter() - started
             if ratio > self.max_overlap_seen:
                 self.max_overlap_seen = ratio
