@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
 
-from ..io.netcdf import positions, scene_of, velocities, wall_lines  # noqa: E402
+from ..io.netcdf import positions, publish, scene_of, velocities, wall_lines  # noqa: E402
 from ..io.run_checks import check_run, open_run  # noqa: E402
 
 COLOURS = ("speed", "size")
@@ -136,10 +136,7 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
                 writer.send(np.ascontiguousarray(rgb))
         finally:
             writer.close()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
+        publish(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

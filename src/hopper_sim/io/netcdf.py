@@ -330,13 +330,19 @@ def write_atomic(ds: xr.Dataset, path, rec=None, check=None):
             _append_frames(tmp, rec)
         _write_labels(tmp, labels)
         _check_opens(tmp, path, check)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def publish(tmp, path):
+    """The last step of an atomic write: the finished temporary file gets the mode a plain
+    open() would have given it (mkstemp makes it 0600) and is renamed onto ``path``."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
 
 
 def _write_labels(tmp, labels):
