@@ -27,6 +27,11 @@ from .jam_release import ReleasePolicy
 FRAMES_DIR = "frames"
 
 
+def _monitor_list(name):
+    """A RunRecord attribute that is its flow monitor's list of that name."""
+    return property(lambda rec: getattr(rec.monitor, name))
+
+
 @dataclass
 class RunRecord:
     cfg: dict
@@ -69,25 +74,11 @@ class RunRecord:
     rebuilds: dict = field(default_factory=dict)  # counts: settle, discharge, forced
 
     # The jam and release times are the flow monitor's own lists, read through.
-    @property
-    def jam_time(self):
-        return self.monitor.jam_time
-
-    @property
-    def jam_detected(self):
-        return self.monitor.jam_detected
-
-    @property
-    def restart_time(self):
-        return self.monitor.restart_time
-
-    @property
-    def kick_time(self):
-        return self.monitor.kick_time
-
-    @property
-    def kick_released(self):
-        return self.monitor.kick_released
+    jam_time = _monitor_list("jam_time")
+    jam_detected = _monitor_list("jam_detected")
+    restart_time = _monitor_list("restart_time")
+    kick_time = _monitor_list("kick_time")
+    kick_released = _monitor_list("kick_released")
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k != "frames"}
