@@ -279,12 +279,6 @@ class ContactModel:
             check_range("wall_youngs", self.wall_youngs, 0.0, None)
         return self
 
-    def parameters(self):
-        """Every parameter the composed units read."""
-        return (MATERIAL + NORMAL_LAWS[self.model].parameters + FRICTION
-                + TANGENTIAL_LAWS[self.tangential].parameters
-                + ROLLING_LAWS[self.rolling].parameters + PLATES)
-
     @property
     def history_width(self):
         """Floats of history per contact: the normal law's, then the rolling law's."""

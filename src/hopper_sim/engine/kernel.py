@@ -97,7 +97,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
     n_hist = nb_pl.shape[1]
     beta, gamma, f_yield = prm[BETA], prm[GAMMA], prm[FYIELD]
     e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
-    mu_pp, mu_pw, mu_roll = prm[MU_PP], prm[MU_PW], prm[MU_ROLL]
+    mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
     kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
     kn_pp0 = 4.0 / 3.0 * e_pp
     kn_pw0 = 4.0 / 3.0 * e_pw
@@ -165,6 +165,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     ti += li * ft
                     buf[j, 2] += lj * ft
                 if rolling is not None:
+                    mu_roll = rolling[0]
                     kr = rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_pp, thick, rsum)
                     m_r = rolling_torque(nb_pl[e, roll], wi - omega[j], dt, kr,
                                          mu_roll * r_star * fn)
@@ -211,6 +212,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         fyi += ft * nx
                         ti += d * ft
                     if rolling is not None:
+                        mu_roll = rolling[0]
                         kr = rolling_stiffness(shape, mu_roll, ri, kn, alpha, e_pw, thick, ri)
                         m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
                         wn_pl[i, s, roll] = m_r
