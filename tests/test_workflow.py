@@ -96,11 +96,21 @@ RELEASE = dict(scene=dict(container=dict(width=0.10, height=0.20), particles=dic
                releases=[dict(release="tap"), dict(release="kick", kick_speed=0.1)])
 
 
-def test_the_release_study_runs_each_policy_and_compares_it_with_the_first(tmp_path):
+def write_preset(tmp_path, cfg, name):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def with_study(tmp_path, key, study):
+    """The micro preset with a study section (jamming, release_study, calibration): (cfg, path)."""
     cfg = yaml.safe_load(MICRO.read_text())
-    cfg["release_study"] = RELEASE
-    preset = tmp_path / "release.yaml"
-    preset.write_text(yaml.safe_dump(cfg))
+    cfg[key] = study
+    return cfg, write_preset(tmp_path, cfg, f"{key}.yaml")
+
+
+def test_the_release_study_runs_each_policy_and_compares_it_with_the_first(tmp_path):
+    cfg, preset = with_study(tmp_path, "release_study", RELEASE)
     counts = job_counts(snakemake(tmp_path, "-n", "release_study", "--configfile", str(preset)).stdout)
     assert counts["simulate"] == 4 and "tables" not in counts  # only the study's runs
     snakemake(tmp_path, "-j2", "release_study", "--configfile", str(preset))
@@ -147,10 +157,7 @@ JAMMING = dict(scene=dict(container=dict(width=0.10, height=0.20),
 
 
 def test_the_jamming_target_runs_its_study_and_writes_j_with_intervals(tmp_path):
-    cfg = yaml.safe_load(MICRO.read_text())
-    cfg["jamming"] = JAMMING
-    preset = tmp_path / "jamming.yaml"
-    preset.write_text(yaml.safe_dump(cfg))
+    cfg, preset = with_study(tmp_path, "jamming", JAMMING)
     counts = job_counts(snakemake(tmp_path, "-n", "jamming", "--configfile", str(preset)).stdout)
     assert counts["simulate"] == 6 and "tables" not in counts  # only the study's runs
     snakemake(tmp_path, "-j2", "jamming", "--configfile", str(preset))
@@ -179,10 +186,7 @@ CALIBRATION = dict(scene=dict(container=dict(width=0.10, height=0.20), particles
 def test_the_calibrate_target_fits_and_writes_a_preset_that_runs(tmp_path):
     from snakemake.utils import validate
 
-    cfg = yaml.safe_load(MICRO.read_text())
-    cfg["calibration"] = CALIBRATION
-    preset = tmp_path / "calibration.yaml"
-    preset.write_text(yaml.safe_dump(cfg))
+    cfg, preset = with_study(tmp_path, "calibration", CALIBRATION)
     counts = job_counts(snakemake(tmp_path, "-n", "calibrate", "--configfile", str(preset)).stdout)
     assert counts["simulate"] == 16 and "tables" not in counts and "report" not in counts
     snakemake(tmp_path, "-j2", "calibrate", "--configfile", str(preset))
@@ -270,9 +274,7 @@ def test_micro_campaign_html_report(micro):
 def variant(tmp_path, edit):
     cfg = yaml.safe_load(MICRO.read_text())
     edit(cfg)
-    path = tmp_path / "variant.yaml"
-    path.write_text(yaml.safe_dump(cfg))
-    return path
+    return write_preset(tmp_path, cfg, "variant.yaml")
 
 
 def test_a_scene_change_reruns_every_run_it_touches_and_nothing_else(micro, tmp_path):
