@@ -23,6 +23,7 @@ include: "workflow/rules/report.smk"
 include: "workflow/rules/verify.smk"
 include: "workflow/rules/jamming.smk"
 include: "workflow/rules/release_study.smk"
+include: "workflow/rules/full_size.smk"
 include: "workflow/rules/calibrate.smk"
 
 
@@ -67,6 +68,8 @@ localrules:
     release_study_tables,
     release_study_summary,
     figure_release_study,
+    full_size,
+    full_size_tables,
     calibrate,
     calibration_tables,
     calibration_fit,

@@ -7,14 +7,16 @@ preset:
     material: 25 cm wide instead of 43 cm, which keeps the discharge rate comparable because the
     width exceeds both 2.5 D and D + 30 d at every opening (Nedderman; thesis section 3.2.3),
     and 1500 particles instead of 8750. Two angles with four openings each, both material
-    models, one seed per case, and a survival study of twelve plastic seeds at 30 deg, 2.9 cm.
+    models, one seed per case, and a survival study of twelve plastic seeds at 30 deg, 2.9 cm;
+    the thesis' 60 deg / 4.5 cm case at full size.
   leaves_out: >
     The angles 0, 30 (outside the survival study) and 45 deg; the openings 3.1, 3.5, 3.7, 4.1,
     4.3 cm; more than one seed per grid case; the full container (43 cm, 8750 particles) and
     the 30 frames per second of the thesis (2 here). Empty times are for 1500 particles and are
-    shown scaled by 8750/1500; the thesis' quoted cases (0 deg / 2.9 cm and 60 deg / 4.5 cm)
-    are run at full size only by config/thesis.yaml (the 60 deg / 4.5 cm case is also in the
-    README, measured).
+    shown scaled by 8750/1500, except the thesis' quoted 60 deg / 4.5 cm case, which the
+    full-size study runs at the thesis' own size (both models, one seed, no frames); the other
+    quoted case, 0 deg / 2.9 cm (about 90 s of discharge), is run at full size only by
+    config/thesis.yaml.
 threads_per_run: 1
 scene:
   container: {width: 0.25, height: 0.5}
@@ -29,6 +31,14 @@ grid:
 survival:
   - {angle: 30, opening: 0.029, model: plastic, seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]}
 snapshot: {angle: 60, opening: 0.045, model: plastic, seed: 0}
+# The thesis' quoted 60 deg / 4.5 cm case at the thesis' own size (43 cm, 8750 particles), beside
+# the experiment's 15.87 s without scaling; its throughput is the report's basis for the full
+# study's cost.
+full_size:
+  scene: {output: {frames_per_second: 0, force_times: []}}
+  cases: [{angle: 60, opening: 0.045}]
+  models: [plastic, elastic]
+  seeds: [0]
 # J(D/d), the chance that a discharge jams before it empties: small monodisperse disk hoppers
 # (snakemake -j2 jamming, or part of the default target). jam.release: none ends a run at its
 # first jam, which is all J needs.

@@ -1,6 +1,7 @@
 """Analyses on synthetic data with known answers."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from hopper_sim.analysis.beverloo import empty_time_from_line, fit_beverloo
@@ -104,3 +105,19 @@ def test_steady_rate_removes_jam_downtime():
     naive = steady_rate(times, np.ones(times.size))
     assert naive < 70
     assert flowing_time([1.0, 3.0, 6.0], np.array([[2.0, 5.0]])).tolist() == [1.0, 2.0, 3.0]
+
+
+def test_the_full_study_cost_scales_by_the_full_size_runs_throughput():
+    from hopper_sim.report import cost_basis, full_study_cost
+
+    small = pd.DataFrame(dict(particle_steps_per_second=[4e6, 6e6, 5e6], threads=[1, 1, 1]))
+    full = pd.DataFrame(dict(particle_steps_per_second=[8e6, 1.0e7], threads=[1, 1]))
+    per_core, basis = cost_basis(small)
+    assert per_core == pytest.approx(5e6) and "preset" in basis
+    per_core, basis = cost_basis(small, full)
+    assert per_core == pytest.approx(9e6) and "full-size" in basis and "9.00" in basis
+    two_threads = pd.DataFrame(dict(particle_steps_per_second=[2 ** 0.9 * 1e7], threads=[2]))
+    assert cost_basis(small, two_threads)[0] == pytest.approx(1e7)
+    cost = pd.DataFrame(dict(part=["grid", "jamming"], runs=[3, 2], particle_steps=[3.6e10, 0.0]))
+    est = full_study_cost(cost, 1e7)
+    assert est["core_hours"] == pytest.approx(1.0) and est["runs"] == 5 and est["grid_runs"] == 3

@@ -42,8 +42,12 @@ def test_presets_dry_run(preset, tmp_path):
     counts = job_counts(res.stdout)
     jamming = campaign.jamming_run_files(cfg)
     release = campaign.release_run_files(cfg)
+    full = campaign.full_size_run_files(cfg)
     assert jamming and release  # both presets carry a jam-probability and a release-policy study
-    assert counts["simulate"] == len(set(campaign.run_files(cfg)) | set(jamming) | set(release))
+    assert counts["simulate"] == len(set(campaign.run_files(cfg)) | set(jamming) | set(release) | set(full))
+    if preset == "config.yaml":  # the quick preset runs the quoted 60 deg / 4.5 cm case at full size
+        assert counts["full_size_tables"] == 1 and len(full) == 2
+        assert all(sc["particles"]["count"] == 8750 and sc["container"]["width"] == 0.43 for sc in full.values())
     assert counts["release_study_summary"] == 1 and counts["figure_release_study"] == 1
     assert counts["report"] == 1 and counts["beverloo"] == 1 and counts["flow_laws"] == 1
     assert counts["jam_probability"] == 1 and counts["figure_jam_probability"] == 1
@@ -138,6 +142,39 @@ def test_the_release_study_runs_each_policy_and_compares_it_with_the_first(tmp_p
     assert res.returncode != 0 and "release_study.releases[0]" in out and "jam.release = 'hammer'" in out
     res = snakemake(tmp_path, "-n", "release_study", "--configfile", str(MICRO), check=False)
     assert res.returncode != 0 and "no release_study: key" in res.stdout + res.stderr
+
+
+# A tiny full-size study: the quoted 60 deg / 4.5 cm case, here on a small scene of its own.
+FULL_SIZE = dict(scene=dict(container=dict(width=0.12, height=0.20), particles=dict(count=120),
+                            time=dict(max_time=10.0), jam=dict(window=0.15),
+                            output=dict(frames_per_second=0, force_times=[], forces_at_jams=0)),
+                 cases=[dict(angle=60, opening=0.045)], models=["plastic", "elastic"], seeds=1)
+
+
+def test_the_full_size_study_runs_the_thesis_scene_not_the_presets(tmp_path):
+    from hopper_sim.report import full_size_section
+
+    # Without a scene of its own it is the thesis scene: the preset's scaled-down scene: stays out.
+    cfg = dict(yaml.safe_load(MICRO.read_text()),
+               full_size=dict(cases=[dict(angle=60, opening=0.045)], models=["plastic", "elastic"], seeds=[0]))
+    scenes = list(campaign.full_size_run_files(cfg).values())
+    assert [sc["material"]["model"] for sc in scenes] == ["plastic", "elastic"]
+    assert all(sc["particles"]["count"] == 8750 and sc["container"]["width"] == 0.43
+               and sc["hopper"]["angle"] == 60 and sc["hopper"]["opening"] == 0.045 for sc in scenes)
+    cfg, preset = with_study(tmp_path, "full_size", FULL_SIZE)
+    counts = job_counts(snakemake(tmp_path, "-n", "full_size", "--configfile", str(preset)).stdout)
+    assert counts["simulate"] == 2 and "tables" not in counts and "report" not in counts
+    snakemake(tmp_path, "-j2", "full_size", "--configfile", str(preset))
+    runs = pd.read_csv(tmp_path / "results" / "micro" / "tables" / "full_size_runs.csv")
+    assert sorted(runs.model) == ["elastic", "plastic"] and (runs.particles == 120).all()
+    assert runs.particle_steps_per_second.gt(0).all()
+    text = "\n".join(full_size_section(runs))
+    for model, thesis_dem in (("plastic", "12.5"), ("elastic", "13.17")):  # SPEC 1, section 5.2
+        row = next(line for line in text.splitlines() if f"| {model} " in line)
+        assert "15.87" in row and thesis_dem in row
+        assert f"{runs.set_index('model').empty_time[model]:.4g}"[:4] in row
+    res = snakemake(tmp_path, "-n", "full_size", "--configfile", str(MICRO), check=False)
+    assert res.returncode != 0 and "no full_size: key" in res.stdout + res.stderr
 
 
 @pytest.fixture(scope="module")

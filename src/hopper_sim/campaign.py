@@ -180,16 +180,47 @@ def _release_scenes(cfg):
                                f"opening={r['opening']} seed={r['seed']}")
 
 
+def full_size_runs(cfg) -> list[dict]:
+    """Every run of the full-size study (``full_size:``): each quoted case, model and seed on the
+    thesis' own scene (43 cm, 8750 particles), so that the report sets its empty time beside the
+    experiment's without scaling."""
+    study = cfg.get("full_size")
+    if not study:
+        return []
+    return [dict(angle=fmt(c["angle"]), opening=fmt(c["opening"]), model=m, seed=int(s))
+            for c, m, s in itertools.product(study["cases"], study["models"], _seeds(study))]
+
+
+def full_size_scene(cfg, run, threads=1) -> dict:
+    """The resolved scene of one full-size run: the thesis scene with the study's ``scene:`` keys
+    (output settings, say; never the preset's scaled-down ``scene:``) and the run's values."""
+    return _resolve_run(cfg["full_size"].get("scene"), run["angle"], run["opening"], run["seed"],
+                        threads, model=run["model"])
+
+
+def _full_size_scenes(cfg):
+    return _resolved(full_size_runs(cfg), lambda r: full_size_scene(cfg, r),
+                     lambda r: f"full_size run angle={r['angle']} opening={r['opening']} "
+                               f"model={r['model']} seed={r['seed']}")
+
+
+def full_size_run_files(cfg) -> dict:
+    """{path: resolved scene} of the full-size study's runs, in the campaign's run layout (a run
+    whose scene equals a grid run's is that run: the same path)."""
+    return _files(cfg, _full_size_scenes(cfg))
+
+
 def scene_for(cfg, angle, opening, model, seed, threads=1) -> dict:
     """The resolved scene of one run: the preset's base scene with the run's grid values."""
     return _resolve_run(cfg.get("scene"), angle, opening, seed, threads, model=model)
 
 
 def check_all(cfg):
-    """Resolve every run's scene (grid, jamming, release studies and calibration) before any job
+    """Resolve every run's scene (grid, jamming, release, full-size studies and calibration) before any job
     starts: a bad value fails the whole workflow, naming the run. The run lists (``run_files``
     and its kin) make the same check as they resolve; this one needs no preset name or paths."""
-    for scenes in (_grid_scenes, _jamming_scenes, _release_scenes, _calibration_scenes):
+    for scenes in (_grid_scenes, _jamming_scenes, _release_scenes, _full_size_scenes,
+                   _calibration_scenes):
         for _ in scenes(cfg):
             pass
 
@@ -250,12 +281,12 @@ def memory_mb(scene) -> int:
 
 
 def study_cost(cfg) -> list[dict]:
-    """What a preset asks for, part by part (grid, jamming, release study): runs and expected
+    """What a preset asks for, part by part (grid, jamming, release and full-size studies): runs and expected
     particle-steps, every run once (a run two parts share counts for the first). The report
     turns it into core-hours with the throughput its own runs measured."""
     seen, rows = set(), []
     for part, files in (("grid", run_files(cfg)), ("jamming", jamming_run_files(cfg)),
-                        ("release_study", release_run_files(cfg))):
+                        ("release_study", release_run_files(cfg)), ("full_size", full_size_run_files(cfg))):
         new = {path: scene for path, scene in files.items() if path not in seen}
         seen.update(new)
         rows.append(dict(part=part, runs=len(new), particle_steps=sum(

@@ -29,6 +29,21 @@ def _ci(v, lo, hi, f="{:.3g}"):
     return f"{f.format(v)} [{f.format(lo)}, {hi_s}]"
 
 
+def per_core_throughput(runs: pd.DataFrame) -> float:
+    """Median particle-steps per second per core of a runs table (threads scale at ~0.9)."""
+    return float((runs.particle_steps_per_second / runs.threads ** 0.9).median())
+
+
+def cost_basis(runs: pd.DataFrame, full: pd.DataFrame | None = None) -> tuple[float, str]:
+    """The throughput to scale the full study's cost by, and what it was measured on: the
+    full-size runs where the preset has them (the full study's runs are that size; small fills
+    pay more per particle-step for the fill and the per-call work), else the preset's runs."""
+    if full is not None and len(full):
+        per_core = per_core_throughput(full)
+        return per_core, f"the full-size runs ({per_core / 1e6:.2f} million particle-steps per second per core)"
+    return per_core_throughput(runs), "this preset's runs"
+
+
 def full_study_cost(cost: pd.DataFrame, throughput: float) -> dict:
     """Core-hours of a preset from its cost table (``campaign.study_cost``: runs and expected
     particle-steps per part) at a measured throughput (particle-steps per second per core)."""
@@ -237,6 +252,29 @@ def jam_probability_section(table: pd.DataFrame, config: dict) -> list[str]:
     return lines
 
 
+def full_size_section(runs: pd.DataFrame) -> list[str]:
+    """The thesis' quoted cases run at the thesis' own size (``full_size:``), beside the
+    experiment's and the thesis DEM's empty times, unscaled."""
+    lines = ["## The quoted cases at full size\n",
+             f"The thesis' own container (43 cm) and fill ({THESIS_PARTICLES} particles), so that the empty "
+             "time needs no scaling; one run per model and seed. The steady rate is the 20–80 % steady "
+             "mass rate; the experiment's fill weighs 1024.65 g, the thesis' spheres of the same count "
+             "weigh more (SPEC 1).\n"]
+    ref = {(float(q["angle_deg"]), float(q["opening"])): q for q in empty_time_reference()}
+    rows = []
+    for _, r in runs.sort_values(["angle", "opening", "model", "seed"]).iterrows():
+        q = ref.get((float(r.angle), round(100 * float(r.opening), 6)))
+        rows.append({"θ (deg)": r.angle, "D (cm)": 100 * r.opening, "model": r.model, "seed": r.seed,
+                     "particles": r.particles, "status": r.status, "empty time (s)": r.empty_time,
+                     "experiment (s)": q["experiment"] if q else np.nan,
+                     "thesis DEM (s)": q.get(r.model, np.nan) if q else np.nan,
+                     "jams": r.n_jams, "steady rate (g/s)": 1e3 * r.steady_mass_rate,
+                     "wall time (s)": r.wall_time, "threads": r.threads,
+                     "M particle-steps/s": r.particle_steps_per_second / 1e6})
+    lines.append(_md(pd.DataFrame(rows)))
+    return lines
+
+
 def release_study_section(table: pd.DataFrame, config: dict) -> list[str]:
     """How much the empty time and the jam count depend on the release policy (release_study:)."""
     study = config["release_study"]
@@ -358,7 +396,7 @@ def _optional(value):
 
 def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, avalanche_tail=None,
                  jam_probability=None, jamming_tau=None, jamming_laws=None, release_study=None,
-                 calibration=None, movie=None, thesis_cost=None, **_redraw_when_changed):
+                 calibration=None, movie=None, thesis_cost=None, full_size=None, **_redraw_when_changed):
     """report.md from the preset's tables (paths); the optional ones are None or an empty list
     when the preset has no such part. Further inputs (the figures, the intervals) are accepted
     only so that the report is remade when they change."""
@@ -403,6 +441,10 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                  "overstates it somewhat (the final emptying of the funnel weighs more in a small fill); "
                  "`config/thesis.yaml` runs these cases at full size.\n")
     lines.append(_md(pd.DataFrame(ref_rows)))
+    full = _optional(full_size)
+    full = pd.read_csv(full) if full else None
+    if full is not None:
+        lines.extend(full_size_section(full))
     lines.append("![empty time](figures/empty_time.png)\n")
 
     lines.append("## Beverloo fits\n")
@@ -470,9 +512,10 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                  "particle_steps_per_second", "max_overlap_ratio"]].copy()
     cost["opening"] = 100 * cost["opening"]
     lines.append(_md(cost))
-    per_core = float((runs.particle_steps_per_second / runs.threads ** 0.9).median())
+    per_core = per_core_throughput(runs)
     lines.append(f"Total wall time of the runs: {runs.wall_time.sum() / 60:.1f} min (job time, summed); "
                  f"median throughput {per_core / 1e6:.2f} million particle-steps per second per core.\n")
+    per_core, basis = cost_basis(runs, full)
     thesis_cost = _optional(thesis_cost)
     if thesis_cost:
         est = full_study_cost(pd.read_csv(thesis_cost), per_core)
@@ -480,8 +523,8 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                      f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release "
                      f"studies) is expected to cost about "
                      f"{est['particle_steps']:.3g} particle-steps, **{est['core_hours']:.0f} core-hours** at "
-                     "this measured throughput (a scheduling estimate from the thesis' Beverloo line, "
-                     "doubled for jams; see `hopper_sim.campaign`).\n")
+                     f"the throughput measured on {basis} (a scheduling estimate from the thesis' Beverloo "
+                     "line, doubled for jams; see `hopper_sim.campaign`).\n")
     lines.append("The numerical checks (error against run time for each integrator and time step, and the "
                  "stability matrix) are a target of their own: `snakemake -j2 verify` writes them to "
                  f"`{campaign.results_root(config)}/verification.md`.\n")

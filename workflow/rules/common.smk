@@ -25,7 +25,10 @@ JAM_FILES = list(JAM_SCENES)
 # The release-policy study's runs: the same, with each policy's jam: keys.
 RELEASE_SCENES = campaign.release_run_files(config)
 RELEASE_FILES = list(RELEASE_SCENES)
-ALL_RUN_SCENES = {**RUN_SCENES, **JAM_SCENES, **RELEASE_SCENES}
+# The full-size study's runs: the thesis' own scene at the quoted cases.
+FULL_SIZE_SCENES = campaign.full_size_run_files(config)
+FULL_SIZE_FILES = list(FULL_SIZE_SCENES)
+ALL_RUN_SCENES = {**RUN_SCENES, **JAM_SCENES, **RELEASE_SCENES, **FULL_SIZE_SCENES}
 PHYSICS_CODE = campaign.code_fingerprint(*campaign.PHYSICS)
 ANALYSIS_CODE = campaign.code_fingerprint(*campaign.ANALYSIS)
 # The figures each part of a preset draws, from the one catalogue (hopper_sim.figures.catalogue).
@@ -40,6 +43,8 @@ JAM_OUTPUTS = list(JAM_TABLES.values()) + expand(f"{ROOT}/figures/{{fig}}.{{ext}
 RELEASE_TABLE = [f"{ROOT}/tables/release_study.csv"] if RELEASE_FILES else []
 RELEASE_OUTPUTS = RELEASE_TABLE + (expand(f"{ROOT}/figures/release_study.{{ext}}", ext=["png", "pdf"])
                                    if RELEASE_FILES else [])
+# The full-size study's table (nothing when the preset has no full_size: key).
+FULL_SIZE_TABLE = [f"{ROOT}/tables/full_size_runs.csv"] if FULL_SIZE_FILES else []
 
 wildcard_constraints:
     angle=r"[0-9.]+",
@@ -62,12 +67,13 @@ def all_outputs():
         + [f"{ROOT}/figures/snapshot.mp4"]
         + JAM_OUTPUTS
         + RELEASE_OUTPUTS
+        + FULL_SIZE_TABLE
     )
 
 
 def run_scene(wildcards, threads=1):
-    """The scene of the run a path asks for (grid, survival, snapshot, jamming or release-study
-    run); refused
+    """The scene of the run a path asks for (grid, survival, snapshot, jamming, release-study or
+    full-size run); refused
     if no run of this config has that path, i.e. that scene hash."""
     run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
                seed=wildcards.seed)

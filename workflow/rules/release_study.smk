@@ -41,3 +41,4 @@ rule release_study_summary:
         order=lambda wc: campaign.release_order(config),
     script:
         "../scripts/release_study.py"
+

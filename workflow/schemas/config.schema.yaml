@@ -87,6 +87,30 @@ properties:
         type: array
         minItems: 2
         items: {type: object}
+  full_size:
+    description: the thesis' quoted cases at the thesis' own size (43 cm, 8750 particles), set beside the experiment's empty times without scaling (part of the default target)
+    type: object
+    additionalProperties: false
+    required: [cases, seeds]
+    properties:
+      scene: {type: object, default: {},
+              description: "keys of the scene config laid on the thesis scene (output settings, say); the preset's scaled-down scene: does not apply"}
+      cases:
+        type: array
+        minItems: 1
+        items:
+          type: object
+          additionalProperties: false
+          required: [angle, opening]
+          properties:
+            angle: {type: number, minimum: 0, maximum: 80}
+            opening: {type: number, exclusiveMinimum: 0, description: "m"}
+      models: {type: array, minItems: 1, items: {enum: [elastic, plastic, restitution]}, default: [plastic, elastic]}
+      seeds:
+        description: "n (seeds 0 to n - 1) or a list of seeds"
+        oneOf:
+          - {type: integer, minimum: 1}
+          - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
   verify:
     description: the work-precision study and stability matrix (snakemake -j2 verify)
     type: object
