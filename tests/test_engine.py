@@ -161,6 +161,43 @@ def test_neighbour_list_forces_equal_brute_force():
     np.testing.assert_allclose(eng.force, brute, rtol=1e-9, atol=1e-12)
 
 
+def test_a_row_longer_than_the_lists_width_grows_them_and_keeps_every_pair_and_its_history():
+    # A large particle (index 0) in a ring of 24 small ones: its row of partners j > 0 is three
+    # times the lists' starting width of 8. Every pair within reach must be listed once, rows
+    # sorted, and a tangential spring loaded before the growth must survive it.
+    c = ContactModel(model="elastic", damping=0.0, friction=0.5, wall_friction=0.0)
+    big, small, m = 0.02, 0.002, 24
+    phi = 2 * np.pi * np.arange(m) / m
+    ring = (big + small - 2e-5) * np.c_[np.cos(phi), np.sin(phi)]
+    pos = np.vstack([[0.0, 0.0], ring])
+    radius = np.r_[big, np.full(m, small)]
+    vel = np.zeros_like(pos)
+    vel[1] = [0.0, 0.02]  # tangential slip on the pair (0, 1)
+    away = pos.copy()
+    away[2:] *= 3.0  # the rest of the ring out of reach at first: rows fit the starting width
+    eng = Engine(away, radius, c, gravity=(0, 0), vel=vel, threads=1, skin=0.2 * small)
+    assert eng.nb[1].size // eng.n == 8
+    eng.run(3)  # the contact is still closed
+    spring = eng.tangential_spring(0, 1)
+    assert spring is not None and spring != 0.0
+    eng.pos[2:] = pos[2:]
+    eng.invalidate()  # the rebuild that must grow the rows
+    cap = eng.nb[1].size // eng.n
+    assert cap >= m
+    assert eng.tangential_spring(0, 1) == spring
+    eng.rebuild()
+    assert eng.nb[1].size // eng.n == cap and eng.tangential_spring(0, 1) == spring
+    d = np.hypot(*(eng.pos[:, None] - eng.pos[None]).transpose(2, 0, 1))
+    reach = radius[:, None] + radius[None] + eng.skin
+    listed = set()
+    for i in range(eng.n):
+        row = eng.nb[1][i * cap:i * cap + eng.nb[0][i]]
+        assert list(row) == sorted(set(row)) and (row > i).all()
+        listed |= {(i, int(j)) for j in row}
+    assert listed == {(i, j) for i in range(eng.n) for j in range(i + 1, eng.n) if d[i, j] < reach[i, j]}
+    assert {j for i, j in listed if i == 0} == set(range(1, m + 1))
+
+
 def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():
     # 1 against 2 threads (the most this machine's numba allows), and 2 threads run twice: the
     # same chunks give bit-identical results whatever the thread count and the scheduling.

@@ -70,18 +70,20 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
         x_lo, x_hi = max(cx - 1, 0), min(cx + 1, ncx - 1)
         lo = i * cap
         m = 0
+        last = lo + cap - 1
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             # the three cells of a row are adjacent in the sorted members
             for q in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
                 dx = mxyr[q, 0] - xi_
                 dy = mxyr[q, 1] - yi_
                 cut = ri + mxyr[q, 2] + skin
-                if dx * dx + dy * dy < cut * cut:
-                    j = members[q]
-                    if j > i:
-                        if m < cap:
-                            nj[lo + m] = j
-                        m += 1
+                j = members[q]
+                # Without branches: whether a candidate is in reach is a coin toss the CPU
+                # cannot predict. Every candidate is written to the next free slot and kept
+                # (m advances) only if it counts; past cap the last slot is overwritten while
+                # m goes on counting for the caller.
+                nj[min(lo + m, last)] = j
+                m += (dx * dx + dy * dy < cut * cut) & (j > i)
         count[i] = m
         if m > cap:
             continue  # the caller grows cap and builds again
@@ -111,27 +113,30 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
                         pl[e, h] = 0.0
 
 
+@njit(cache=True)
+def rebuild_lists(pos, radius, alive, skin, old_nb, new_nb, walls, corners, active, old_wn, new_wn):
+    """Both lists in one compiled call (one dispatch, no Python between the passes): the pair list
+    into ``new_nb`` and the wall list into ``new_wn``, each carrying its history from the old.
+    Returns (longest pair row, -1 or a particle with more walls in reach than slots); a longest
+    row beyond the buffers' cap means the pair list did not fit (the caller grows it and calls
+    again)."""
+    geom = _bin_particles(pos, radius, alive, 2.0 * radius.max() + skin)
+    _build_rows(pos, radius, alive, skin, geom, old_nb[0], old_nb[1], old_nb[2], old_nb[3],
+                new_nb[0], new_nb[1], new_nb[2], new_nb[3])
+    count = new_nb[0]
+    longest = 0
+    for k in range(alive.size):
+        longest = max(longest, count[alive[k]])
+    bad = build_wall_list(pos, radius, alive, skin, walls, corners, active, old_wn[0], old_wn[1],
+                          old_wn[2], new_wn[0], new_wn[1], new_wn[2])
+    return longest, bad
+
+
 def empty_pair_list(n, cap, history):
     """Buffers for a padded half list of n rows of cap entries (count, j, xi, and ``history``
     further floats per contact: the plastic state, the rolling torque; none if 0)."""
     return (np.zeros(n, np.int64), np.zeros(n * cap, np.int64), np.zeros(n * cap),
             np.zeros((n * cap if history else 0, history)))
-
-
-def build_pair_list(pos, radius, alive, skin, old, spare):
-    """The half list at the current positions, written into ``spare`` (or new, larger buffers if
-    a row does not fit), with the tangential (xi) and further history carried from ``old``."""
-    n = radius.size
-    cell = 2.0 * radius.max() + skin
-    geom = _bin_particles(pos, radius, alive, cell)
-    out = spare
-    while True:
-        _build_rows(pos, radius, alive, skin, geom, *old, *out)
-        longest = int(out[0][alive].max()) if alive.size else 0
-        cap = out[1].size // max(n, 1)
-        if longest <= cap:
-            return out
-        out = empty_pair_list(n, max(2 * cap, longest + 4), old[3].shape[1])
 
 
 @njit(cache=True, inline="always")
@@ -163,14 +168,24 @@ def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, o
     has_history = pl.shape[0] > 0
     keep_pl = has_history and old_pl.shape[0] > 0
     bad = np.full(1, -1, np.int64)  # any offender will do: written without a reduction
+    # Each wall's line (unit normal, offset): a particle farther from the line than its reach
+    # is farther from the segment too, so one multiply-add rules out most walls.
+    nw = walls.shape[0]
+    line = np.empty((nw, 3))
+    for w in range(nw):
+        ex, ey = walls[w, 2] - walls[w, 0], walls[w, 3] - walls[w, 1]
+        el = math.sqrt(ex * ex + ey * ey)
+        line[w, 0], line[w, 1] = -ey / el, ex / el
+        line[w, 2] = line[w, 0] * walls[w, 0] + line[w, 1] * walls[w, 1]
     for k in prange(alive.size):
         i = alive[k]
+        px, py, reach = pos[i, 0], pos[i, 1], radius[i] + skin
         m = 0
-        for w in range(walls.shape[0]):
-            if not active[w]:
+        for w in range(nw):
+            if not active[w] or abs(line[w, 0] * px + line[w, 1] * py - line[w, 2]) >= reach:
                 continue
-            d, qx, qy = segment_contact(pos[i, 0], pos[i, 1], walls[w], corners[w])
-            if d < radius[i] + skin:
+            d, qx, qy = segment_contact(px, py, walls[w], corners[w])
+            if d < reach:
                 if m == slots:
                     bad[0] = i
                     break

@@ -16,7 +16,7 @@ from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 
 from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
 from . import kernel
-from .neighbors import build_pair_list, build_wall_list, empty_pair_list
+from .neighbors import empty_pair_list, rebuild_lists
 from .timestep import auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
@@ -182,15 +182,20 @@ class Engine:
     def rebuild(self):
         """Rebuild the pair and wall lists at the current positions, carrying contact history."""
         started = _time.perf_counter()
-        new = build_pair_list(self.pos, self.radius, self.alive, self.skin, self.nb,
-                              self._nb_spare)
-        self._nb_spare = self.nb if new[1].size == self.nb[1].size else \
-            empty_pair_list(self.n, new[1].size // max(self.n, 1), self.history)
-        self.nb = new
-        bad = build_wall_list(self.pos, self.radius, self.alive, self.skin, self.walls.segments,
-                              self.walls.corners, self.walls.active, *self.wn, *self._wn_spare)
+        while True:
+            longest, bad = rebuild_lists(self.pos, self.radius, self.alive, self.skin, self.nb,
+                                         self._nb_spare, self.walls.segments, self.walls.corners,
+                                         self.walls.active, self.wn, self._wn_spare)
+            cap = self._nb_spare[1].size // max(self.n, 1)
+            if longest <= cap:
+                break
+            # A row did not fit: wider rows for both sets, and build again.
+            self._nb_spare = empty_pair_list(self.n, max(2 * cap, longest + 4), self.history)
         if bad >= 0:
             raise SimulationError(f"particle {bad} touches more than {WALL_SLOTS} walls at once")
+        if self.nb[1].size != self._nb_spare[1].size:
+            self.nb = empty_pair_list(self.n, cap, self.history)
+        self.nb, self._nb_spare = self._nb_spare, self.nb
         self.wn, self._wn_spare = self._wn_spare, self.wn
         self.pos_ref[:] = self.pos
         self.rebuilds += 1
