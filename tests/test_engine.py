@@ -198,6 +198,23 @@ def test_a_row_longer_than_the_lists_width_grows_them_and_keeps_every_pair_and_i
     assert {j for i, j in listed if i == 0} == set(range(1, m + 1))
 
 
+def test_a_row_filled_to_the_lists_width_exactly_keeps_its_last_partner():
+    # Index 0 has exactly 8 partners in reach (the lists' starting width) and many candidates
+    # out of reach scanned after them: none may take the last partner's slot.
+    c = ContactModel(model="elastic", damping=0.0, friction=0.0, wall_friction=0.0)
+    big, small = 0.02, 0.002
+    phi = 2 * np.pi * np.arange(8) / 8
+    ring = (big + small + 1e-4) * np.c_[np.cos(phi), np.sin(phi)]
+    far = (big + 4 * small) * np.c_[np.cos(phi + 0.2), np.sin(phi + 0.2)]
+    farther = (big + 7 * small) * np.c_[np.cos(phi + 0.3), np.sin(phi + 0.3)]
+    pos = np.vstack([[0.0, 0.0], ring, far, farther])
+    radius = np.r_[big, np.full(24, small)]
+    eng = Engine(pos, radius, c, gravity=(0, 0), threads=1, skin=0.5 * small)
+    cap = eng.nb[1].size // eng.n
+    assert cap == 8 and eng.nb[0][0] == 8
+    assert sorted(eng.nb[1][:8]) == list(range(1, 9))
+
+
 def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():
     # 1 against 2 threads (the most this machine's numba allows), and 2 threads run twice: the
     # same chunks give bit-identical results whatever the thread count and the scheduling.

@@ -70,7 +70,6 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
         x_lo, x_hi = max(cx - 1, 0), min(cx + 1, ncx - 1)
         lo = i * cap
         m = 0
-        last = lo + cap - 1
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             # the three cells of a row are adjacent in the sorted members
             for q in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
@@ -78,11 +77,12 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
                 dy = mxyr[q, 1] - yi_
                 cut = ri + mxyr[q, 2] + skin
                 j = members[q]
-                # Without branches: whether a candidate is in reach is a coin toss the CPU
-                # cannot predict. Every candidate is written to the next free slot and kept
-                # (m advances) only if it counts; past cap the last slot is overwritten while
-                # m goes on counting for the caller.
-                nj[min(lo + m, last)] = j
+                # Whether a candidate is in reach is a coin toss the CPU cannot predict, so it
+                # is no branch: every candidate is written to the next free slot and kept (m
+                # advances) only if it counts. The only branch, a full row, is almost never
+                # taken; m goes on counting so that the caller sees the overflow.
+                if m < cap:
+                    nj[lo + m] = j
                 m += (dx * dx + dy * dy < cut * cut) & (j > i)
         count[i] = m
         if m > cap:
