@@ -30,33 +30,41 @@ def reduced_mass(m_i, m_j):
 @njit(cache=True, inline="always")
 def normal_force(law, shape, alpha, alpha_dot, kn, e_star, thickness, r_sum, m_i, m_j, beta, gamma,
                  f_yield, hist, e):
-    """Repulsive normal force of one contact; ``hist[e]`` is its history row (plastic law).
+    """(repulsive normal force, k_el) of one contact; ``hist[e]`` is its history row (plastic
+    law).
 
     ``kn`` is Hertz's k_n = 4/3 E* sqrt(R*) of a sphere contact; a disk contact uses E*, its
-    thickness and ``r_sum`` (R1 + R2, or R against a wall) instead. ``m_j`` = 0: a wall.
+    thickness and ``r_sum`` (R1 + R2, or R against a wall) instead. ``m_j`` = 0: a wall. k_el is
+    a disk's elastic stiffness dF_el/dalpha, which its line-contact solve gives with the force
+    (``tangential_stiffness`` takes it instead of solving again); 0 for a sphere, whose
+    stiffness is one square root.
     """
     if shape == DISK:
         f_el, k_el = line_contact_force(alpha, e_star, thickness, r_sum)
         if law == RESTITUTION:
-            return viscous_restitution_force(f_el, k_el, alpha_dot, gamma, reduced_mass(m_i, m_j))
+            return viscous_restitution_force(f_el, k_el, alpha_dot, gamma, reduced_mass(m_i, m_j)), k_el
         f = f_el + beta * alpha * alpha_dot
-        return f if f > 0.0 else 0.0
+        return (f if f > 0.0 else 0.0), k_el
     if law == PLASTIC:
-        return thornton_ning_force(alpha, kn, f_yield, hist, e)
+        return thornton_ning_force(alpha, kn, f_yield, hist, e), 0.0
     if law == RESTITUTION:
         sq = math.sqrt(alpha)
         return viscous_restitution_force(kn * alpha * sq, 1.5 * kn * sq, alpha_dot, gamma,
-                                         reduced_mass(m_i, m_j))
-    return hertz_dashpot_force(alpha, alpha_dot, kn, beta)
+                                         reduced_mass(m_i, m_j)), 0.0
+    return hertz_dashpot_force(alpha, alpha_dot, kn, beta), 0.0
 
 
 @njit(cache=True, inline="always")
-def tangential_stiffness(model, shape, ratio, kn, alpha, alpha_ref, e_star, thickness, r_sum):
-    """Mindlin k_t = ratio * dF_el/dalpha at the current overlap, or the same at alpha_ref."""
-    a = alpha if model == TANGENTIAL_MINDLIN else alpha_ref
+def tangential_stiffness(model, shape, ratio, kn, alpha, alpha_ref, e_star, thickness, r_sum, k_el):
+    """Mindlin k_t = ratio * dF_el/dalpha at the current overlap (a disk's: ``k_el``, from
+    ``normal_force``), or the same at alpha_ref."""
+    if model == TANGENTIAL_MINDLIN:
+        if shape == DISK:
+            return ratio * k_el
+        return ratio * 1.5 * kn * math.sqrt(alpha)
     if shape == DISK:
-        return ratio * line_contact_force(a, e_star, thickness, r_sum)[1]
-    return ratio * 1.5 * kn * math.sqrt(a)
+        return ratio * line_contact_force(alpha_ref, e_star, thickness, r_sum)[1]
+    return ratio * 1.5 * kn * math.sqrt(alpha_ref)
 
 
 @njit(cache=True)

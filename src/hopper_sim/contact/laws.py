@@ -88,38 +88,49 @@ SPHERE = 0
 DISK = 1
 
 
+FOLD_T = 2.0  # t = ln(4 r_sum / q) where alpha(q) folds back: alpha = 4 r_sum e^-2
+
+
 @njit(cache=True)
-def line_contact_compression(alpha, r_sum):
-    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (Johnson, Contact
-    Mechanics, eq. 5.36, for two bodies of one material): alpha = q (ln(4 r_sum / q) - 1), with
-    r_sum = R1 + R2 (a flat wall: r_sum = R of the disk, see README "Disks").
+def line_contact_log(alpha, r_sum):
+    """t = ln(4 r_sum / q) of a line contact pressed by ``alpha`` (Johnson, Contact Mechanics,
+    eq. 5.36, two bodies of one material: alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a
+    flat wall: r_sum = R of the disk, see README "Disks").
 
     The logarithm's length scale is each body's own radius: the approach is that of the
-    centres. Writing t = ln(4 r_sum / q), alpha / (4 r_sum) = e^-t (t - 1); Newton on
-    t - ln(t - 1) = ln(4 r_sum / alpha), convex and increasing for t > 2, converges from the
-    right without overshoot. Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run
-    accepts) the relation folds back: the compression is held at the fold there.
+    centres. With t, alpha / (4 r_sum) = e^-t (t - 1); Newton on t - ln(t - 1) = L,
+    L = ln(4 r_sum / alpha), convex and increasing for t > 2, converges from the right without
+    overshoot. It starts at L + ln(L + ln L), right of the root t* = L + ln(t* - 1) for every
+    L > 2 (as L + ln L > t* - 1) and closer to it than L + ln L + 1. Past t = 2 (alpha > 0.54
+    r_sum, far beyond any overlap a run accepts) the relation folds back: t is held at the fold.
     """
     s = alpha / (4.0 * r_sum)
     if s >= 0.1353352832366127:  # e^-2, the fold
-        return 0.1353352832366127 * 4.0 * r_sum
+        return FOLD_T
     big_l = -math.log(s)
-    t = big_l + math.log(big_l) + 1.0
+    t = big_l + math.log(big_l + math.log(big_l))
     for _ in range(40):
         step = (t - math.log(t - 1.0) - big_l) / (1.0 - 1.0 / (t - 1.0))
         t -= step
         if step < 1e-13 * t:
             break
-    return 4.0 * r_sum * math.exp(-t)
+    return t
+
+
+@njit(cache=True)
+def line_contact_compression(alpha, r_sum):
+    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (``line_contact_log``)."""
+    return 4.0 * r_sum * math.exp(-line_contact_log(alpha, r_sum))
 
 
 @njit(cache=True)
 def line_contact_force(alpha, e_star, thickness, r_sum):
-    """Elastic force and incremental stiffness dF/dalpha of a disk line contact."""
-    q = line_contact_compression(alpha, r_sum)
+    """Elastic force and incremental stiffness dF/dalpha of a disk line contact, from one solve:
+    F = pi E* L q and dalpha/dq = ln(4 r_sum / q) - 2 = t - 2."""
+    t = line_contact_log(alpha, r_sum)
     scale = math.pi * e_star * thickness
-    slope = math.log(4.0 * r_sum / q) - 2.0
-    return scale * q, scale / slope if slope > 1e-12 else scale * 1e12
+    slope = t - 2.0
+    return scale * 4.0 * r_sum * math.exp(-t), scale / slope if slope > 1e-12 else scale * 1e12
 
 
 @njit(cache=True)

@@ -94,7 +94,7 @@ def head_on(law, shape, contact, speed, m_star, r_star, r_sum, e_star, thickness
     def rhs(_t, y):
         a = max(y[0], 0.0)
         f = normal_force(code, geo, a, y[1], kn, e_star, thickness, r_sum, m_i, m_j, beta, gamma,
-                         math.inf, hist, 0) if a > 0.0 else 0.0
+                         math.inf, hist, 0)[0] if a > 0.0 else 0.0
         return [y[1], -f / m_star]
 
     def separated(_t, y):

@@ -40,10 +40,11 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
             kn = 4.0 / 3.0 * prm[kernel.ESTAR_PP] * math.sqrt(r_star)
             hist[0, :] = nb_pl[e, :]
             adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
-            fn = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PP], thick, rsum, mass[i],
-                              mass[j], beta, gamma, f_yield, hist, 0)
+            fn, k_el = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PP], thick, rsum,
+                                    mass[i], mass[j], beta, gamma, f_yield, hist, 0)
             kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn, alpha,
-                                      prm[kernel.KT_REF] * r_star, prm[kernel.ESTAR_PP], thick, rsum)
+                                      prm[kernel.KT_REF] * r_star, prm[kernel.ESTAR_PP], thick, rsum,
+                                      k_el)
             li = d * radius[i] / rsum
             out_i[m], out_j[m] = i, j
             out[m, 0], out[m, 1] = fn, -kt * nb_xi[e]
@@ -60,10 +61,11 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
             kn = 4.0 / 3.0 * prm[kernel.ESTAR_PW] * math.sqrt(radius[i])
             hist[0, :] = wn_pl[i, s, :]
             adot = (vel[i, 0] * (qx - pos[i, 0]) + vel[i, 1] * (qy - pos[i, 1])) / d
-            fn = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PW], thick, radius[i],
-                              mass[i], 0.0, beta, gamma, f_yield, hist, 0)
+            fn, k_el = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PW], thick, radius[i],
+                                    mass[i], 0.0, beta, gamma, f_yield, hist, 0)
             kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn, alpha,
-                                      prm[kernel.KT_REF] * radius[i], prm[kernel.ESTAR_PW], thick, radius[i])
+                                      prm[kernel.KT_REF] * radius[i], prm[kernel.ESTAR_PW], thick, radius[i],
+                                      k_el)
             out_i[m], out_j[m] = i, -1 - w
             out[m, 0], out[m, 1] = fn, -kt * wn_xi[i, s]
             out[m, 2], out[m, 3] = qx, qy

@@ -138,8 +138,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                 r_star = ri * rj / rsum
                 kn = kn_pp0 * math.sqrt(r_star)
                 # the partner's mass only where the law reads it: one memory load less per contact
-                fn = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick, rsum,
-                                  mi, mass[j] if uses_mass else 1.0, beta, gamma, f_yield, nb_pl, e)
+                fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
+                                        rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
+                                        f_yield, nb_pl, e)
                 r_min = min(ri, rj)
                 ratio = alpha / r_min
                 if ratio > w_ratio:
@@ -158,7 +159,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     li, lj = d * ri / rsum, d * rj / rsum
                     vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
                     kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * r_star,
-                                              e_pp, thick, rsum)
+                                              e_pp, thick, rsum, k_el)
                     ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
                     fx -= ft * ny
                     fy += ft * nx
@@ -190,8 +191,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     alpha = ri - d
                     nx, ny = (qx - xi_) / d, (qy - yi_) / d
                     kn = kn_pw0 * math.sqrt(ri)
-                    fn = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick, ri,
-                                      mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
+                    fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
+                                            ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
                     ratio = alpha / ri
                     if ratio > w_ratio:
                         w_ratio, w_part = ratio, i
@@ -206,7 +207,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     if mu_pw > 0.0:
                         vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
                         kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * ri,
-                                                  e_pw, thick, ri)
+                                                  e_pw, thick, ri, k_el)
                         ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
                         fxi -= ft * ny
                         fyi += ft * nx
