@@ -1,4 +1,5 @@
-# The default preset: quick. `snakemake -j2` runs it in about 5 minutes on 2 cores.
+# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 13 min 43 s on 2 cores
+# from a fresh clone (2026-12-15).
 preset:
   name: quick
   quick: true

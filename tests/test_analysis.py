@@ -115,7 +115,7 @@ def test_the_full_study_cost_scales_by_the_full_size_runs_throughput():
     per_core, basis = cost_basis(small)
     assert per_core == pytest.approx(5e6) and "preset" in basis
     per_core, basis = cost_basis(small, full)
-    assert per_core == pytest.approx(9e6) and "full-size" in basis and "9.00" in basis
+    assert per_core == pytest.approx(9e6) and "full-size" in basis and "9.00 million" in basis
     two_threads = pd.DataFrame(dict(particle_steps_per_second=[2 ** 0.9 * 1e7], threads=[2]))
     assert cost_basis(small, two_threads)[0] == pytest.approx(1e7)
     cost = pd.DataFrame(dict(part=["grid", "jamming"], runs=[3, 2], particle_steps=[3.6e10, 0.0]))

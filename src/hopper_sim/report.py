@@ -40,7 +40,7 @@ def cost_basis(runs: pd.DataFrame, full: pd.DataFrame | None = None) -> tuple[fl
     pay more per particle-step for the fill and the per-call work), else the preset's runs."""
     if full is not None and len(full):
         per_core = per_core_throughput(full)
-        return per_core, f"the full-size runs ({per_core / 1e6:.2f} million particle-steps per second per core)"
+        return per_core, f"the full-size runs, {per_core / 1e6:.2f} million particle-steps per second per core"
     return per_core_throughput(runs), "this preset's runs"
 
 
@@ -523,8 +523,8 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                      f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release "
                      f"studies) is expected to cost about "
                      f"{est['particle_steps']:.3g} particle-steps, **{est['core_hours']:.0f} core-hours** at "
-                     f"the throughput measured on {basis} (a scheduling estimate from the thesis' Beverloo "
-                     "line, doubled for jams; see `hopper_sim.campaign`).\n")
+                     f"the throughput measured on {basis}. It is a scheduling estimate from the thesis' "
+                     "Beverloo line, doubled for jams (see `hopper_sim.campaign`).\n")
     lines.append("The numerical checks (error against run time for each integrator and time step, and the "
                  "stability matrix) are a target of their own: `snakemake -j2 verify` writes them to "
                  f"`{campaign.results_root(config)}/verification.md`.\n")
