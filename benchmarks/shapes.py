@@ -1,0 +1,56 @@
+"""Spheres against disks on the same static bed: what the disk line contact costs per particle-step.
+
+    python benchmarks/shapes.py [--particles 8750] [--steps 500] [--blocks 3] [--threads 1]
+
+The settled bench bed (``hopper_sim.bench.bed``: the thesis mixture in a closed box, elastic law,
+mu = 0.5, dt = 2e-5 s) is given to two engines that differ only in the contact geometry: Hertz
+spheres, and disks of the thesis' 0.32 cm thickness (Hertz's line contact, solved by Newton per
+contact). Each runs ``--steps`` untimed steps, then the best of ``--blocks`` timed blocks of
+``--steps``. Prints one JSON line: particle-steps per second of each and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from hopper_sim import bench
+from hopper_sim.engine.simulation import Engine
+
+THICKNESS = 0.0032  # m, the thesis' disks
+
+
+def best_rate(eng, steps, blocks):
+    eng.run(steps)  # compiled, and past the first contacts' transient
+    best = float("inf")
+    for _ in range(blocks):
+        t0 = time.perf_counter()
+        eng.run(steps)
+        best = min(best, time.perf_counter() - t0)
+    return steps * eng.alive.size / best
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--particles", type=int, default=8750)
+    p.add_argument("--steps", type=int, default=500)
+    p.add_argument("--blocks", type=int, default=3)
+    p.add_argument("--threads", type=int, default=1)
+    args = p.parse_args()
+    bed = bench.bed(args.particles, model="elastic", threads=args.threads)
+    a = bed.alive
+    rates = {}
+    for shape, extra in (("sphere", {}), ("disk", {"thickness": THICKNESS})):
+        eng = Engine(bed.pos[a], bed.radius[a], bed.contact, walls=bed.walls, dt=bed.dt,
+                     threads=args.threads, skin=bed.skin, shape=shape, **extra)
+        rates[shape] = best_rate(eng, args.steps, args.blocks)
+    print(json.dumps({"particles": int(a.size), "threads": args.threads, "dt": bed.dt,
+                      "sphere_particle_steps_per_s": rates["sphere"],
+                      "disk_particle_steps_per_s": rates["disk"],
+                      "sphere_over_disk": rates["sphere"] / rates["disk"]}))
+
+
+if __name__ == "__main__":
+    main()
