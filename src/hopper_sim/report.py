@@ -12,6 +12,7 @@ from . import campaign
 from . import materials as mat
 from .analysis.reference import empty_time_reference, thesis_values
 from .analysis.tables import THESIS_PARTICLES
+from .thesis import TOTAL_MASS_G
 
 
 def _md(df: pd.DataFrame, floatfmt=".4g") -> str:
@@ -258,8 +259,8 @@ def full_size_section(runs: pd.DataFrame) -> list[str]:
     lines = ["## The quoted cases at full size\n",
              f"The thesis' own container (43 cm) and fill ({THESIS_PARTICLES} particles), so that the empty "
              "time needs no scaling; one run per model and seed. The steady rate is the 20–80 % steady "
-             "mass rate; the experiment's fill weighs 1024.65 g, the thesis' spheres of the same count "
-             "weigh more (SPEC 1).\n"]
+             f"mass rate; the experiment's fill weighs {TOTAL_MASS_G:g} g, the thesis' spheres of the same "
+             "count weigh more (SPEC 1).\n"]
     ref = {(float(q["angle_deg"]), float(q["opening"])): q for q in empty_time_reference()}
     rows = []
     for _, r in runs.sort_values(["angle", "opening", "model", "seed"]).iterrows():
@@ -328,7 +329,7 @@ def fidelity_section(paths) -> list[str]:
              "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
              "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
              "are the experiment's definition (its fill over the empty time), from the steady rate of the "
-             "calibration's small container times `calibration.flux_ratio`; empty times are 1024.65 g "
+             f"calibration's small container times `calibration.flux_ratio`; empty times are {TOTAL_MASS_G:g} g "
              "over that flux. The calibrated preset is `calibrated.yaml` beside this report.\n"]
     lines.append(_md(pd.DataFrame({
         "fit": par.fit, "parameter": par.parameter,
@@ -441,15 +442,15 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                  "overstates it somewhat (the final emptying of the funnel weighs more in a small fill); "
                  "`config/thesis.yaml` runs these cases at full size.\n")
     lines.append(_md(pd.DataFrame(ref_rows)))
-    full = _optional(full_size)
-    full = pd.read_csv(full) if full else None
+    full_table = _optional(full_size)
+    full = pd.read_csv(full_table) if full_table else None
     if full is not None:
         lines.extend(full_size_section(full))
     lines.append("![empty time](figures/empty_time.png)\n")
 
     lines.append("## Beverloo fits\n")
     lines.append("One kd shared by all angles, one slope per angle, 95 % intervals. `thesis_flux` is the "
-                 "thesis' definition (its 1024.65 g over the empty time, per particle discharged), fitted "
+                 f"thesis' definition (its {TOTAL_MASS_G:g} g over the empty time, per particle discharged), fitted "
                  "against D in cm so that kd and the slopes sit beside the published numbers; `area_rate` is "
                  "the measured steady 2D volumetric rate V (m²/s) against D (m), with C = s^(3/2)/g^(1/2).\n")
     rows = []
