@@ -11,13 +11,6 @@ CALIB_OUTPUTS = (list(CALIB_TABLES.values()) + [f"{ROOT}/calibrated.yaml"]
                  + expand(f"{ROOT}/figures/calibration.{{ext}}", ext=["png", "pdf"]))
 
 
-def calibrate_inputs(wildcards=None):
-    if not CALIB_FILES:
-        raise ValueError("this preset has no calibration: key, so the calibrate target has nothing "
-                         "to run; add one (config/README.md, 'calibration')")
-    return CALIB_OUTPUTS
-
-
 def calibration_report_inputs(wildcards=None):
     """The report's fidelity section reads the calibration's tables, and shows its figure, where
     snakemake calibrate has made them (the default target never makes them); as the report's
@@ -28,7 +21,7 @@ def calibration_report_inputs(wildcards=None):
 
 rule calibrate:
     input:
-        calibrate_inputs,
+        study_target("calibration", "calibrate", CALIB_FILES, CALIB_OUTPUTS),
 
 
 rule calibration_tables:

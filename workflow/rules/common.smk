@@ -54,6 +54,19 @@ wildcard_constraints:
     scene_hash=r"[0-9a-f]{12}",
 
 
+def study_target(key, target, files, outputs):
+    """The input function of a study's own target (snakemake -j2 TARGET): the study's outputs, or,
+    where the preset has no such key, an error that names the key and where it is documented."""
+
+    def inputs(wildcards=None):
+        if not files:
+            raise ValueError(f"this preset has no {key}: key, so the {target} target has nothing to "
+                             f"run; add one (config/README.md, '{key}')")
+        return outputs
+
+    return inputs
+
+
 def snapshot_run():
     snap = config["snapshot"]
     return campaign.run_path(snap, ROOT, campaign.scene_hash(campaign.scene_for(config, **snap)))

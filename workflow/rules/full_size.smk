@@ -15,14 +15,7 @@ rule full_size_tables:
         "../scripts/tables.py"
 
 
-def full_size_inputs(wildcards=None):
-    if not FULL_SIZE_FILES:
-        raise ValueError("this preset has no full_size: key, so the full_size target has nothing "
-                         "to run; add one (config/README.md, 'full_size')")
-    return FULL_SIZE_TABLE
-
-
 # snakemake -j2 full_size: the full-size runs and their table alone.
 rule full_size:
     input:
-        full_size_inputs,
+        study_target("full_size", "full_size", FULL_SIZE_FILES, FULL_SIZE_TABLE),

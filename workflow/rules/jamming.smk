@@ -2,16 +2,9 @@
 # Its runs are ordinary campaign runs (rule simulate, same layout and scene-hash identity).
 
 
-def jamming_inputs(wildcards=None):
-    if not JAM_FILES:
-        raise ValueError("this preset has no jamming: key, so the jamming target has nothing to "
-                         "run; add one (config/README.md, 'jamming')")
-    return JAM_OUTPUTS
-
-
 rule jamming:
     input:
-        jamming_inputs,
+        study_target("jamming", "jamming", JAM_FILES, JAM_OUTPUTS),
 
 
 rule jamming_tables:

@@ -2,16 +2,9 @@
 # released (tap or kick, and their strength). Its runs are ordinary campaign runs (rule simulate).
 
 
-def release_study_inputs(wildcards=None):
-    if not RELEASE_FILES:
-        raise ValueError("this preset has no release_study: key, so the release_study target has "
-                         "nothing to run; add one (config/README.md, 'release_study')")
-    return RELEASE_OUTPUTS
-
-
 rule release_study:
     input:
-        release_study_inputs,
+        study_target("release_study", "release_study", RELEASE_FILES, RELEASE_OUTPUTS),
 
 
 rule release_study_tables:
