@@ -272,9 +272,10 @@ def run_lammps_own(args, cfg):
 
 
 # hopper_sim --------------------------------------------------------------------------------
-def our_engine(args, st):
-    """The scene's engine at the benchmark's dt, one thread, with the cached state written in."""
-    scene = build(scene_cfg([f"time.dt={args.dt!r}", "threads=1"]))
+def our_engine(args, st, threads=1):
+    """The scene's engine at the benchmark's dt (one thread unless asked), with the cached state
+    written in."""
+    scene = build(scene_cfg([f"time.dt={args.dt!r}", f"threads={threads}"]))
     eng = scene.engine
     eng.walls.active[scene.wall_ids["plate"]] = False
     idx = st["index"]

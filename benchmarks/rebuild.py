@@ -20,9 +20,8 @@ import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
-from lammps_flowing import CHUNK, advance, build, cache_path, load_state, make_state, scene_cfg
+from lammps_flowing import CHUNK, advance, cache_path, load_state, make_state, our_engine, scene_cfg
 
 
 def flowing_engine(threads, workdir):
@@ -30,14 +29,7 @@ def flowing_engine(threads, workdir):
     path = cache_path(workdir, cfg, 1.0)
     if not path.exists():
         make_state(cfg, 1.0, path)
-    st = load_state(path)
-    scene = build(scene_cfg(["time.dt=2e-05", f"threads={threads}"]))
-    eng = scene.engine
-    eng.walls.active[scene.wall_ids["plate"]] = False
-    idx = st["index"]
-    eng.pos[idx], eng.vel[idx], eng.omega[idx] = st["pos"], st["vel"], st["omega"]
-    eng.remove(np.setdiff1d(eng.alive, idx))
-    eng.invalidate()
+    eng = our_engine(argparse.Namespace(dt=2e-5), load_state(path), threads)
     numba.set_num_threads(threads)
     advance(eng, 50 * CHUNK)
     return eng
