@@ -107,7 +107,7 @@ def write_preset(tmp_path, cfg, name):
 
 
 def with_study(tmp_path, key, study):
-    """The micro preset with a study section (jamming, release_study, calibration): (cfg, path)."""
+    """The micro preset with a study section (jamming, release_study, full_size, calibration): (cfg, path)."""
     cfg = yaml.safe_load(MICRO.read_text())
     cfg[key] = study
     return cfg, write_preset(tmp_path, cfg, f"{key}.yaml")
