@@ -255,3 +255,76 @@ def test_a_model_that_cannot_reach_the_experiment_gets_wider_intervals_and_is_na
     cal.fidelity_table(bad).to_csv(paths[2], index=False)
     text = "\n".join(fidelity_section([str(p) for p in paths]))
     assert "the point that resists most is θ = " in text and "Birge" in text
+
+
+# --- the box correction (calibration.flux_ratio) -------------------------------------------------
+
+ANCHORS = [{"angle": 15, "opening": 0.03, "ratio": 1.05}, {"angle": 15, "opening": 0.04, "ratio": 1.25},
+           {"angle": 60, "opening": 0.035, "ratio": 1.1}]
+
+
+def test_anchored_box_corrections_interpolate_per_angle_in_the_opening():
+    cases = pd.DataFrame({"angle": [15.0, 15.0, 15.0, 15.0, 60.0, 60.0],
+                          "opening": [0.02, 0.03, 0.0325, 0.05, 0.029, 0.045]})
+    r = cal.case_ratios(ANCHORS, cases)
+    assert np.allclose(r, [1.05, 1.05, 1.10, 1.25, 1.1, 1.1])  # held beyond the anchors, linear between
+    assert np.allclose(cal.case_ratios(1.2, cases), 1.2)
+    with pytest.raises(ValueError, match=r"calibration.flux_ratio has no anchor at angle 0 \(anchors at 15, 60\)"):
+        cal.case_ratios(ANCHORS, pd.DataFrame({"angle": [0.0], "opening": [0.029]}))
+
+
+def test_the_fit_with_measured_box_corrections_recovers_the_truth_and_one_without_them_does_not():
+    """The small box flows slower than the full hopper by r(angle, D); the experiment is the full
+    hopper. With the anchors the fit finds mu*; treating the box as full size (1) misses it."""
+    rng = np.random.default_rng(11)
+    obs = runs(rng, points=8, seeds=2, openings=(0.03, 0.035, 0.04), noise=0.01)
+    anchors = ANCHORS[:2] + [{"angle": 60, "opening": 0.03, "ratio": 1.1}]
+    obs["flux"] /= cal.case_ratios(anchors, obs)  # what the small box measures
+    right = cal.calibrate(obs, [NAME], BOUNDS, ratio=anchors, n_boot=20, rng=0)
+    wrong = cal.calibrate(obs, [NAME], BOUNDS, ratio=1.0, n_boot=0)
+    assert abs(right.estimate[NAME] - MU_TRUE) < 0.02 and right.birge < 1.5
+    assert right.interval[NAME][0] <= MU_TRUE <= right.interval[NAME][1]
+    assert wrong.estimate[NAME] < MU_TRUE - 0.05 and wrong.birge > 2  # too little friction, and a misfit
+    assert np.allclose(right.cases.flux_ratio, cal.case_ratios(anchors, right.cases))
+    assert np.allclose(right.predict(right.estimate), right.cases.prediction)
+
+
+def _run_ds(exit_times, radii, empty_time, emptied=True):
+    import xarray as xr
+
+    n = len(exit_times)
+    return xr.Dataset({"exit_time": ("exit", np.asarray(exit_times, float)),
+                       "exit_radius": ("exit", np.full(n, radii)), "exit_mass": ("exit", np.ones(n)),
+                       "jam_time": ("jam", np.zeros(0)), "restart_time": ("restart", np.zeros(1)),
+                       "empty_time": empty_time, "emptied": emptied})
+
+
+def test_the_box_ratio_is_the_whole_discharge_flux_over_the_small_steady_rate():
+    """A full run of 1000 exits over 10 s (its rate falling), two small runs at a steady 80 and 120
+    per second: the ratio is (1000 r^2 pi / 10) / (100 r^2 pi), with the seed scatter's error."""
+    t_full = 10.0 * np.sqrt(np.linspace(0.0, 1.0, 1000))  # a rate that grows: its whole-run mean is not its 20-80 % rate
+    small = [_run_ds(np.arange(200) / rate, 0.003, 200 / rate) for rate in (80.0, 120.0)]
+    out = cal.box_flux_ratio([_run_ds(t_full, 0.003, 10.0)], small)
+    assert out["ratio"] == pytest.approx(100.0 / 100.0, rel=0.02) and out["small_runs"] == 2
+    assert np.isnan(out["ratio_se"])  # one full-size seed: no scatter to give
+    two = cal.box_flux_ratio([_run_ds(t_full, 0.003, 10.0), _run_ds(t_full * 1.25, 0.003, 12.5)], small)
+    assert two["ratio"] == pytest.approx((100 + 80) / 2 / 100, rel=0.02)
+    rel = np.hypot(np.std([100, 80], ddof=1) / np.sqrt(2) / 90, np.std([80, 120], ddof=1) / np.sqrt(2) / 100)
+    assert two["ratio_se"] == pytest.approx(two["ratio"] * rel, rel=0.03)
+    with pytest.raises(ValueError, match="emptied full-size runs"):
+        cal.box_flux_ratio([_run_ds(t_full, 0.003, 10.0, emptied=False)], small)
+
+
+def test_anchors_must_cover_every_angle_and_the_reference_runs_need_their_own():
+    from hopper_sim.errors import ParameterError
+
+    base = dict(CFG["calibration"], checks=[])
+    with pytest.raises(ParameterError, match="calibration.flux_ratio has no anchor at angle 60"):
+        campaign.calibration_cases(dict(CFG, calibration=dict(base, flux_ratio=ANCHORS[:2])))
+    with pytest.raises(ParameterError, match="calibration.reference_flux_ratio is missing"):
+        campaign.calibration_cases(dict(CFG, calibration=dict(base, flux_ratio=ANCHORS)))
+    with pytest.raises(ParameterError, match="calibration.flux_ratio has no anchor at angle 0"):
+        campaign.calibration_cases(dict(CFG, calibration=dict(CFG["calibration"], flux_ratio=ANCHORS,
+                                                              reference_flux_ratio=1.09)))
+    ok = dict(CFG, calibration=dict(base, flux_ratio=ANCHORS, reference_flux_ratio=1.09))
+    assert len(campaign.calibration_cases(ok)) == 4

@@ -58,3 +58,30 @@ def test_bench_prints_throughput(capsys):
     out = run_json(capsys, "bench", "--particles", "200", "--steps", "50", "--threads", "1", "--json")
     assert out["particles"] == 200 and out["steps"] == 50 and out["threads"] == 1
     assert out["dt"] == 2e-5 and out["particle_steps_per_s"] > 0
+
+
+def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys):
+    """Two tiny real runs of one case, a wide and a narrow container: the ratio is the wide run's
+    whole-discharge flux over the narrow one's steady rate; another case is refused by name."""
+    from hopper_sim.analysis.calibration import whole_discharge_area_flux
+    from hopper_sim.analysis.flux import steady_area_rate
+    from hopper_sim.io.netcdf import read_run, write_run
+    from hopper_sim.scene import config
+    from hopper_sim.scene.discharge import run_discharge
+
+    def tiny(path, width, count, angle=60.0):
+        scene = {"container": {"width": width, "height": 0.14}, "hopper": {"angle": angle, "opening": 0.04},
+                 "particles": {"count": count}, "time": {"max_time": 10.0},
+                 "output": {"frames_per_second": 0, "force_times": [], "forces_at_jams": 0}}
+        write_run(run_discharge(config.resolve(scene), progress=False), path)
+        return str(path)
+
+    wide, narrow, other = tiny(tmp_path / "w.nc", 0.12, 90), tiny(tmp_path / "n.nc", 0.09, 60), \
+        tiny(tmp_path / "o.nc", 0.09, 60, angle=45.0)
+    out = run_json(capsys, "flux-ratio", "--full", wide, "--small", narrow, "--json")
+    expect = whole_discharge_area_flux(read_run(wide)) / steady_area_rate(read_run(narrow))
+    assert out["ratio"] == pytest.approx(expect) and out["angle"] == 60.0 and out["opening"] == 0.04
+    assert out["full_runs"] == out["small_runs"] == 1
+    assert main(["flux-ratio", "--full", wide, "--small", other]) == 2
+    err = capsys.readouterr().err
+    assert "o.nc: not the same model and case" in err and "(differs in hopper)" in err

@@ -346,7 +346,30 @@ def calibration_cases(cfg) -> list[dict]:
     cases = {(fmt(a), fmt(d)): "fit" for a, d in itertools.product(cal["angles"], cal["openings"])}
     for c in cal.get("checks", []):
         cases.setdefault((fmt(c["angle"]), fmt(c["opening"])), "check")
-    return [dict(angle=a, opening=d, role=r) for (a, d), r in cases.items()]
+    out = [dict(angle=a, opening=d, role=r) for (a, d), r in cases.items()]
+    _check_flux_ratios(cal, out)
+    return out
+
+
+def _check_flux_ratios(cal, cases):
+    """Anchored box corrections must cover every case's angle, and the reference runs (the
+    thesis' model, another model) then need their own: refused before any run starts."""
+    import pandas as pd
+
+    from .analysis.calibration import case_ratios
+
+    frame = pd.DataFrame(cases).astype({"angle": float, "opening": float})
+    for key in ("flux_ratio", "reference_flux_ratio"):
+        try:
+            case_ratios(cal.get(key, 1.0), frame, f"calibration.{key}")
+        except ValueError as e:
+            raise scene_config.ParameterError(str(e)) from None
+    if isinstance(cal.get("flux_ratio"), list) and cal.get("reference", True) \
+            and "reference_flux_ratio" not in cal:
+        raise scene_config.ParameterError(
+            "calibration.reference_flux_ratio is missing: calibration.flux_ratio gives anchors "
+            "measured with the calibrated model, and the reference runs (calibration.reference: "
+            "true, the thesis' model) need a box correction of their own (a number or anchors)")
 
 
 def calibration_runs(cfg) -> list[dict]:

@@ -1,4 +1,4 @@
-"""hopper-sim: run | validate | collide | bench | movie."""
+"""hopper-sim: run | validate | collide | bench | movie | flux-ratio."""
 
 from __future__ import annotations
 
@@ -65,6 +65,47 @@ def _movie(args):
 BENCH_MIN_PARTICLES = 12
 
 
+# Scene keys a box correction may differ in: the container and what scales with it, and how a
+# run is recorded. Anything else (the model, the case) must be the same on both sides.
+BOX_KEYS = ("container", "particles.count", "time", "output", "seed")
+
+
+def _flux_ratio(args):
+    from .analysis.calibration import box_flux_ratio
+    from .io.netcdf import scene_of
+    from .io.run_checks import RunFileError, open_run
+
+    try:
+        full = [open_run(p) for p in args.full]
+        small = [open_run(p) for p in args.small]
+    except RunFileError as exc:
+        raise ParameterError(str(exc)) from exc
+
+    def model(ds):
+        scene = scene_of(ds)
+        for key in BOX_KEYS:
+            head, _, tail = key.partition(".")
+            if tail and isinstance(scene.get(head), dict):
+                scene[head] = {k: v for k, v in scene[head].items() if k != tail}
+            elif not tail:
+                scene.pop(head, None)
+        return scene
+
+    first = model(full[0])
+    for path, ds in zip(args.full + args.small, full + small):
+        if model(ds) != first:
+            diff = sorted(k for k in set(first) | set(model(ds)) if first.get(k) != model(ds).get(k))
+            raise ParameterError(f"{path}: not the same model and case as {args.full[0]} (differs in "
+                                 f"{', '.join(diff)}); a box correction compares one model's runs in "
+                                 f"two containers (allowed to differ: {', '.join(BOX_KEYS)})")
+    try:
+        out = box_flux_ratio(full, small)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from exc
+    out.update(angle=float(full[0].attrs["angle_deg"]), opening=float(full[0].attrs["opening_m"]))
+    emit(out, args.json)
+
+
 def build_parser():
     from . import __version__
     from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
@@ -72,7 +113,7 @@ def build_parser():
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio}")
 
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
@@ -154,6 +195,18 @@ def build_parser():
                    help="frame width in pixels (rounded to a multiple of 16)")
     m.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     m.set_defaults(func=_movie)
+
+    f = sub.add_parser("flux-ratio", help="a calibration's box correction from runs of one model and case",
+                       description="The box correction of calibration.flux_ratio at one case: the "
+                                   "full-size runs' flux over the whole discharge (their particles' "
+                                   "cross-section over the empty time, the experiment's definition) "
+                                   "over the small container's steady rate (20-80 %% of the "
+                                   "discharge), seed means of each, in the runs' own units; with its "
+                                   "standard error from the seed scatter of each side.")
+    f.add_argument("--full", nargs="+", required=True, help="emptied full-size run files")
+    f.add_argument("--small", nargs="+", required=True, help="run files in the calibration's container")
+    f.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    f.set_defaults(func=_flux_ratio)
 
     run_command.add_parsers(sub)  # run | validate
     return p

@@ -312,6 +312,16 @@ def release_study_section(table: pd.DataFrame, config: dict) -> list[str]:
     return lines
 
 
+def _ratio_text(points):
+    """The box corrections used, per case, or nothing where the points table predates them."""
+    if "flux_ratio" not in points:
+        return ""
+    per = points[points.fit == "all"].drop_duplicates(["angle", "opening"])
+    if np.allclose(per.flux_ratio, per.flux_ratio.iloc[0]):
+        return f": {per.flux_ratio.iloc[0]:.3g} at every case"
+    return ": " + ", ".join(f"{r.flux_ratio:.3f} at {r.angle:g}° / {100 * r.opening:.1f} cm" for r in per.itertuples())
+
+
 def fidelity_section(paths) -> list[str]:
     """The calibration's fidelity (snakemake calibrate; nothing when its tables are not made):
     the calibrated parameters, then experiment, thesis DEM, ours with the thesis' model and ours
@@ -329,8 +339,10 @@ def fidelity_section(paths) -> list[str]:
              "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
              "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
              "are the experiment's definition (its fill over the empty time), from the steady rate of the "
-             f"calibration's small container times `calibration.flux_ratio`; empty times are {TOTAL_MASS_G:g} g "
-             "over that flux. The calibrated preset is `calibrated.yaml` beside this report.\n"]
+             "calibration's small container times its box correction (`calibration.flux_ratio`, the "
+             "full-size flux over the small container's steady rate, measured by `hopper-sim flux-ratio`)"
+             f"{_ratio_text(pts)}; empty times are {TOTAL_MASS_G:g} g over that flux. The calibrated preset "
+             "is `calibrated.yaml` beside this report.\n"]
     lines.append(_md(pd.DataFrame({
         "fit": par.fit, "parameter": par.parameter,
         "estimate [95 %]": [_ci(v, a, b, "{:.3g}") for v, a, b in zip(par.estimate, par.lo, par.hi)],

@@ -176,8 +176,24 @@ properties:
             opening: {type: number, exclusiveMinimum: 0}
       reference: {type: boolean, default: true,
                   description: "also run the base scene without model: (the thesis' model) at every case and seed"}
-      flux_ratio: {type: number, exclusiveMinimum: 0, default: 1.0,
-                   description: "the experiment's flux (fill / empty time, full size) over the steady rate of the same discharge; the prediction compared with the experiment is flux_ratio x steady flux"}
+      flux_ratio:
+        description: "the box correction of the calibrated model: the full-size hopper's flux (fill / empty time) over the calibration container's steady rate at the same case; the prediction compared with the experiment is the correction x the steady flux. One number for every case, or anchors measured with hopper-sim flux-ratio, linear in the opening between an angle's anchors and held beyond them; every angle of the cases needs one"
+        default: 1.0
+        oneOf: &flux_ratio
+          - {type: number, exclusiveMinimum: 0}
+          - type: array
+            minItems: 1
+            items:
+              type: object
+              additionalProperties: false
+              required: [angle, opening, ratio]
+              properties:
+                angle: {type: number, minimum: 0, maximum: 80}
+                opening: {type: number, exclusiveMinimum: 0}
+                ratio: {type: number, exclusiveMinimum: 0}
+      reference_flux_ratio:
+        description: "the same correction for the reference runs (the thesis' model); default: flux_ratio when that is one number, required when it is anchors"
+        oneOf: *flux_ratio
       holdout:
         type: object
         additionalProperties: false

@@ -15,9 +15,10 @@ one discharge per case, assumed to scatter as one of ours): the WhiteKernel's sd
 case's mean flux, pooled over the cases (one case's replicates alone give a noisy estimate),
 times the case's mean flux. The estimate minimises
 sum_i ((r m_i(theta) - t_i) / (r sigma_i))^2, where m_i is the surrogate mean, t_i the
-experiment's line at the case, r the ``flux_ratio`` (the experiment's fill / empty time over a
-run's steady rate) and sigma_i the white-noise sd; a grid over the parameter box, then
-L-BFGS-B from the best grid point.
+experiment's line at the case, r_i the case's box correction (``flux_ratio``: the full-size
+hopper's fill / empty time over the small container's steady rate, one number or measured anchors
+interpolated per angle, see ``case_ratios``) and sigma_i the white-noise sd; a grid over the
+parameter box, then finer grids around the best point.
 
 95 % intervals: bootstrap over seeds. Each replicate resamples, with replacement, the seeds of
 every (design point, case) (spread by sqrt(n/(n-1)) about the point's mean, which the plain
@@ -83,6 +84,58 @@ def experiment_targets(cases: pd.DataFrame) -> np.ndarray:
 
 def total_mass_g() -> float:
     return float(thesis_values()["apparatus"]["total_mass"])
+
+
+# --- the box correction: full-size flux over the small container's steady rate -----------------
+
+def case_ratios(flux_ratio, cases: pd.DataFrame, field="calibration.flux_ratio") -> np.ndarray:
+    """The box correction at each case (columns angle, opening): ``flux_ratio`` one number for
+    every case, or measured anchors [{angle, opening, ratio}] (``box_flux_ratio``), linear in the
+    opening between an angle's anchors and held at the nearest one beyond them. An angle with no
+    anchor is an error: the correction differs between angles (README "Calibration")."""
+    if not isinstance(flux_ratio, (list, tuple)):
+        return np.full(len(cases), float(flux_ratio))
+    by_angle = {}
+    for a in flux_ratio:
+        by_angle.setdefault(float(a["angle"]), []).append((float(a["opening"]), float(a["ratio"])))
+    out = []
+    for ang, d in zip(cases.angle.astype(float), cases.opening.astype(float)):
+        if ang not in by_angle:
+            raise ValueError(f"{field} has no anchor at angle {ang:g} (anchors at "
+                             f"{', '.join(f'{x:g}' for x in sorted(by_angle))}): give one per angle of "
+                             "the calibration's cases, or one number for all")
+        xs, rs = zip(*sorted(by_angle[ang]))
+        out.append(float(np.interp(d, xs, rs)))
+    return np.array(out)
+
+
+def whole_discharge_area_flux(ds) -> float:
+    """m^2/s: the cross-section of every particle that left over the empty time, the experiment's
+    definition of the flux (fill / empty time); NaN for a run that did not empty."""
+    if not bool(ds.emptied):
+        return float("nan")
+    return float(np.sum(np.pi * ds.exit_radius.values ** 2) / float(ds.empty_time))
+
+
+def box_flux_ratio(full, small) -> dict:
+    """The box correction of one case from run datasets of the same model and case: the full-size
+    runs' whole-discharge flux (mean over their seeds) over the small container's steady rate (mean
+    over its seeds), with the ratio's standard error from the two seed scatters (NaN where a side
+    has one seed)."""
+    from .flux import steady_area_rate
+
+    f = np.array([whole_discharge_area_flux(ds) for ds in full])
+    s = np.array([steady_area_rate(ds) for ds in small])
+    if not (np.isfinite(f).all() and np.isfinite(s).all()) or not (f.size and s.size):
+        raise ValueError("box_flux_ratio needs emptied full-size runs and small runs with a steady rate")
+
+    def rel_se(x):
+        return float(np.std(x, ddof=1) / np.sqrt(x.size) / np.mean(x)) if x.size > 1 else float("nan")
+
+    ratio = float(f.mean() / s.mean())
+    return dict(ratio=ratio, ratio_se=ratio * float(np.hypot(rel_se(f), rel_se(s))),
+                full_flux_g_s=float(experiment_flux(f.mean())), small_flux_g_s=float(experiment_flux(s.mean())),
+                full_runs=int(f.size), small_runs=int(s.size))
 
 
 # --- surrogates ---------------------------------------------------------------------------------
@@ -182,15 +235,17 @@ def _grid(k, n=None):
 
 
 def minimise(surrogates, targets, sigmas, ratio=1.0, grid=None, refine=3):
-    """The unit-cube point minimising sum ((ratio m_i(u) - t_i) / sigma_i)^2 over the cases
-    given, and that minimum: the best point of a grid over the box, then ``refine`` rounds of a
-    finer grid (11 points a side) around the best point so far, within the box."""
+    """The unit-cube point minimising sum ((r_i m_i(u) - t_i) / sigma_i)^2 over the cases
+    given (``ratio``: r_i, one number or one per surrogate), and that minimum: the best point of
+    a grid over the box, then ``refine`` rounds of a finer grid (11 points a side) around the best
+    point so far, within the box."""
     k = surrogates[0].x.shape[1]
     grid = _grid(k) if grid is None else grid
     t, s = np.asarray(targets, float), np.asarray(sigmas, float)
+    ratios = np.broadcast_to(np.asarray(ratio, float), (len(surrogates),))
 
     def chi2(u):
-        pred = np.stack([ratio * sg.predict(u) for sg in surrogates], axis=1)
+        pred = np.stack([r * sg.predict(u) for r, sg in zip(ratios, surrogates)], axis=1)
         return np.sum(((pred - t) / s) ** 2, axis=1)
 
     values = chi2(grid)
@@ -235,13 +290,14 @@ class Calibration:
     boot: np.ndarray                    # (replicates, parameters)
     boot_predictions: np.ndarray        # (replicates, cases)
     surrogates: list = field(repr=False, default_factory=list)
-    ratio: float = 1.0
+    ratio: np.ndarray | float = 1.0     # the box correction per case (or one for all)
     birge: float = 1.0                  # sqrt(chi2 / dof), at least 1: the scale of the target draws
 
     def predict(self, values) -> np.ndarray:
         """The experiment-definition flux at every case for parameter values {name: value}."""
         u = _unit([values[n] for n in self.names], self.bounds)[None, :]
-        return np.array([self.ratio * float(sg.predict(u)[0]) for sg in self.surrogates])
+        ratios = np.broadcast_to(np.asarray(self.ratio, float), (len(self.surrogates),))
+        return np.array([r * float(sg.predict(u)[0]) for r, sg in zip(ratios, self.surrogates)])
 
 
 def case_table(obs: pd.DataFrame) -> pd.DataFrame:
@@ -261,10 +317,12 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
     in g/s) and one column per parameter (design runs only). ``targets``: the value to match at
     each case of ``case_table(obs)`` (default: the experiment's lines); a case is fitted when its
     role is 'fit', its target is finite and (if given) its angle is in ``fit_angles``; the others
-    are predicted only. ``ratio``: the prediction compared with a target is ratio x flux."""
+    are predicted only. ``ratio``: the prediction compared with a target is r_i x flux, r_i from
+    ``case_ratios`` (one number, or anchors per angle)."""
     rng = np.random.default_rng(rng)
     cases = case_table(obs) if cases is None else cases.reset_index(drop=True)
     t = experiment_targets(cases) if targets is None else np.asarray(targets, float)
+    ratio = case_ratios(ratio, cases)
     fitted = (cases.role.to_numpy() == "fit") & np.isfinite(t)
     if fit_angles is not None:
         fitted &= np.isin(cases.angle.to_numpy(float), np.asarray(fit_angles, float))
@@ -282,11 +340,11 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
     # One run's scatter, pooled over the cases as a relative sd (each case's WhiteKernel alone
     # rests on a few replicates), times each case's mean flux.
     cv = float(np.sqrt(np.mean([(sg.noise_sd / sg.y_mean) ** 2 for sg in surrogates])))
-    sig = np.array([ratio * cv * abs(sg.y_mean) for sg in surrogates])
+    sig = np.array([r * cv * abs(sg.y_mean) for r, sg in zip(ratio, surrogates)])
     idx = np.flatnonzero(fitted)
     grid = _grid(len(names))
-    u_hat, chi2 = minimise([surrogates[i] for i in idx], t[idx], sig[idx], ratio, grid)
-    pred = np.array([ratio * float(sg.predict(u_hat[None, :])[0]) for sg in surrogates])
+    u_hat, chi2 = minimise([surrogates[i] for i in idx], t[idx], sig[idx], ratio[idx], grid)
+    pred = np.array([r * float(sg.predict(u_hat[None, :])[0]) for r, sg in zip(ratio, surrogates)])
     # Where the model cannot reach the experiment within the seed scatter (chi^2 per degree of
     # freedom above 1), the misfit is error the scatter does not explain: the experiment's value
     # is drawn with the scatter scaled by the Birge ratio sqrt(chi^2 / dof), never below 1.
@@ -302,9 +360,9 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
             refits.append(fit_surrogate(sg.x, sg.y_mean + sg.y_std * _resample(sg.y_scaled, rows, rng),
                                         kernel=sg.kernel, scale=(sg.y_mean, sg.y_std)))
         tb = t[idx] + rng.normal(0.0, birge * sig[idx])
-        ub, _ = minimise([refits[i] for i in idx], tb, sig[idx], ratio, grid)
+        ub, _ = minimise([refits[i] for i in idx], tb, sig[idx], ratio[idx], grid)
         boot.append(ub)
-        boot_pred.append([ratio * float(r.predict(ub[None, :])[0]) for r in refits])
+        boot_pred.append([r * float(sg.predict(ub[None, :])[0]) for r, sg in zip(ratio, refits)])
     boot = _from_unit(np.array(boot).reshape(-1, len(names)), bounds)
     boot_pred = np.array(boot_pred).reshape(-1, len(cases))
     est = dict(zip(names, _from_unit(u_hat, bounds).tolist()))
@@ -314,6 +372,7 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
     lo, hi = (np.percentile(boot_pred, q, axis=0) if n_boot else (np.full(len(cases), np.nan),) * 2)
     table = cases.copy()
     table["target"] = t
+    table["flux_ratio"] = ratio
     table["sigma"] = sig
     table["fitted"] = fitted
     table["prediction"] = pred
@@ -369,15 +428,17 @@ def calibrated_numbers(cal: Calibration) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def observed_numbers(obs: pd.DataFrame, ratio=1.0) -> pd.DataFrame:
+def observed_numbers(obs: pd.DataFrame, ratio=1.0, field="calibration.reference_flux_ratio") -> pd.DataFrame:
     """The same numbers from runs themselves (the reference runs: ours with the thesis' model):
-    seed means of ratio x flux with t-intervals, their Beverloo fit with its 95 % intervals."""
+    seed means of r x flux (r from ``case_ratios``) with t-intervals, their Beverloo fit with its
+    95 % intervals."""
     from scipy import stats
 
     rows = []
     per = obs.groupby(["angle", "opening", "role"]).flux.agg(["mean", "std", "count"]).reset_index()
-    per["mean"] *= ratio
-    per["std"] *= ratio
+    r = case_ratios(ratio, per, field)
+    per["mean"] *= r
+    per["std"] *= r
     tq = stats.t.ppf(0.5 + LEVEL / 2, np.maximum(per["count"] - 1, 1))
     half = np.where(per["count"] > 1, tq * per["std"] / np.sqrt(per["count"]), np.nan)
     for r, h in zip(per.itertuples(), half):
@@ -421,13 +482,14 @@ SOURCES = {"experiment": "experiment", "thesis": "thesis DEM (plastic)",
 
 
 def fidelity_table(cal: Calibration, reference_obs: pd.DataFrame | None = None,
-                   holdout: Calibration | None = None) -> pd.DataFrame:
-    """Experiment, thesis DEM, ours with the thesis' model (reference runs, if any) and ours
-    calibrated (and the hold-out fit, if any), side by side: one row per source and number."""
+                   holdout: Calibration | None = None, reference_ratio=1.0) -> pd.DataFrame:
+    """Experiment, thesis DEM, ours with the thesis' model (reference runs, if any, scaled by
+    their own box correction ``reference_ratio``) and ours calibrated (and the hold-out fit, if
+    any), side by side: one row per source and number."""
     parts = [published_numbers("experiment", cal.cases).assign(source="experiment"),
              published_numbers("plastic", cal.cases).assign(source="thesis")]
     if reference_obs is not None and len(reference_obs):
-        parts.append(observed_numbers(reference_obs, cal.ratio).assign(source="reference"))
+        parts.append(observed_numbers(reference_obs, reference_ratio).assign(source="reference"))
     parts.append(calibrated_numbers(cal).assign(source="calibrated"))
     if holdout is not None:
         parts.append(calibrated_numbers(holdout).assign(source="holdout"))
@@ -527,7 +589,9 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
     calib = cfg["calibration"]
     names = list(calib["parameters"])
     bounds = [tuple(map(float, calib["parameters"][k])) for k in names]
-    ratio = float(calib.get("flux_ratio", 1.0))
+    ratio = calib.get("flux_ratio", 1.0)
+    # the thesis' model has a box correction of its own; one number given for both is both's
+    ref_ratio = calib.get("reference_flux_ratio", ratio if not isinstance(ratio, list) else None)
     n_boot = int(calib.get("bootstrap", 200))
     obs = observations(runs, listing)
     design, ref = obs[obs.point >= 0], obs[obs.point < 0]
@@ -539,7 +603,10 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
         fits["holdout"] = calibrate(design, names, bounds, fit_angles=fit_a, ratio=ratio, n_boot=n_boot, rng=1)
     parameter_table(fits).to_csv(parameters, index=False)
     point_table(fits).to_csv(points, index=False)
-    fidelity_table(fits["all"], ref, fits.get("holdout")).to_csv(fidelity, index=False)
+    if len(ref) and ref_ratio is None:
+        raise ValueError("calibration.reference_flux_ratio is needed: calibration.flux_ratio gives "
+                         "anchors for the calibrated model, which are not the thesis' model's")
+    fidelity_table(fits["all"], ref, fits.get("holdout"), ref_ratio).to_csv(fidelity, index=False)
     cal_preset = calibrated_preset(cfg, fits["all"])
     Path(preset).write_text(
         "# Written by snakemake calibrate (hopper_sim.analysis.calibration.calibrated_preset):\n"
