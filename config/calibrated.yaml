@@ -1,7 +1,11 @@
 # Generated on 2026-12-15 by: snakemake -j2 calibrate --configfile config/thesis.yaml EXTRA.yaml
 # --set-threads simulate=1, with EXTRA.yaml = {calibration: {design: {points: 6, method: lhs, seed: 0},
-# openings: [0.029, 0.045]}}: a reduced design of 56 runs (1.27 core-hours, 39 min on 2 cores).
-# The fit misses both lines at once (chi2/dof = 17.7): see README "Calibration".
+# openings: [0.029, 0.045]}}: a reduced design of 56 runs (1.27 core-hours, 39 min on 2 cores),
+# refitted with the box corrections of config/thesis.yaml (calibration.flux_ratio) by the same command
+# with --rerun-triggers mtime --forcerun calibration_fit: the fit only, on those runs, made before the
+# disks' line-contact solve changed, a change of round-off size only. The estimate sits
+# at the corner of the parameter box and misses both lines at once (chi2/dof = 19.9): see README
+# "Calibration".
 # Written by snakemake calibrate (hopper_sim.analysis.calibration.calibrated_preset):
 # the 'thesis' preset with the calibrated model.
 # snakemake -j2 --configfile THIS_FILE runs it.
@@ -10,7 +14,7 @@ preset:
   quick: false
   description: 'The ''thesis'' preset with the model calibrated to the experiment''s Beverloo lines by
     snakemake calibrate (particles.shape: disk, material.model: elastic, plates.load: 0.2; friction.particle
-    = 0.7412 [0.305, 0.9]; plates.friction = 0.099 [0, 1], 95 % bootstrap intervals).'
+    = 0.9 [0.398, 0.9]; plates.friction = 1 [0, 1], 95 % bootstrap intervals).'
   leaves_out: "Nothing of the thesis' grid. Frames are written at 5 per second instead of 30 to keep files\
     \ small; set scene.output.frames_per_second to 30 for the thesis' movies.\n The grid runs the calibrated\
     \ model only."
@@ -34,9 +38,9 @@ scene:
     model: elastic
   plates:
     load: 0.2
-    friction: 0.099
+    friction: 1.0
   friction:
-    particle: 0.7412
+    particle: 0.9
 grid:
   angles:
   - 0
@@ -167,9 +171,9 @@ release_study:
       model: elastic
     plates:
       load: 0.2
-      friction: 0.099
+      friction: 1.0
     friction:
-      particle: 0.7412
+      particle: 0.9
   angles:
   - 0
   - 15

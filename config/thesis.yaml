@@ -91,9 +91,19 @@ calibration:
   angles: [15, 60]
   openings: [0.029, 0.037, 0.045]
   reference: true
-  # 1: the 25 cm box keeps the rate. Measured once, it is near that but not exactly: the thesis'
-  # model at 60 deg / 4.5 cm empties the full 43 cm hopper in 11.99 s (README), 85.5 g/s, where
-  # the quick preset's 25 cm box flows at a steady 78.1 g/s (as the experiment's disks): 1.09.
-  flux_ratio: 1.0
+  # The 25 cm box does not keep the rate: the full hopper's flow slows as its bed drains into the
+  # funnel (60 deg / 4.5 cm: 82 g/s over the first fifth, 66 g/s over the last tenth), and over
+  # its whole discharge it is faster than the small box's steady rate. Measured (2026-12-15) with
+  # hopper-sim flux-ratio (README "Calibration") on full-size runs (seed 0) and 25 cm runs (seeds
+  # 0, 1) of the first calibrated model (disks, elastic, mu = 0.7412, plates 0.2 / 0.099),
+  # jam stops left out; 15 deg / 2.9 cm (about an hour and a half at full size here) is held at
+  # the 4.5 cm value.
+  flux_ratio:
+    - {angle: 15, opening: 0.045, ratio: 1.081}
+    - {angle: 60, opening: 0.029, ratio: 1.077}
+    - {angle: 60, opening: 0.045, ratio: 1.136}
+  # The thesis' model (plastic spheres), measured at 60 deg / 4.5 cm only: 11.99 s at full size
+  # (85.5 g/s) against the 25 cm box's steady 78.4 g/s (as the experiment's disks).
+  reference_flux_ratio: 1.09
   holdout: {fit: [15], predict: [60]}
   bootstrap: 200

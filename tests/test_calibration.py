@@ -289,14 +289,15 @@ def test_the_fit_with_measured_box_corrections_recovers_the_truth_and_one_withou
     assert np.allclose(right.predict(right.estimate), right.cases.prediction)
 
 
-def _run_ds(exit_times, radii, empty_time, emptied=True):
+def _run_ds(exit_times, radii, empty_time, emptied=True, jams=(), restarts=()):
     import xarray as xr
 
     n = len(exit_times)
     return xr.Dataset({"exit_time": ("exit", np.asarray(exit_times, float)),
                        "exit_radius": ("exit", np.full(n, radii)), "exit_mass": ("exit", np.ones(n)),
-                       "jam_time": ("jam", np.zeros(0)), "restart_time": ("restart", np.zeros(1)),
-                       "empty_time": empty_time, "emptied": emptied})
+                       "jam_time": ("jam", np.asarray(jams, float)),
+                       "restart_time": ("restart", np.r_[0.0, np.asarray(restarts, float)]),
+                       "empty_time": empty_time, "emptied": emptied, "n_jams": len(jams)})
 
 
 def test_the_box_ratio_is_the_whole_discharge_flux_over_the_small_steady_rate():
@@ -311,6 +312,11 @@ def test_the_box_ratio_is_the_whole_discharge_flux_over_the_small_steady_rate():
     assert two["ratio"] == pytest.approx((100 + 80) / 2 / 100, rel=0.02)
     rel = np.hypot(np.std([100, 80], ddof=1) / np.sqrt(2) / 90, np.std([80, 120], ddof=1) / np.sqrt(2) / 100)
     assert two["ratio_se"] == pytest.approx(two["ratio"] * rel, rel=0.03)
+    # a jam that stood 2.5 s before its tap: the ratio leaves the stop out, ratio_with_jams keeps it
+    t_jam = np.where(t_full < 4.0, t_full, t_full + 2.5)
+    jammed = cal.box_flux_ratio([_run_ds(t_jam, 0.003, 12.5, jams=[4.0], restarts=[6.5])], small)
+    assert jammed["ratio"] == pytest.approx(out["ratio"]) and jammed["full_jams"] == 1
+    assert jammed["ratio_with_jams"] == pytest.approx(out["ratio"] * 10.0 / 12.5)
     with pytest.raises(ValueError, match="emptied full-size runs"):
         cal.box_flux_ratio([_run_ds(t_full, 0.003, 10.0, emptied=False)], small)
 

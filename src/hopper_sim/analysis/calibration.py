@@ -109,22 +109,36 @@ def case_ratios(flux_ratio, cases: pd.DataFrame, field="calibration.flux_ratio")
     return np.array(out)
 
 
-def whole_discharge_area_flux(ds) -> float:
-    """m^2/s: the cross-section of every particle that left over the empty time, the experiment's
-    definition of the flux (fill / empty time); NaN for a run that did not empty."""
+def whole_discharge_area_flux(ds, jams=False) -> float:
+    """m^2/s: the cross-section of every particle that left over the time the discharge took, the
+    experiment's definition of the flux (fill / empty time) when ``jams``; otherwise over that time
+    less the stops between each jam and the tap that released it, as the steady rate counts it.
+    NaN for a run that did not empty."""
+    from .flux import downtime_intervals
+
     if not bool(ds.emptied):
         return float("nan")
-    return float(np.sum(np.pi * ds.exit_radius.values ** 2) / float(ds.empty_time))
+    duration = float(ds.empty_time)
+    if not jams:
+        stops = downtime_intervals(ds.jam_time.values, ds.restart_time.values)
+        duration -= float(np.sum(stops[:, 1] - stops[:, 0])) if len(stops) else 0.0
+    return float(np.sum(np.pi * ds.exit_radius.values ** 2) / duration)
 
 
 def box_flux_ratio(full, small) -> dict:
     """The box correction of one case from run datasets of the same model and case: the full-size
-    runs' whole-discharge flux (mean over their seeds) over the small container's steady rate (mean
-    over its seeds), with the ratio's standard error from the two seed scatters (NaN where a side
-    has one seed)."""
+    runs' flux over the whole discharge (mean over their seeds) over the small container's steady
+    rate (mean over its seeds), both without the stops at jams, with the ratio's standard error
+    from the two seed scatters (NaN where a side has one seed); and ``ratio_with_jams``, the
+    full-size flux with its stops, as the experiment's empty time counts them.
+
+    The fit uses ``ratio``: how long a run stands jammed before a tap frees it is the release
+    rule's (SPEC), not a property calibrated here, and one run's jam count scatters too much to
+    anchor a correction on (README "Calibration")."""
     from .flux import steady_area_rate
 
     f = np.array([whole_discharge_area_flux(ds) for ds in full])
+    fj = np.array([whole_discharge_area_flux(ds, jams=True) for ds in full])
     s = np.array([steady_area_rate(ds) for ds in small])
     if not (np.isfinite(f).all() and np.isfinite(s).all()) or not (f.size and s.size):
         raise ValueError("box_flux_ratio needs emptied full-size runs and small runs with a steady rate")
@@ -134,8 +148,10 @@ def box_flux_ratio(full, small) -> dict:
 
     ratio = float(f.mean() / s.mean())
     return dict(ratio=ratio, ratio_se=ratio * float(np.hypot(rel_se(f), rel_se(s))),
+                ratio_with_jams=float(fj.mean() / s.mean()),
                 full_flux_g_s=float(experiment_flux(f.mean())), small_flux_g_s=float(experiment_flux(s.mean())),
-                full_runs=int(f.size), small_runs=int(s.size))
+                full_runs=int(f.size), small_runs=int(s.size),
+                full_jams=int(sum(int(ds.n_jams) for ds in full)))
 
 
 # --- surrogates ---------------------------------------------------------------------------------
