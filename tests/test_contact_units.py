@@ -158,6 +158,12 @@ def test_line_contact_inversion_matches_lambert_w():
             assert line_contact_compression(alpha, r_sum) == pytest.approx(4 * r_sum * u, rel=1e-11)
             q = line_contact_compression(alpha, r_sum)
             assert mat.line_contact_approach(q, r_sum) == pytest.approx(alpha, rel=1e-11)
+    # the round trip through the closed-form approach, densely, to round-off: the solve stops
+    # on its error estimate, not on a fixed count, and must not stop early anywhere
+    for r_sum in (0.003, 0.006):
+        for alpha in np.geomspace(1e-9, 0.54, 400) * r_sum:
+            q = line_contact_compression(alpha, r_sum)
+            assert mat.line_contact_approach(q, r_sum) == pytest.approx(alpha, rel=2e-14)
 
 
 @pytest.mark.parametrize("wall", [False, True])

@@ -98,11 +98,13 @@ def line_contact_log(alpha, r_sum):
     flat wall: r_sum = R of the disk, see README "Disks").
 
     The logarithm's length scale is each body's own radius: the approach is that of the
-    centres. With t, alpha / (4 r_sum) = e^-t (t - 1); Newton on t - ln(t - 1) = L,
-    L = ln(4 r_sum / alpha), convex and increasing for t > 2, converges from the right without
-    overshoot. It starts at L + ln(L + ln L), right of the root t* = L + ln(t* - 1) for every
-    L > 2 (as L + ln L > t* - 1) and closer to it than L + ln L + 1. Past t = 2 (alpha > 0.54
-    r_sum, far beyond any overlap a run accepts) the relation folds back: t is held at the fold.
+    centres. With t, alpha / (4 r_sum) = e^-t (t - 1): the root of f(t) = t - ln(t - 1) - L,
+    L = ln(4 r_sum / alpha), convex and increasing for t > 2. Halley's method (cubic: each
+    step's error is about the cube of the last step) starts at L + ln(L + ln L), right of the
+    root t* = L + ln(t* - 1) for every L > 2 (as L + ln L > t* - 1), and stops once the error
+    left after a step, below |step|^3, is under 1e-15 t: two or three logarithms where Newton
+    took four or five. Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run accepts)
+    the relation folds back: t is held at the fold.
     """
     s = alpha / (4.0 * r_sum)
     if s >= 0.1353352832366127:  # e^-2, the fold
@@ -110,9 +112,12 @@ def line_contact_log(alpha, r_sum):
     big_l = -math.log(s)
     t = big_l + math.log(big_l + math.log(big_l))
     for _ in range(40):
-        step = (t - math.log(t - 1.0) - big_l) / (1.0 - 1.0 / (t - 1.0))
+        u = 1.0 / (t - 1.0)
+        f = t - math.log(t - 1.0) - big_l
+        fp = 1.0 - u
+        step = 2.0 * f * fp / (2.0 * fp * fp - f * u * u)
         t -= step
-        if step < 1e-13 * t:
+        if step * step * abs(step) < 1e-15 * t:
             break
     return t
 
