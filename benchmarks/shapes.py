@@ -4,8 +4,8 @@
 
 The settled bench bed (``hopper_sim.bench.bed``: the thesis mixture in a closed box, elastic law,
 mu = 0.5, dt = 2e-5 s) is given to two engines that differ only in the contact geometry: Hertz
-spheres, and disks of the thesis' 0.32 cm thickness (Hertz's line contact, solved by Newton per
-contact). Each runs ``--steps`` untimed steps, then the best of ``--blocks`` timed blocks of
+spheres, and disks of the thesis' 0.32 cm thickness (Hertz's line contact, solved by Halley's
+method per contact). Each runs ``--steps`` untimed steps, then the best of ``--blocks`` timed blocks of
 ``--steps``. Prints one JSON line: particle-steps per second of each and their ratio.
 """
 
