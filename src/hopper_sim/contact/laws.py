@@ -100,17 +100,18 @@ def line_contact_log(alpha, r_sum):
     The logarithm's length scale is each body's own radius: the approach is that of the
     centres. With t, alpha / (4 r_sum) = e^-t (t - 1): the root of f(t) = t - ln(t - 1) - L,
     L = ln(4 r_sum / alpha), convex and increasing for t > 2. Halley's method (cubic: each
-    step's error is about the cube of the last step) starts at L + ln(L + ln L), right of the
-    root t* = L + ln(t* - 1) for every L > 2 (as L + ln L > t* - 1), and stops once the error
-    left after a step, below |step|^3, is under 1e-15 t: two or three logarithms where Newton
-    took four or five. Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run accepts)
-    the relation folds back: t is held at the fold.
+    step's error is about the cube of the last step) starts at L + ln L, the root
+    t* = L + ln(t* - 1) to first order (within 0.15 of it up to alpha = 0.4 r_sum, and above 2
+    for every L > 2, so the step never meets f' = 0 at t = 2), and stops once the error left after a step,
+    below |step|^3, is under 1e-15 t: two steps at every overlap a run meets, four logarithms
+    in all where Newton from L + ln(L + ln L) took six or seven. Past t = 2 (alpha > 0.54 r_sum,
+    far beyond any overlap a run accepts) the relation folds back: t is held at the fold.
     """
     s = alpha / (4.0 * r_sum)
     if s >= 0.1353352832366127:  # e^-2, the fold
         return FOLD_T
     big_l = -math.log(s)
-    t = big_l + math.log(big_l + math.log(big_l))
+    t = big_l + math.log(big_l)
     for _ in range(40):
         u = 1.0 / (t - 1.0)
         f = t - math.log(t - 1.0) - big_l
