@@ -121,3 +121,30 @@ def test_the_full_study_cost_scales_by_the_full_size_runs_throughput():
     cost = pd.DataFrame(dict(part=["grid", "jamming"], runs=[3, 2], particle_steps=[3.6e10, 0.0]))
     est = full_study_cost(cost, 1e7)
     assert est["core_hours"] == pytest.approx(1.0) and est["runs"] == 5 and est["grid_runs"] == 3
+    assert "expected_core_hours" not in est
+
+
+def test_the_expected_cost_is_the_scheduled_one_times_the_fraction_the_runs_took():
+    """Runs that took a quarter (15 deg) and a half (0 deg) of their scheduled particle-steps: a
+    study's angles take the fraction of the nearest measured angle (the larger where two are
+    as near), summed over the runs so that long runs weigh most."""
+    from hopper_sim import campaign
+    from hopper_sim.report import full_study_cost, scheduled_fraction
+
+    def table(angle, share, n=3):
+        rows = []
+        for k in range(n):
+            d, dt, count = 0.03 + 0.005 * k, 5e-5, 1000
+            bound = campaign.expected_particle_steps({"particles": {"count": count}, "hopper": {"opening": d}}, dt)
+            rows.append(dict(angle=angle, opening=d, dt=dt, particles=count, wall_time=10.0,
+                             particle_steps_per_second=share * bound / 10.0))
+        return pd.DataFrame(rows)
+    frac = scheduled_fraction(table(15.0, 0.25), table(0.0, 0.5, n=2), None)
+    assert frac.angle.tolist() == [0.0, 15.0] and frac.runs.tolist() == [2, 3]
+    assert np.allclose(frac.fraction, [0.5, 0.25]) and np.allclose(frac.largest, [0.5, 0.25])
+    cost = pd.DataFrame(dict(part=["grid"] * 4, angle=[0.0, 7.5, 30.0, 60.0], runs=[1, 1, 1, 1],
+                             particle_steps=[3.6e10] * 4))
+    est = full_study_cost(cost, 1e7, frac)
+    assert est["core_hours"] == pytest.approx(4.0)
+    # 0: 0.5; 7.5, as near to both: the larger, 0.5; 30 and 60: nearest is 15, 0.25
+    assert est["expected_core_hours"] == pytest.approx(0.5 + 0.5 + 0.25 + 0.25)

@@ -281,16 +281,23 @@ def memory_mb(scene) -> int:
 
 
 def study_cost(cfg) -> list[dict]:
-    """What a preset asks for, part by part (grid, jamming, release and full-size studies): runs and expected
-    particle-steps, every run once (a run two parts share counts for the first). The report
-    turns it into core-hours with the throughput its own runs measured."""
+    """What a preset asks for, part by part (grid, jamming, release and full-size studies) and angle
+    by angle: runs and the scheduling estimate of their particle-steps (``expected_particle_steps``),
+    every run once (a run two parts share counts for the first). The report turns it into
+    core-hours with the throughput its own runs measured, and into an expected cost with the
+    fraction of that estimate its own runs took, angle by angle."""
     seen, rows = set(), []
     for part, files in (("grid", run_files(cfg)), ("jamming", jamming_run_files(cfg)),
                         ("release_study", release_run_files(cfg)), ("full_size", full_size_run_files(cfg))):
         new = {path: scene for path, scene in files.items() if path not in seen}
         seen.update(new)
-        rows.append(dict(part=part, runs=len(new), particle_steps=sum(
-            expected_particle_steps(sc, scene_dt(sc)) for sc in new.values())))
+        by_angle = {}
+        for sc in new.values():
+            row = by_angle.setdefault(float(sc["hopper"]["angle"]), dict(runs=0, particle_steps=0.0))
+            row["runs"] += 1
+            row["particle_steps"] += expected_particle_steps(sc, scene_dt(sc))
+        rows += [dict(part=part, angle=a, **r) for a, r in sorted(by_angle.items())] or \
+            [dict(part=part, angle=float("nan"), runs=0, particle_steps=0.0)]
     return rows
 
 

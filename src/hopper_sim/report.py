@@ -45,12 +45,47 @@ def cost_basis(runs: pd.DataFrame, full: pd.DataFrame | None = None) -> tuple[fl
     return per_core_throughput(runs), "this preset's runs"
 
 
-def full_study_cost(cost: pd.DataFrame, throughput: float) -> dict:
-    """Core-hours of a preset from its cost table (``campaign.study_cost``: runs and expected
-    particle-steps per part) at a measured throughput (particle-steps per second per core)."""
+def scheduled_fraction(*runs_tables) -> pd.DataFrame:
+    """Per angle: the particle-steps this preset's runs took (their throughput times their wall
+    time) over what the scheduling estimate gave them (``campaign.expected_particle_steps``: every
+    particle for the fill and twice the Beverloo discharge, a generous bound for a job's time
+    limit). Columns angle, runs, fraction (summed over the runs, so long runs weigh most), and the
+    largest fraction of one run."""
+    frames = [t for t in runs_tables if t is not None and len(t)]
+    if not frames:
+        return pd.DataFrame(columns=["angle", "runs", "fraction", "largest"])
+    r = pd.concat(frames, ignore_index=True)
+    took = r.particle_steps_per_second * r.wall_time
+    bound = np.array([campaign.expected_particle_steps(
+        {"particles": {"count": int(n)}, "hopper": {"opening": float(d)}}, float(dt))
+        for n, d, dt in zip(r.particles, r.opening, r.dt)])
+    g = pd.DataFrame({"angle": r.angle.astype(float), "took": took, "bound": bound, "ratio": took / bound})
+    out = g.groupby("angle").agg(runs=("ratio", "size"), took=("took", "sum"), bound=("bound", "sum"),
+                                 largest=("ratio", "max")).reset_index()
+    out["fraction"] = out.took / out.bound
+    return out[["angle", "runs", "fraction", "largest"]]
+
+
+def full_study_cost(cost: pd.DataFrame, throughput: float, fraction: pd.DataFrame | None = None) -> dict:
+    """Core-hours of a preset from its cost table (``campaign.study_cost``: runs and scheduled
+    particle-steps per part and angle) at a measured throughput (particle-steps per second per
+    core): the scheduling bound, and where ``fraction`` (``scheduled_fraction``) is given, the
+    expected cost: each angle's steps times the fraction measured at the nearest angle (the
+    larger of two equally near), as the runs' own discharge and jams took them."""
     total = float(cost.particle_steps.sum())
-    return {"runs": int(cost.runs.sum()), "grid_runs": int(cost.runs[cost.part == "grid"].sum()),
-            "particle_steps": total, "core_hours": total / throughput / 3600}
+    out = {"runs": int(cost.runs.sum()), "grid_runs": int(cost.runs[cost.part == "grid"].sum()),
+           "particle_steps": total, "core_hours": total / throughput / 3600}
+    if fraction is not None and len(fraction) and "angle" in cost:
+        known = fraction.set_index("angle").fraction
+
+        def nearest(a):
+            if not np.isfinite(a):
+                return float(known.max())
+            gap = np.abs(known.index.to_numpy(float) - a)
+            return float(known[gap <= gap.min() + 1e-9].max())
+        steps = float(sum(p * nearest(a) for a, p in zip(cost.angle, cost.particle_steps)))
+        out.update(expected_particle_steps=steps, expected_core_hours=steps / throughput / 3600)
+    return out
 
 
 def plastic_overlap_depths(scene, yield_force, depths=(0.1, 0.3)):
@@ -409,7 +444,8 @@ def _optional(value):
 
 def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, avalanche_tail=None,
                  jam_probability=None, jamming_tau=None, jamming_laws=None, release_study=None,
-                 calibration=None, movie=None, thesis_cost=None, full_size=None, **_redraw_when_changed):
+                 calibration=None, movie=None, thesis_cost=None, full_size=None, release_runs=None,
+                 **_redraw_when_changed):
     """report.md from the preset's tables (paths); the optional ones are None or an empty list
     when the preset has no such part. Further inputs (the figures, the intervals) are accepted
     only so that the report is remade when they change."""
@@ -531,13 +567,26 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
     per_core, basis = cost_basis(runs, full)
     thesis_cost = _optional(thesis_cost)
     if thesis_cost:
-        est = full_study_cost(pd.read_csv(thesis_cost), per_core)
-        lines.append(f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "
-                     f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release "
-                     f"studies) is expected to cost about "
-                     f"{est['particle_steps']:.3g} particle-steps, **{est['core_hours']:.0f} core-hours** at "
-                     f"the throughput measured on {basis}. It is a scheduling estimate from the thesis' "
-                     "Beverloo line, doubled for jams (see `hopper_sim.campaign`).\n")
+        release_table = _optional(release_runs)
+        fraction = scheduled_fraction(runs, full, pd.read_csv(release_table) if release_table else None)
+        est = full_study_cost(pd.read_csv(thesis_cost), per_core, fraction)
+        text = (f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "
+                f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release studies) ")
+        if "expected_core_hours" in est:
+            text += (f"is expected to cost about {est['expected_particle_steps']:.3g} particle-steps, "
+                     f"**{est['expected_core_hours']:.0f} core-hours** at the throughput measured on {basis}. "
+                     "Each run's steps come from the scheduling estimate (the thesis' Beverloo line, every "
+                     "particle for twice the discharge: the job's time limit, "
+                     f"{est['particle_steps']:.3g} particle-steps or {est['core_hours']:.0f} core-hours in all), "
+                     "times the fraction of it that this preset's runs took at the nearest angle: "
+                     + ", ".join(f"{r.fraction:.2f} at {r.angle:g}° ({r.runs} runs, one run at most "
+                                 f"{r.largest:.2f})" for r in fraction.itertuples()) + ".\n")
+        else:
+            text += (f"is bounded by about {est['particle_steps']:.3g} particle-steps, "
+                     f"**{est['core_hours']:.0f} core-hours** at the throughput measured on {basis}: the "
+                     "scheduling estimate from the thesis' Beverloo line, doubled for jams (see "
+                     "`hopper_sim.campaign`).\n")
+        lines.append(text)
     lines.append("The numerical checks (error against run time for each integrator and time step, and the "
                  "stability matrix) are a target of their own: `snakemake -j2 verify` writes them to "
                  f"`{campaign.results_root(config)}/verification.md`.\n")
