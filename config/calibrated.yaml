@@ -4,8 +4,10 @@
 # refitted with the box corrections of config/thesis.yaml (calibration.flux_ratio) by the same command
 # with --rerun-triggers mtime --forcerun calibration_fit: the fit only, on those runs, made before the
 # disks' line-contact solve changed, a change of round-off size only. The estimate sits
-# at the corner of the parameter box and misses both lines at once (chi2/dof = 19.9): see README
-# "Calibration".
+# at the corner of the parameter box and misses both lines at once (chi2/dof = 19.9). At full size
+# (seed 0) it empties 60 deg / 4.5 cm in 15.39 s (experiment 15.87 s), but flows 20 % below the
+# experiment at 15 deg / 4.5 cm and jams half the time at 0 deg / 2.9 cm: the box correction
+# depends on the parameters (README "Calibration").
 # Written by snakemake calibrate (hopper_sim.analysis.calibration.calibrated_preset):
 # the 'thesis' preset with the calibrated model.
 # snakemake -j2 --configfile THIS_FILE runs it.

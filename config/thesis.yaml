@@ -97,7 +97,8 @@ calibration:
   # hopper-sim flux-ratio (README "Calibration") on full-size runs (seed 0) and 25 cm runs (seeds
   # 0, 1) of the first calibrated model (disks, elastic, mu = 0.7412, plates 0.2 / 0.099),
   # jam stops left out; 15 deg / 2.9 cm (about an hour and a half at full size here) is held at
-  # the 4.5 cm value.
+  # the 4.5 cm value. They hold near that point only: at the refitted one (mu = 0.9, plates 1)
+  # 15 deg / 4.5 cm measures 0.893 (README "Calibration").
   flux_ratio:
     - {angle: 15, opening: 0.045, ratio: 1.081}
     - {angle: 60, opening: 0.029, ratio: 1.077}
