@@ -334,3 +334,21 @@ def test_anchors_must_cover_every_angle_and_the_reference_runs_need_their_own():
                                                               reference_flux_ratio=1.09)))
     ok = dict(CFG, calibration=dict(base, flux_ratio=ANCHORS, reference_flux_ratio=1.09))
     assert len(campaign.calibration_cases(ok)) == 4
+
+
+def test_the_observable_picks_the_runs_steady_or_whole_discharge_rate():
+    """steady_rate (small containers) or empty_time (the experiment's fill over empty time, for
+    a design at full size), each as the experiment's mass flux; an old table without the column
+    is refused by name."""
+    listing = pd.DataFrame(dict(scene_hash=["a", "b"], point=[0, 0], role=["fit", "fit"], path=["pa", "pb"]))
+    runs = pd.DataFrame(dict(scene_hash=["a", "b"], status=["emptied", "max_time"], angle=[60.0, 60.0],
+                             opening=[0.045, 0.045], steady_area_rate=[2e-4, 1e-4],
+                             whole_area_rate=[1.5e-4, np.nan]))
+    steady = cal.observations(runs, listing)
+    whole = cal.observations(runs, listing, "empty_time")
+    assert np.allclose(steady.flux, cal.experiment_flux([2e-4, 1e-4]))
+    assert whole.flux[0] == pytest.approx(float(cal.experiment_flux(1.5e-4))) and np.isnan(whole.flux[1])
+    with pytest.raises(ValueError, match="needs the runs table's whole_area_rate column"):
+        cal.observations(runs.drop(columns="whole_area_rate"), listing, "empty_time")
+    with pytest.raises(ValueError, match="1 calibration runs are missing from the runs table, e.g. pb"):
+        cal.observations(runs[runs.scene_hash == "a"], listing)

@@ -3,6 +3,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from hopper_sim import materials as mat
@@ -63,8 +64,7 @@ def test_bench_prints_throughput(capsys):
 def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys):
     """Two tiny real runs of one case, a wide and a narrow container: the ratio is the wide run's
     whole-discharge flux over the narrow one's steady rate; another case is refused by name."""
-    from hopper_sim.analysis.calibration import whole_discharge_area_flux
-    from hopper_sim.analysis.flux import steady_area_rate
+    from hopper_sim.analysis.flux import steady_area_rate, whole_discharge_area_flux
     from hopper_sim.io.netcdf import read_run, write_run
     from hopper_sim.scene import config
     from hopper_sim.scene.discharge import run_discharge
@@ -82,6 +82,11 @@ def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys)
     expect = whole_discharge_area_flux(read_run(wide)) / steady_area_rate(read_run(narrow))
     assert out["ratio"] == pytest.approx(expect) and out["angle"] == 60.0 and out["opening"] == 0.04
     assert out["full_runs"] == out["small_runs"] == 1
+    # the runs table carries the experiment's definition too (calibration.observable: empty_time)
+    from hopper_sim.analysis.tables import run_row
+    ds = read_run(wide)
+    total = float((np.pi * ds.exit_radius.values ** 2).sum())
+    assert run_row(ds)["whole_area_rate"] == pytest.approx(total / float(ds.empty_time))
     assert main(["flux-ratio", "--full", wide, "--small", other]) == 2
     err = capsys.readouterr().err
     assert "o.nc: not the same model and case" in err and "(differs in hopper)" in err

@@ -109,22 +109,6 @@ def case_ratios(flux_ratio, cases: pd.DataFrame, field="calibration.flux_ratio")
     return np.array(out)
 
 
-def whole_discharge_area_flux(ds, jams=False) -> float:
-    """m^2/s: the cross-section of every particle that left over the time the discharge took, the
-    experiment's definition of the flux (fill / empty time) when ``jams``; otherwise over that time
-    less the stops between each jam and the tap that released it, as the steady rate counts it.
-    NaN for a run that did not empty."""
-    from .flux import downtime_intervals
-
-    if not bool(ds.emptied):
-        return float("nan")
-    duration = float(ds.empty_time)
-    if not jams:
-        stops = downtime_intervals(ds.jam_time.values, ds.restart_time.values)
-        duration -= float(np.sum(stops[:, 1] - stops[:, 0])) if len(stops) else 0.0
-    return float(np.sum(np.pi * ds.exit_radius.values ** 2) / duration)
-
-
 def box_flux_ratio(full, small) -> dict:
     """The box correction of one case from run datasets of the same model and case: the full-size
     runs' flux over the whole discharge (mean over their seeds) over the small container's steady
@@ -135,7 +119,7 @@ def box_flux_ratio(full, small) -> dict:
     The fit uses ``ratio``: how long a run stands jammed before a tap frees it is the release
     rule's (SPEC), not a property calibrated here, and one run's jam count scatters too much to
     anchor a correction on (README "Calibration")."""
-    from .flux import steady_area_rate
+    from .flux import steady_area_rate, whole_discharge_area_flux
 
     f = np.array([whole_discharge_area_flux(ds) for ds in full])
     fj = np.array([whole_discharge_area_flux(ds, jams=True) for ds in full])
@@ -535,16 +519,27 @@ def point_table(fits: dict) -> pd.DataFrame:
 
 # --- the inputs and the preset ------------------------------------------------------------------
 
-def observations(runs: pd.DataFrame, listing: pd.DataFrame) -> pd.DataFrame:
+# calibration.observable: what of a run is compared with the experiment's flux. The steady rate
+# (20-80 % of the discharge, jam stops out) suits a small container; a full-size design compares
+# what the experiment measured, the fill over the empty time, jam stops and all.
+OBSERVABLES = {"steady_rate": "steady_area_rate", "empty_time": "whole_area_rate"}
+
+
+def observations(runs: pd.DataFrame, listing: pd.DataFrame, observable="steady_rate") -> pd.DataFrame:
     """The runs table of the calibration's files joined with its listing (point, role, parameter
-    values) on the scene hash; ``flux``: the steady rate as the experiment's mass flux (g/s)."""
+    values) on the scene hash; ``flux``: the ``observable`` (``OBSERVABLES``) as the experiment's
+    mass flux (g/s). A run that did not empty has no empty-time flux (NaN: left out of its case)."""
     obs = listing.drop(columns=["angle", "opening", "seed", "model"], errors="ignore").merge(
         runs, on="scene_hash", how="left", validate="one_to_one")
-    missing = obs.steady_area_rate.isna() & obs.status.isna()
+    missing = obs.status.isna()
     if missing.any():
         raise ValueError(f"{int(missing.sum())} calibration runs are missing from the runs table, "
                          f"e.g. {obs.path[missing].iloc[0]}")
-    obs["flux"] = experiment_flux(obs.steady_area_rate)
+    column = OBSERVABLES[observable]
+    if column not in obs:
+        raise ValueError(f"calibration.observable = {observable!r} needs the runs table's {column} "
+                         "column: remake the table (snakemake remakes it when its code changes)")
+    obs["flux"] = experiment_flux(obs[column])
     return obs
 
 
@@ -609,7 +604,7 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
     # the thesis' model has a box correction of its own; one number given for both is both's
     ref_ratio = calib.get("reference_flux_ratio", ratio if not isinstance(ratio, list) else None)
     n_boot = int(calib.get("bootstrap", 200))
-    obs = observations(runs, listing)
+    obs = observations(runs, listing, calib.get("observable", "steady_rate"))
     design, ref = obs[obs.point >= 0], obs[obs.point < 0]
     fits = {"all": calibrate(design, names, bounds, ratio=ratio, n_boot=n_boot, rng=0)}
     hold = calib.get("holdout", {})

@@ -64,6 +64,20 @@ def steady_area_rate(ds):
                        ds.jam_time.values, ds.restart_time.values)
 
 
+def whole_discharge_area_flux(ds, jams=False) -> float:
+    """m^2/s: the cross-section of every particle that left over the time the discharge took, the
+    experiment's definition of the flux (fill / empty time) when ``jams``; otherwise over that time
+    less the stops between each jam and the tap that released it, as the steady rate counts it.
+    NaN for a run that did not empty."""
+    if not bool(ds.emptied):
+        return float("nan")
+    duration = float(ds.empty_time)
+    if not jams:
+        stops = downtime_intervals(ds.jam_time.values, ds.restart_time.values)
+        duration -= float(np.sum(stops[:, 1] - stops[:, 0])) if len(stops) else 0.0
+    return float(np.sum(np.pi * ds.exit_radius.values ** 2) / duration)
+
+
 def thesis_flux(empty_time_s):
     """The thesis' flux in g/s: 1024.65 g over the empty time."""
     return THESIS_TOTAL_MASS_G / np.asarray(empty_time_s, float)

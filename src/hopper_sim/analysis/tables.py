@@ -7,7 +7,7 @@ import pandas as pd
 
 from ..io.netcdf import scene_of
 from ..io.run_checks import RunFileError, check_run, check_scene_matches, open_run
-from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate
+from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate, whole_discharge_area_flux
 from .release_study import release_label
 from ..thesis import JAM_CLASSES, PARTICLES as THESIS_PARTICLES
 
@@ -50,6 +50,8 @@ def run_row(ds) -> dict:
         "mass_discharged": float(ds.mass_discharged),
         "steady_mass_rate": steady_mass_rate(ds),
         "steady_area_rate": steady_area_rate(ds),
+        # the experiment's flux as cross-section: all of it over the empty time, jam stops included
+        "whole_area_rate": whole_discharge_area_flux(ds, jams=True),
         # The thesis' flux: its fill mass over the empty time, per particle discharged here.
         "thesis_flux": discharged * THESIS_TOTAL_MASS_G / THESIS_PARTICLES / empty
         if np.isfinite(empty) and empty > 0 else np.nan,
