@@ -477,21 +477,29 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
         thesis_flux_g_s=("thesis_flux", "mean")).reset_index()
     summ["opening"] = 100 * summ["opening"]
     lines.append(_md(summ.rename(columns={"opening": "D (cm)", "angle": "θ (deg)", "empty_time": "empty time (s)"})))
+    full_table = _optional(full_size)
+    full = pd.read_csv(full_table) if full_table else None
     ref_rows = []
     for q in empty_time_reference():
-        g = runs[np.isclose(runs.angle, q["angle_deg"]) & np.isclose(100 * runs.opening, q["opening"])]
+        def at_case(table):
+            return table[np.isclose(table.angle, q["angle_deg"]) & np.isclose(100 * table.opening, q["opening"])]
+        g = at_case(runs)
         for model in ("plastic", "elastic"):
             ours = g[g.model == model]
             val = (ours.empty_time * THESIS_PARTICLES / ours.particles).mean() if len(ours) else np.nan
-            ref_rows.append({"θ (deg)": q["angle_deg"], "D (cm)": q["opening"], "model": model,
-                             "experiment (s)": q["experiment"], "thesis DEM (s)": q[model],
-                             "ours, scaled to 8750 (s)": f"{val:.2f}" if np.isfinite(val) else "not in this preset"})
+            row = {"θ (deg)": q["angle_deg"], "D (cm)": q["opening"], "model": model,
+                   "experiment (s)": q["experiment"], "thesis DEM (s)": q[model],
+                   "ours, scaled to 8750 (s)": f"{val:.2f}" if np.isfinite(val) else "not in this preset"}
+            if full is not None:
+                big = at_case(full)
+                big = big[(big.model == model) & big.emptied.astype(bool)]
+                row["ours at full size (s)"] = f"{big.empty_time.mean():.2f}" if len(big) else "not run"
+            ref_rows.append(row)
     lines.append("Quoted empty times (SPEC 1) beside ours. Scaling a smaller fill's empty time by 8750/N "
-                 "overstates it somewhat (the final emptying of the funnel weighs more in a small fill); "
-                 "`config/thesis.yaml` runs these cases at full size.\n")
+                 "overstates it somewhat (the final emptying of the funnel weighs more in a small fill)"
+                 + ("; the full-size study's runs need no scaling (section below).\n" if full is not None
+                    else "; `config/thesis.yaml` runs these cases at full size.\n"))
     lines.append(_md(pd.DataFrame(ref_rows)))
-    full_table = _optional(full_size)
-    full = pd.read_csv(full_table) if full_table else None
     if full is not None:
         lines.extend(full_size_section(full))
     lines.append("![empty time](figures/empty_time.png)\n")
