@@ -14,7 +14,7 @@ case's residual is weighted by the seed-to-seed standard deviation of one run (t
 one discharge per case, assumed to scatter as one of ours): the WhiteKernel's sd relative to the
 case's mean flux, pooled over the cases (one case's replicates alone give a noisy estimate),
 times the case's mean flux. The estimate minimises
-sum_i ((r m_i(theta) - t_i) / (r sigma_i))^2, where m_i is the surrogate mean, t_i the
+sum_i ((r_i m_i(theta) - t_i) / (r_i sigma_i))^2, where m_i is the surrogate mean, t_i the
 experiment's line at the case, r_i the case's box correction (``flux_ratio``: the full-size
 hopper's fill / empty time over the small container's steady rate, one number or measured anchors
 interpolated per angle, see ``case_ratios``) and sigma_i the white-noise sd; a grid over the
@@ -436,9 +436,9 @@ def observed_numbers(obs: pd.DataFrame, ratio=1.0, field="calibration.reference_
 
     rows = []
     per = obs.groupby(["angle", "opening", "role"]).flux.agg(["mean", "std", "count"]).reset_index()
-    r = case_ratios(ratio, per, field)
-    per["mean"] *= r
-    per["std"] *= r
+    box = case_ratios(ratio, per, field)
+    per["mean"] *= box
+    per["std"] *= box
     tq = stats.t.ppf(0.5 + LEVEL / 2, np.maximum(per["count"] - 1, 1))
     half = np.where(per["count"] > 1, tq * per["std"] / np.sqrt(per["count"]), np.nan)
     for r, h in zip(per.itertuples(), half):
