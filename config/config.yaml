@@ -1,4 +1,4 @@
-# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 13 min 43 s on 2 cores
+# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 13 min 8 s on 2 cores
 # from a fresh clone (2026-12-15).
 preset:
   name: quick
