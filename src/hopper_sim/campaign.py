@@ -363,20 +363,16 @@ def _check_flux_ratios(cal, cases):
     thesis' model, another model) then need their own: refused before any run starts."""
     import pandas as pd
 
-    from .analysis.calibration import case_ratios
+    from .analysis.calibration import case_ratios, reference_ratio
 
     frame = pd.DataFrame(cases).astype({"angle": float, "opening": float})
-    for key in ("flux_ratio", "reference_flux_ratio"):
-        try:
+    try:
+        for key in ("flux_ratio", "reference_flux_ratio"):
             case_ratios(cal.get(key, 1.0), frame, f"calibration.{key}")
-        except ValueError as e:
-            raise scene_config.ParameterError(str(e)) from None
-    if isinstance(cal.get("flux_ratio"), list) and cal.get("reference", True) \
-            and "reference_flux_ratio" not in cal:
-        raise scene_config.ParameterError(
-            "calibration.reference_flux_ratio is missing: calibration.flux_ratio gives anchors "
-            "measured with the calibrated model, and the reference runs (calibration.reference: "
-            "true, the thesis' model) need a box correction of their own (a number or anchors)")
+        if cal.get("reference", True):
+            reference_ratio(cal)
+    except ValueError as e:
+        raise scene_config.ParameterError(str(e)) from None
 
 
 def calibration_runs(cfg) -> list[dict]:

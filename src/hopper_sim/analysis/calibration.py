@@ -109,6 +109,21 @@ def case_ratios(flux_ratio, cases: pd.DataFrame, field="calibration.flux_ratio")
     return np.array(out)
 
 
+def reference_ratio(calib: dict):
+    """The reference runs' box correction (the thesis' model): ``reference_flux_ratio``, or
+    ``flux_ratio`` where that is one number for both; anchors measured with the calibrated model
+    are not the thesis' model's, so with anchors it must be given."""
+    if "reference_flux_ratio" in calib:
+        return calib["reference_flux_ratio"]
+    ratio = calib.get("flux_ratio", 1.0)
+    if isinstance(ratio, (list, tuple)):
+        raise ValueError("calibration.reference_flux_ratio is missing: calibration.flux_ratio gives "
+                         "anchors measured with the calibrated model, and the reference runs "
+                         "(calibration.reference: true, the thesis' model) need a box correction of "
+                         "their own (a number or anchors)")
+    return ratio
+
+
 def box_flux_ratio(full, small) -> dict:
     """The box correction of one case from run datasets of the same model and case: the full-size
     runs' flux over the whole discharge (mean over their seeds) over the small container's steady
@@ -601,11 +616,10 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
     names = list(calib["parameters"])
     bounds = [tuple(map(float, calib["parameters"][k])) for k in names]
     ratio = calib.get("flux_ratio", 1.0)
-    # the thesis' model has a box correction of its own; one number given for both is both's
-    ref_ratio = calib.get("reference_flux_ratio", ratio if not isinstance(ratio, list) else None)
     n_boot = int(calib.get("bootstrap", 200))
     obs = observations(runs, listing, calib.get("observable", "steady_rate"))
     design, ref = obs[obs.point >= 0], obs[obs.point < 0]
+    ref_ratio = reference_ratio(calib) if len(ref) else 1.0
     fits = {"all": calibrate(design, names, bounds, ratio=ratio, n_boot=n_boot, rng=0)}
     hold = calib.get("holdout", {})
     fit_a, pred_a = hold.get("fit", [15]), hold.get("predict", [60])
@@ -614,9 +628,6 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
         fits["holdout"] = calibrate(design, names, bounds, fit_angles=fit_a, ratio=ratio, n_boot=n_boot, rng=1)
     parameter_table(fits).to_csv(parameters, index=False)
     point_table(fits).to_csv(points, index=False)
-    if len(ref) and ref_ratio is None:
-        raise ValueError("calibration.reference_flux_ratio is needed: calibration.flux_ratio gives "
-                         "anchors for the calibrated model, which are not the thesis' model's")
     fidelity_table(fits["all"], ref, fits.get("holdout"), ref_ratio).to_csv(fidelity, index=False)
     cal_preset = calibrated_preset(cfg, fits["all"])
     Path(preset).write_text(
