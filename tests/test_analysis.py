@@ -135,7 +135,7 @@ def test_the_expected_cost_is_the_scheduled_one_times_the_fraction_the_runs_took
         rows = []
         for k in range(n):
             d, dt, count = 0.03 + 0.005 * k, 5e-5, 1000
-            bound = campaign.expected_particle_steps({"particles": {"count": count}, "hopper": {"opening": d}}, dt)
+            bound = campaign.scheduled_particle_steps(count, d, dt)
             rows.append(dict(angle=angle, opening=d, dt=dt, particles=count, wall_time=10.0,
                              particle_steps_per_second=share * bound / 10.0))
         return pd.DataFrame(rows)

@@ -247,20 +247,26 @@ def scene_dt(scene) -> float:
                           shape=p["shape"], thickness=p["thickness"]).dt
 
 
-def expected_discharge_time(scene) -> float:
-    """Seconds to empty, from the thesis' plastic Beverloo line (flux^(2/3) = 5.3 (D/cm - 1.5)).
+def expected_discharge_time(count, opening) -> float:
+    """Seconds for ``count`` particles to leave an opening of ``opening`` m, from the thesis'
+    plastic Beverloo line (flux^(2/3) = 5.3 (D/cm - 1.5)).
 
     Only a scheduling estimate: the opening is floored at 2.5 cm so narrow outlets are not
     estimated as never emptying."""
-    d_cm = max(scene["hopper"]["opening"] * 100, 2.5)
+    d_cm = max(opening * 100, 2.5)
     flux_g = (5.3 * (d_cm - 1.5)) ** 1.5
-    return scene["particles"]["count"] * THESIS_PARTICLE_MASS_G / flux_g
+    return count * THESIS_PARTICLE_MASS_G / flux_g
+
+
+def scheduled_particle_steps(count, opening, dt) -> float:
+    """Every particle for the fill (about 1 s) and for twice the expected discharge (jams, kicks,
+    the last particles): a generous bound, for a job's time limit."""
+    return count * (1.0 + 2.0 * expected_discharge_time(count, opening)) / dt
 
 
 def expected_particle_steps(scene, dt) -> float:
-    """Fill (about 1 s) plus twice the expected discharge (jams, kicks, the last particles)."""
-    t = 1.0 + 2.0 * expected_discharge_time(scene)
-    return scene["particles"]["count"] * t / dt
+    """``scheduled_particle_steps`` of a resolved scene."""
+    return scheduled_particle_steps(scene["particles"]["count"], scene["hopper"]["opening"], dt)
 
 
 def runtime_minutes(scene, dt, threads, throughput=PARTICLE_STEPS_PER_CORE_S) -> int:

@@ -47,7 +47,7 @@ def cost_basis(runs: pd.DataFrame, full: pd.DataFrame | None = None) -> tuple[fl
 
 def scheduled_fraction(*runs_tables) -> pd.DataFrame:
     """Per angle: the particle-steps this preset's runs took (their throughput times their wall
-    time) over what the scheduling estimate gave them (``campaign.expected_particle_steps``: every
+    time) over what the scheduling estimate gave them (``campaign.scheduled_particle_steps``: every
     particle for the fill and twice the Beverloo discharge, a generous bound for a job's time
     limit). Columns angle, runs, fraction (summed over the runs, so long runs weigh most), and the
     largest fraction of one run."""
@@ -56,9 +56,8 @@ def scheduled_fraction(*runs_tables) -> pd.DataFrame:
         return pd.DataFrame(columns=["angle", "runs", "fraction", "largest"])
     r = pd.concat(frames, ignore_index=True)
     took = r.particle_steps_per_second * r.wall_time
-    bound = np.array([campaign.expected_particle_steps(
-        {"particles": {"count": int(n)}, "hopper": {"opening": float(d)}}, float(dt))
-        for n, d, dt in zip(r.particles, r.opening, r.dt)])
+    bound = np.array([campaign.scheduled_particle_steps(int(n), float(d), float(dt))
+                      for n, d, dt in zip(r.particles, r.opening, r.dt)])
     g = pd.DataFrame({"angle": r.angle.astype(float), "took": took, "bound": bound, "ratio": took / bound})
     out = g.groupby("angle").agg(runs=("ratio", "size"), took=("took", "sum"), bound=("bound", "sum"),
                                  largest=("ratio", "max")).reset_index()

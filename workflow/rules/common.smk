@@ -40,6 +40,7 @@ JAM_FIGURES = [f.name for f in figure_catalogue.FIGURES if f.study == "jamming"]
 JAM_OUTPUTS = list(JAM_TABLES.values()) + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=JAM_FIGURES,
                                                   ext=["png", "pdf"])
 # What the release-policy study makes (nothing when the preset has no release_study: key).
+RELEASE_RUNS = f"{ROOT}/tables/release_study_runs.csv"
 RELEASE_TABLE = [f"{ROOT}/tables/release_study.csv"] if RELEASE_FILES else []
 RELEASE_OUTPUTS = RELEASE_TABLE + (expand(f"{ROOT}/figures/release_study.{{ext}}", ext=["png", "pdf"])
                                    if RELEASE_FILES else [])

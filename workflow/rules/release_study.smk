@@ -11,7 +11,7 @@ rule release_study_tables:
     input:
         RELEASE_FILES,
     output:
-        runs=f"{ROOT}/tables/release_study_runs.csv",
+        runs=RELEASE_RUNS,
         intervals=f"{ROOT}/tables/release_study_intervals.csv",
     log:
         f"{LOGS}/analyse/release_study_tables.log",
@@ -24,7 +24,7 @@ rule release_study_tables:
 
 rule release_study_summary:
     input:
-        runs=f"{ROOT}/tables/release_study_runs.csv",
+        runs=RELEASE_RUNS,
     output:
         report(f"{ROOT}/tables/release_study.csv", caption="../report/tables/release_study.rst", category="Jamming"),
     log:

@@ -29,7 +29,7 @@ rule report:
         release_study=RELEASE_TABLE,  # [] when the preset has no release study
         full_size=FULL_SIZE_TABLE,  # [] when the preset has no full-size study
         # the cost estimate's measured fraction of the scheduled steps uses these runs too
-        release_runs=[f"{ROOT}/tables/release_study_runs.csv"] if RELEASE_FILES else [],
+        release_runs=[RELEASE_RUNS] if RELEASE_FILES else [],
         figures=expand(f"{ROOT}/figures/{{fig}}.png", fig=FIGURES + JAM_FIGURES
                        + (["release_study"] if RELEASE_FILES else [])),
         movie=f"{ROOT}/figures/snapshot.mp4",
