@@ -2,9 +2,11 @@
 
     python benchmarks/lammps_flowing.py [--steps 20000] [--dt 2e-5] [--warmup 2000]
         [--workdir DIR] [--lmp lmp] [--params .../params.lmp] [--walls prism] [--refresh]
+        [--model plastic|restitution]
 
 1. The flowing state, made by hopper_sim: the thesis scene (theta = 60 deg, D = 4.5 cm, 8750
-   particles, plastic, mu = 0.5) is filled, the plate goes, and the discharge runs to
+   particles, mu = 0.5; plastic, or with --model restitution the law class of LAMMPS' input:
+   Hertz, damping ~ sqrt(m* dF/dalpha) at e = 0.7, Mindlin) is filled, the plate goes, and the discharge runs to
    ``--t-open`` (1.0 s) after it, particles leaving 2 cm below the outlet as in a run. The state
    of the particles left (positions, velocities, spins, radii, masses) is cached in
    ``<workdir>/flowing_<scene hash>_t<t-open>.npz`` (workdir: the system's temp folder unless
@@ -134,8 +136,8 @@ print           "BENCH_END atoms=$(atoms)"
 """
 
 
-def scene_cfg(extra=()):
-    return resolve({}, SCENE + list(extra))
+def scene_cfg(model, extra=()):
+    return resolve({}, SCENE + [f"material.model={model}"] + list(extra))
 
 
 def cache_path(workdir, cfg, t_open):
@@ -275,7 +277,7 @@ def run_lammps_own(args, cfg):
 def our_engine(args, st, threads=1):
     """The scene's engine at the benchmark's dt (one thread unless asked), with the cached state
     written in."""
-    scene = build(scene_cfg([f"time.dt={args.dt!r}", f"threads={threads}"]))
+    scene = build(scene_cfg(args.model, [f"time.dt={args.dt!r}", f"threads={threads}"]))
     eng = scene.engine
     eng.walls.active[scene.wall_ids["plate"]] = False
     idx = st["index"]
@@ -319,7 +321,7 @@ def run_ours(args, st):
     c0, t0 = time.process_time(), time.perf_counter()
     ps = advance(eng, args.steps)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return {"code": "hopper_sim (plastic, mu = 0.5)", "threads": eng.threads,
+    return {"code": f"hopper_sim ({args.model}, mu = 0.5)", "threads": eng.threads,
             "particles_start": n0, "particles_end": int(eng.alive.size), "particles_mean": ps / args.steps,
             "steps": args.steps, "dt": eng.dt, "wall_s": wall, "particle_steps_per_s": ps / wall,
             "cpu_s": cpu, "particle_steps_per_cpu_s": ps / cpu, "neighbor_builds": eng.rebuilds - builds0, "skin_m": eng.skin,
@@ -347,13 +349,17 @@ def main():
     p.add_argument("--keep-lammps", action="store_true", help="copy LAMMPS' folder (input, data, log) to workdir")
     p.add_argument("--repeat", type=int, default=1,
                    help="time each code this many times, alternating; ratios of the medians")
+    p.add_argument("--model", default="plastic", choices=("plastic", "restitution"),
+                   help="our normal law, for the state and the timed run: plastic (the thesis' Thornton & "
+                        "Ning) or restitution (Hertz + Tsuji-type damping at e = 0.7 and Mindlin, the law "
+                        "class LAMMPS runs here; no plastic overlaps for it to release)")
     p.add_argument("--skip-lammps", action="store_true")
     p.add_argument("--skip-ours", action="store_true")
     args = p.parse_args()
     if args.steps < 1 or args.warmup < 0 or not args.dt > 0 or args.repeat < 1:
         p.error("need --steps >= 1, --warmup >= 0, --dt > 0, --repeat >= 1")
 
-    cfg = scene_cfg()
+    cfg = scene_cfg(args.model)
     path = cache_path(args.workdir, cfg, args.t_open)
     if args.refresh or not path.exists():
         make_state(cfg, args.t_open, path)
