@@ -80,6 +80,26 @@ def test_plastic_law_is_hertz_below_yield():
     assert res.max_overlap == pytest.approx(mat.hertz_max_overlap(M / 2, R / 2, c.e_star_pp, 0.3), rel=0.01)
 
 
+def test_plastic_loading_state_matches_thornton_ning_equations():
+    """The one-power form of the loading branch against eqs. 2.6 and 2.8 as the thesis writes
+    them, over overlaps from yield to a thousand times the yield overlap; and the unloading
+    curve it sets up passes through (alpha_max, F_max) and reaches zero at alpha_p."""
+    from hopper_sim.contact.laws import PL_ALPHA_P, PL_K_UNLOAD, thornton_ning_force
+    kn, f_y = 2.7e5, 0.012
+    alpha_y = (f_y / kn) ** (2 / 3)
+    for a in alpha_y * np.geomspace(1.0 + 1e-9, 1e3, 60):
+        f_max = f_y + 1.5 * f_y / alpha_y * (a - alpha_y)
+        r_bar = f_y / f_max * ((2 * f_max + f_y) / (3 * f_y)) ** 1.5
+        k_unload = kn * math.sqrt(r_bar)
+        alpha_p = a - (f_max / k_unload) ** (2 / 3)
+        hist = np.zeros((1, 3))
+        assert thornton_ning_force(a, kn, f_y, hist, 0) == pytest.approx(f_max, rel=1e-13)
+        assert hist[0, PL_K_UNLOAD] == pytest.approx(k_unload, rel=1e-13)
+        assert hist[0, PL_ALPHA_P] == pytest.approx(alpha_p, rel=1e-12, abs=1e-15 * a)
+        assert thornton_ning_force(a * (1 - 1e-12), kn, f_y, hist, 0) == pytest.approx(f_max, rel=1e-9)
+        assert thornton_ning_force(hist[0, PL_ALPHA_P], kn, f_y, hist, 0) == 0.0
+
+
 @pytest.mark.parametrize("model", ["elastic", "plastic"])
 def test_target_restitution_is_reached(model):
     c = calibrated(frictionless(model=model), 0.7, 0.5)

@@ -38,19 +38,23 @@ def thornton_ning_force(alpha, kn, f_yield, hist, e):
     Loading past the largest overlap: Hertz until F_y, then F_y + k_y (alpha - alpha_y) with
     k_y = 3/2 F_y / alpha_y (eq. 2.6). Below it: the Hertz curve of radius ratio
     R_bar = (F_y/F_max) ((2F_max + F_y)/(3F_y))^(3/2) through (alpha_max, F_max) (eq. 2.8).
+
+    Past yield all of it follows from g = F_el / F_y = (alpha / alpha_y)^(3/2), so a loading
+    step costs one power where the textbook form takes three: with a = alpha / alpha_y = g^(2/3),
+    F_max = F_y x with x = (3a - 1) / 2, and (2 F_max + F_y) / (3 F_y) = a, so R_bar = a^(3/2) / x
+    = g / x and k_unload = k_n sqrt(g / x); the unloading curve k_unload (alpha - alpha_p)^(3/2)
+    meets F_max at alpha_p = alpha (1 - x / g).
     """
     if alpha >= hist[e, PL_ALPHA_MAX]:
         hist[e, PL_ALPHA_MAX] = alpha
         f_el = kn * alpha * math.sqrt(alpha)
         if f_el <= f_yield:
             return f_el
-        alpha_y = (f_yield / kn) ** (2.0 / 3.0)
-        f_max = f_yield + 1.5 * f_yield / alpha_y * (alpha - alpha_y)
-        r_bar = f_yield / f_max * ((2.0 * f_max + f_yield) / (3.0 * f_yield)) ** 1.5
-        k_unload = kn * math.sqrt(r_bar)
-        hist[e, PL_K_UNLOAD] = k_unload
-        hist[e, PL_ALPHA_P] = alpha - (f_max / k_unload) ** (2.0 / 3.0)
-        return f_max
+        g = f_el / f_yield
+        x = 1.5 * g ** (2.0 / 3.0) - 0.5
+        hist[e, PL_K_UNLOAD] = kn * math.sqrt(g / x)
+        hist[e, PL_ALPHA_P] = alpha * (1.0 - x / g)
+        return f_yield * x
     k_unload = hist[e, PL_K_UNLOAD]
     if k_unload == 0.0:
         return kn * alpha * math.sqrt(alpha)

@@ -125,10 +125,13 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                 rsum = ri + rj
                 d2 = dx * dx + dy * dy
                 if d2 >= rsum * rsum:
-                    # Contact open (or never formed): its history is forgotten.
-                    nb_xi[e] = 0.0
+                    # Contact open (or never formed): its history is forgotten. Most such
+                    # entries hold zeros already; reading them is cheaper than writing them.
+                    if nb_xi[e] != 0.0:
+                        nb_xi[e] = 0.0
                     for h in range(n_hist):
-                        nb_pl[e, h] = 0.0
+                        if nb_pl[e, h] != 0.0:
+                            nb_pl[e, h] = 0.0
                     continue
                 d = math.sqrt(d2)
                 alpha = rsum - d
