@@ -70,6 +70,7 @@ def test_history_width_is_the_sum_of_the_units():
 
 @pytest.mark.parametrize("field,value", [("damping_ratio", -0.1), ("rolling_friction", -1.0),
                                          ("plate_friction", -0.2), ("plate_load", 1.5),
+                                         ("plate_wedge", -0.1), ("plate_wedge", 1.5),
                                          ("rolling", "sds"), ("model", "hooke")])
 def test_bad_unit_parameters_name_the_field(field, value):
     with pytest.raises(ParameterError, match=field):
@@ -269,6 +270,53 @@ def test_face_friction_slows_a_thrown_particle_as_coulomb_friction(mu, load):
     # falling, the friction acts upward: a = g (1 - mu N / mg)
     k0, k1 = int(1.2 * t_top / eng.dt), int(1.5 * t_top / eng.dt) - 1
     assert (vs[k1] - vs[k0]) / ((k1 - k0) * eng.dt) == pytest.approx(-g * (1 - mu * load), rel=2e-3)
+
+
+@pytest.mark.parametrize("load", [0.0, 0.2])
+def test_wedged_face_friction_takes_a_share_of_each_normal_contact_force(load):
+    """Two spheres stacked on a floor, frictionless, all sliding along x faster than the slip
+    speed: the x force on each is the plates' friction alone, mu_p (load m g + wedge sum |F_n|),
+    with the Hertz forces of its own contacts: the upper one's pair, the lower one's pair and
+    floor (the pair's force reaches the second particle through the half list)."""
+    g, mu_p, wedge, r = 9.81, 0.6, 0.05, D / 2
+    a_pair, a_floor = 4e-5, 9e-5
+    c = ContactModel(model="elastic", friction=0.0, wall_friction=0.0, plate_friction=mu_p,
+                     plate_load=load, plate_wedge=wedge)
+    walls = Walls()
+    walls.add("floor", (-0.05, 0.0), (0.05, 0.0), False, False)
+    y_low = r - a_floor
+    pos = [[0.0, y_low], [0.0, y_low + 2 * r - a_pair]]
+    eng = Engine(pos, [r, r], c, walls=walls, vel=[[0.7, 0.0], [0.7, 0.0]], gravity=(0.0, -g),
+                 threads=1)
+    eng.compute_forces()
+    f_pair = mat.hertz_stiffness(c.e_star_pp, r / 2) * a_pair ** 1.5
+    f_floor = mat.hertz_stiffness(c.e_star_pw, r) * a_floor ** 1.5
+    m = eng.mass[0]
+    # rel 1e-5: v / sqrt(v^2 + v_s^2) at 0.7 m/s against a slip speed of 1.2 mm/s
+    assert eng.force[1, 0] == pytest.approx(-mu_p * (load * m * g + wedge * f_pair), rel=1e-5)
+    assert eng.force[0, 0] == pytest.approx(-mu_p * (load * m * g + wedge * (f_pair + f_floor)),
+                                            rel=1e-5)
+    assert eng.force[1, 1] == pytest.approx(f_pair, rel=1e-12)  # the contact itself unchanged
+
+
+def test_wedged_face_friction_stops_a_sliding_bed_layer_at_its_rate():
+    """A sphere sliding on a frictionless floor: its only contact carries its weight, so the
+    plates decelerate it at mu_p (load + wedge) g until it stops."""
+    g, mu_p, load, wedge, v0 = 9.81, 0.5, 0.1, 0.3, 0.2
+    c = ContactModel(model="elastic", friction=0.0, wall_friction=0.0, plate_friction=mu_p,
+                     plate_load=load, plate_wedge=wedge)
+    c = calibrated(c, 0.7, 0.5)
+    walls = Walls()
+    walls.add("floor", (-1.0, 0.0), (1.0, 0.0), False, False)
+    r = D / 2
+    eng = Engine([[0.0, r]], [r], c, walls=walls, gravity=(0.0, -g), threads=1)
+    settle(eng, 0.2, ke_per_particle=1e-14, check_every=0.01)
+    eng.set_drag(0.0)
+    eng.vel[0] = (v0, 0.0)
+    eng.invalidate()
+    steps = int(round(0.5 * v0 / (mu_p * (load + wedge) * g) / eng.dt))  # half way to rest
+    eng.run(steps)
+    assert eng.vel[0, 0] == pytest.approx(v0 - mu_p * (load + wedge) * g * steps * eng.dt, rel=0.01)
 
 
 def test_face_friction_is_off_by_default_and_in_the_thesis_scene():

@@ -204,6 +204,9 @@ ROLLING_FRICTION = Parameter("rolling_friction", "rolling.friction", "1", 0.0, N
 PLATES = (
     Parameter("plate_friction", "plates.friction", "1", 0.0, None, "μ_p of the particles on the front and back plates"),
     Parameter("plate_load", "plates.load", "1", 0.0, 1.0, "plate load N as a fraction of the particle's weight"),
+    Parameter("plate_wedge", "plates.wedge", "1", 0.0, 1.0,
+              "further plate load per unit of the particle's normal contact forces (disks wedged "
+              "between the plates)"),
 )
 
 SHAPES = {"sphere": laws.SPHERE, "disk": laws.DISK}
@@ -261,6 +264,7 @@ class ContactModel:
     rolling_friction: float = 0.0
     plate_friction: float = 0.0
     plate_load: float = 0.0
+    plate_wedge: float = 0.0
 
     def validate(self, shape="sphere"):
         law = _choice("model", self.model, NORMAL_LAWS)

@@ -35,8 +35,8 @@ from .neighbors import segment_contact
 # Float parameters, prm[...]
 DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
     OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG, GAMMA, THICKNESS, \
-    MU_ROLL, PLATE_ACCEL, PLATE_SLIP = range(23)
-N_FLOAT_PARAMS = 23
+    MU_ROLL, PLATE_ACCEL, PLATE_SLIP, PLATE_WEDGE = range(24)
+N_FLOAT_PARAMS = 24
 # Integer parameters, iprm[...]: the normal law, the tangential stiffness rule, the integrator,
 # the contact geometry (sphere or disk), and the history column of the rolling torque (-1: off)
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)
@@ -82,6 +82,10 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
     ``disks``, ``rolling`` and ``plates`` are None where the scene does not use that sub-model
     (else a small array, see ``Engine``): numba compiles a version per combination with the
     unused ones pruned, so the thesis' spheres pay nothing for them.
+
+    The plates' friction is applied in the reduction, where each particle's forces are whole:
+    its load may include a share of the normal contact forces on it (``plates[2]`` > 0, the
+    wedge), which chunks then add up in a fourth buffer column (``fbuf`` has one only then).
     """
     nchunk = fbuf.shape[0]
     n = alive.size
@@ -104,6 +108,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
     rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
         prm[OVERLAP_LIMIT], prm[OVERLAP_RATE]
     has_walls = walls.shape[0] > 0
+    wedge = plates is not None and fbuf.shape[2] > 3
     for c in prange(nchunk):
         buf = fbuf[c]
         lo, hi = _chunk(c, nchunk, n)
@@ -115,7 +120,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
             i = alive[k]
             xi_, yi_, ri, mi = pos[i, 0], pos[i, 1], radius[i], mass[i]
             vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
-            fxi = fyi = ti = 0.0
+            fxi = fyi = ti = fni = 0.0
             t_lo, t_hi = min(t_lo, i), max(t_hi, i)
             for e in range(i * cap, i * cap + nb_count[i]):
                 j = nb_j[e]
@@ -155,6 +160,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         if kind != OK:
                             bad, bad_kind = i, kind
                 fx, fy = -fn * nx, -fn * ny
+                if wedge:
+                    fni += fn
+                    buf[j, 3] += fn
                 if mu_pp > 0.0:
                     # t = z x n. Lever arms to the contact point split the centre distance in
                     # the ratio of the radii, so that they add up to d: angular momentum is
@@ -207,6 +215,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                                 bad, bad_kind = i, kind
                     fxi -= fn * nx
                     fyi -= fn * ny
+                    fni += fn
                     if mu_pw > 0.0:
                         vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
                         kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * ri,
@@ -221,13 +230,11 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
                         wn_pl[i, s, roll] = m_r
                         ti += m_r
-            if plates is not None:
-                fpx, fpy = plate_friction(vxi, vyi, plates[0] * mi, plates[1])
-                fxi += fpx
-                fyi += fpy
             buf[i, 0] += fxi
             buf[i, 1] += fyi
             buf[i, 2] += ti
+            if wedge:
+                buf[i, 3] += fni
         worst[c, W_RATIO] = w_ratio
         worst[c, W_PART] = w_part
         worst[c, W_DEEP] = n_deep
@@ -239,7 +246,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
             i = alive[k]
-            fx = fy = tq = 0.0
+            fx = fy = tq = f_contacts = 0.0
             for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
                 if ftouch[b, 0] <= i <= ftouch[b, 1]:
                     fx += fbuf[b, i, 0]
@@ -248,9 +255,31 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     fbuf[b, i, 0] = 0.0
                     fbuf[b, i, 1] = 0.0
                     fbuf[b, i, 2] = 0.0
+                    if wedge:
+                        f_contacts += fbuf[b, i, 3]
+                        fbuf[b, i, 3] = 0.0
+            if plates is not None:
+                fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates, dt)
+                fx += fpx
+                fy += fpy
             force[i, 0] = fx
             force[i, 1] = fy
             torque[i] = tq
+
+
+@njit(cache=True, inline="always")
+def _plate_force(vx, vy, m, f_contacts, plates, dt):
+    """Face friction of one particle: load = plates[0] m (a share of its weight, times mu_p)
+    + plates[2] f_contacts (a share of its normal contact forces, times mu_p). Below the slip
+    speed it is a drag of at most PLATE_SLIP_FRACTION of the velocity per step (plates[1] for
+    the weight's share alone; a larger load gets a larger slip speed, at dt = 0 that one)."""
+    load = plates[0] * m + plates[2] * f_contacts
+    if load <= 0.0:
+        return 0.0, 0.0
+    slip = plates[1]
+    if plates[2] > 0.0 and dt > 0.0:
+        slip = max(slip, load * dt / (plates[3] * m))
+    return plate_friction(vx, vy, load, slip)
 
 
 @njit(cache=True, inline="always")

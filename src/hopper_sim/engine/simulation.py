@@ -91,7 +91,9 @@ class Engine:
         numba.set_num_threads(self.threads)
         # The work split is fixed by the scene, not by the threads: same result on any machine.
         self.chunks = int(check_range("chunks", chunks, 1, 256, lo_open=False))
-        self.fbuf = np.zeros((self.chunks, n, 3))  # zero between force calls (see the kernel)
+        # zero between force calls (see the kernel); a fourth column for the plates' wedge only
+        wedge = contact.plate_friction > 0.0 and contact.plate_wedge > 0.0
+        self.fbuf = np.zeros((self.chunks, n, 4 if wedge else 3))
         self.ftouch = np.zeros((self.chunks, 2), np.int64)
         self._where = np.zeros(3)  # step, x, y of the deepest overlap within one kernel call
         self.worst = np.zeros((self.chunks, kernel.N_WORST))
@@ -136,6 +138,7 @@ class Engine:
         prm[kernel.MU_ROLL] = c.rolling_friction if c.rolling != "none" else 0.0
         prm[kernel.PLATE_ACCEL] = c.plate_friction * c.plate_load * math.hypot(*self.gravity)
         prm[kernel.PLATE_SLIP] = prm[kernel.PLATE_ACCEL] * self.dt / PLATE_SLIP_FRACTION
+        prm[kernel.PLATE_WEDGE] = c.plate_friction * c.plate_wedge
         prm[kernel.MU_PP], prm[kernel.MU_PW] = c.friction, c.wall_friction
         prm[kernel.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
         prm[kernel.KT_REF] = c.tangential_reference_overlap
@@ -157,8 +160,9 @@ class Engine:
         # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled in).
         self.units = (np.array([prm[kernel.THICKNESS]]) if self.shape == "disk" else None,
                       np.array([prm[kernel.MU_ROLL]]) if c.rolling_column >= 0 else None,
-                      np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_SLIP]])
-                      if prm[kernel.PLATE_ACCEL] > 0.0 else None)
+                      np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_SLIP],
+                                prm[kernel.PLATE_WEDGE], PLATE_SLIP_FRACTION])
+                      if prm[kernel.PLATE_ACCEL] > 0.0 or prm[kernel.PLATE_WEDGE] > 0.0 else None)
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""

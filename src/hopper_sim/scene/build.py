@@ -58,7 +58,8 @@ def contact_model(cfg, density):
         friction=f["particle"], wall_friction=f["wall"], tangential=m["tangential"],
         tangential_reference_overlap=m["tangential_reference_overlap"],
         rolling=r["model"], rolling_friction=r["friction"],
-        plate_friction=pl["friction"], plate_load=pl["load"]).validate(p["shape"])
+        plate_friction=pl["friction"], plate_load=pl["load"],
+        plate_wedge=pl["wedge"]).validate(p["shape"])
     given = m[NORMAL_LAWS[m["model"]].calibrated]
     if given is None:
         d_ref = p["diameters"][int(np.argmax(p["fractions"]))]

@@ -99,6 +99,8 @@ properties:
                  description: "mu_p of the particles on the front and back plates; 0: no face friction (thesis)"}
       load: {type: number, minimum: 0, maximum: 1, default: 0.0,
              description: "plate load N as a fraction of each particle's weight (both plates together); the face friction is mu_p N against the in-plane velocity, viscous below a slip speed of 20 mu_p N dt / m"}
+      wedge: {type: number, minimum: 0, maximum: 1, default: 0.0,
+              description: "further plate load per unit of the normal contact forces on the particle (particles and walls; both plates together): disks wedged between the plates press on them in proportion to the in-plane forces that squeeze them. N = load * m g + wedge * sum |F_n|; 0: none"}
     default: {}
   time:
     type: object
