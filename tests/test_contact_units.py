@@ -291,12 +291,19 @@ def test_wedged_face_friction_takes_a_share_of_each_normal_contact_force(load):
     eng.compute_forces()
     f_pair = mat.hertz_stiffness(c.e_star_pp, r / 2) * a_pair ** 1.5
     f_floor = mat.hertz_stiffness(c.e_star_pw, r) * a_floor ** 1.5
-    m = eng.mass[0]
-    # rel 1e-5: v / sqrt(v^2 + v_s^2) at 0.7 m/s against a slip speed of 1.2 mm/s
-    assert eng.force[1, 0] == pytest.approx(-mu_p * (load * m * g + wedge * f_pair), rel=1e-5)
-    assert eng.force[0, 0] == pytest.approx(-mu_p * (load * m * g + wedge * (f_pair + f_floor)),
-                                            rel=1e-5)
+    m, v = eng.mass[0], 0.7
+
+    def plates(contacts):  # Coulomb, smoothed below a slip speed of 20 dt (load / m)
+        f = mu_p * (load * m * g + wedge * contacts)
+        return -f * v / math.hypot(v, 20.0 * eng.dt * f / m)
+
+    assert eng.force[1, 0] == pytest.approx(plates(f_pair), rel=1e-9)
+    assert eng.force[0, 0] == pytest.approx(plates(f_pair + f_floor), rel=1e-9)
     assert eng.force[1, 1] == pytest.approx(f_pair, rel=1e-12)  # the contact itself unchanged
+    eng.vel[:] = 0.0  # at rest the friction is a drag: zero, and finite without a weight share
+    eng.invalidate()
+    eng.compute_forces()
+    assert np.all(np.isfinite(eng.force)) and np.all(eng.force[:, 0] == 0.0)
 
 
 def test_wedged_face_friction_stops_a_sliding_bed_layer_at_its_rate():

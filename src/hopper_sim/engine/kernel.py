@@ -259,7 +259,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         f_contacts += fbuf[b, i, 3]
                         fbuf[b, i, 3] = 0.0
             if plates is not None:
-                fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates, dt)
+                fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates)
                 fx += fpx
                 fy += fpy
             force[i, 0] = fx
@@ -268,17 +268,16 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
 
 
 @njit(cache=True, inline="always")
-def _plate_force(vx, vy, m, f_contacts, plates, dt):
+def _plate_force(vx, vy, m, f_contacts, plates):
     """Face friction of one particle: load = plates[0] m (a share of its weight, times mu_p)
     + plates[2] f_contacts (a share of its normal contact forces, times mu_p). Below the slip
-    speed it is a drag of at most PLATE_SLIP_FRACTION of the velocity per step (plates[1] for
-    the weight's share alone; a larger load gets a larger slip speed, at dt = 0 that one)."""
+    speed it is a drag that takes at most a fixed fraction of the velocity per step: plates[1]
+    for the weight's share alone, load * plates[3] / m for a larger load (plates[3] = the
+    step over that fraction), the same whether or not this call advances a step."""
     load = plates[0] * m + plates[2] * f_contacts
     if load <= 0.0:
         return 0.0, 0.0
-    slip = plates[1]
-    if plates[2] > 0.0 and dt > 0.0:
-        slip = max(slip, load * dt / (plates[3] * m))
+    slip = plates[1] if plates[2] == 0.0 else max(plates[1], load * plates[3] / m)
     return plate_friction(vx, vy, load, slip)
 
 

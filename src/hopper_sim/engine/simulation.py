@@ -161,7 +161,7 @@ class Engine:
         self.units = (np.array([prm[kernel.THICKNESS]]) if self.shape == "disk" else None,
                       np.array([prm[kernel.MU_ROLL]]) if c.rolling_column >= 0 else None,
                       np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_SLIP],
-                                prm[kernel.PLATE_WEDGE], PLATE_SLIP_FRACTION])
+                                prm[kernel.PLATE_WEDGE], self.dt / PLATE_SLIP_FRACTION])
                       if prm[kernel.PLATE_ACCEL] > 0.0 or prm[kernel.PLATE_WEDGE] > 0.0 else None)
 
     def set_drag(self, drag):
