@@ -35,8 +35,8 @@ from .neighbors import segment_contact
 # Float parameters, prm[...]
 DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
     OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG, GAMMA, THICKNESS, \
-    MU_ROLL, PLATE_ACCEL, PLATE_SLIP, PLATE_WEDGE = range(24)
-N_FLOAT_PARAMS = 24
+    MU_ROLL, PLATE_ACCEL, PLATE_WEDGE = range(23)
+N_FLOAT_PARAMS = 23
 # Integer parameters, iprm[...]: the normal law, the tangential stiffness rule, the integrator,
 # the contact geometry (sphere or disk), and the history column of the rolling torque (-1: off)
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)
@@ -84,7 +84,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
     unused ones pruned, so the thesis' spheres pay nothing for them.
 
     The plates' friction is applied in the reduction, where each particle's forces are whole:
-    its load may include a share of the normal contact forces on it (``plates[2]`` > 0, the
+    its load may include a share of the normal contact forces on it (``plates[1]`` > 0, the
     wedge), which chunks then add up in a fourth buffer column (``fbuf`` has one only then).
     """
     nchunk = fbuf.shape[0]
@@ -215,7 +215,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                                 bad, bad_kind = i, kind
                     fxi -= fn * nx
                     fyi -= fn * ny
-                    fni += fn
+                    if wedge:
+                        fni += fn
                     if mu_pw > 0.0:
                         vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
                         kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * ri,
@@ -270,15 +271,13 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
 @njit(cache=True, inline="always")
 def _plate_force(vx, vy, m, f_contacts, plates):
     """Face friction of one particle: load = plates[0] m (a share of its weight, times mu_p)
-    + plates[2] f_contacts (a share of its normal contact forces, times mu_p). Below the slip
-    speed it is a drag that takes at most a fixed fraction of the velocity per step: plates[1]
-    for the weight's share alone, load * plates[3] / m for a larger load (plates[3] = the
-    step over that fraction), the same whether or not this call advances a step."""
-    load = plates[0] * m + plates[2] * f_contacts
+    + plates[1] f_contacts (a share of its normal contact forces, times mu_p). Below the slip
+    speed load * plates[2] / m (plates[2] = the step over the fraction of the velocity the drag
+    may take in one step) it is a viscous drag, the same whether or not this call advances."""
+    load = plates[0] * m + plates[1] * f_contacts
     if load <= 0.0:
         return 0.0, 0.0
-    slip = plates[1] if plates[2] == 0.0 else max(plates[1], load * plates[3] / m)
-    return plate_friction(vx, vy, load, slip)
+    return plate_friction(vx, vy, load, load * plates[2] / m)
 
 
 @njit(cache=True, inline="always")

@@ -137,7 +137,6 @@ class Engine:
         prm[kernel.THICKNESS] = self.thickness if self.shape == "disk" else 0.0
         prm[kernel.MU_ROLL] = c.rolling_friction if c.rolling != "none" else 0.0
         prm[kernel.PLATE_ACCEL] = c.plate_friction * c.plate_load * math.hypot(*self.gravity)
-        prm[kernel.PLATE_SLIP] = prm[kernel.PLATE_ACCEL] * self.dt / PLATE_SLIP_FRACTION
         prm[kernel.PLATE_WEDGE] = c.plate_friction * c.plate_wedge
         prm[kernel.MU_PP], prm[kernel.MU_PW] = c.friction, c.wall_friction
         prm[kernel.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
@@ -160,8 +159,8 @@ class Engine:
         # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled in).
         self.units = (np.array([prm[kernel.THICKNESS]]) if self.shape == "disk" else None,
                       np.array([prm[kernel.MU_ROLL]]) if c.rolling_column >= 0 else None,
-                      np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_SLIP],
-                                prm[kernel.PLATE_WEDGE], self.dt / PLATE_SLIP_FRACTION])
+                      np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_WEDGE],
+                                self.dt / PLATE_SLIP_FRACTION])
                       if prm[kernel.PLATE_ACCEL] > 0.0 or prm[kernel.PLATE_WEDGE] > 0.0 else None)
 
     def set_drag(self, drag):
