@@ -6,11 +6,11 @@
 
 1. The flowing state, made by hopper_sim: the thesis scene (theta = 60 deg, D = 4.5 cm, 8750
    particles, mu = 0.5; plastic, or with --model restitution the law class of LAMMPS' input:
-   Hertz, damping ~ sqrt(m* dF/dalpha) at e = 0.7, Mindlin) is filled, the plate goes, and the discharge runs to
-   ``--t-open`` (1.0 s) after it, particles leaving 2 cm below the outlet as in a run. The state
-   of the particles left (positions, velocities, spins, radii, masses) is cached in
-   ``<workdir>/flowing_<scene hash>_t<t-open>.npz`` (workdir: the system's temp folder unless
-   given) so that repeated runs skip this part.
+   Hertz, damping ~ sqrt(m* dF/dalpha) at e = 0.7, Mindlin) is filled, the plate goes, and the
+   discharge runs to ``--t-open`` (1.0 s) after it, particles leaving 2 cm below the outlet as
+   in a run. The state of the particles left (positions, velocities, spins, radii, masses) is
+   cached in ``<workdir>/flowing_<scene hash>_t<t-open>.npz`` (workdir: the system's temp
+   folder unless given) so that repeated runs skip this part.
 2. Both codes start from that state (no contact history in either) and run ``--warmup`` steps
    (untimed: numba's compilation for us, the same stretch of flow for both), then ``--steps``
    timed steps at ``--dt``, particles lost at y = -0.10 m (the bottom of LAMMPS' box; we remove
