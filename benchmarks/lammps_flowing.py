@@ -2,7 +2,7 @@
 
     python benchmarks/lammps_flowing.py [--steps 20000] [--dt 2e-5] [--warmup 2000]
         [--workdir DIR] [--lmp lmp] [--params .../params.lmp] [--walls prism] [--refresh]
-        [--model plastic|restitution]
+        [--model plastic|restitution] [--set KEY=VALUE ...]
 
 1. The flowing state, made by hopper_sim: the thesis scene (theta = 60 deg, D = 4.5 cm, 8750
    particles, mu = 0.5; plastic, or with --model restitution the law class of LAMMPS' input:
@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hopper_sim.fingerprint import result_scene
 from hopper_sim.scene.build import build
 from hopper_sim.scene.config import resolve
 from hopper_sim.scene.discharge import Discharge
@@ -141,7 +142,8 @@ def scene_cfg(model, extra=()):
 
 
 def cache_path(workdir, cfg, t_open):
-    key = hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:12]
+    # the state's identity: the scene as it decides the result (not the skin, the threads)
+    key = hashlib.sha256(json.dumps(result_scene(cfg), sort_keys=True, default=str).encode()).hexdigest()[:12]
     return Path(workdir) / f"flowing_{key}_t{t_open:g}.npz"
 
 
@@ -277,7 +279,7 @@ def run_lammps_own(args, cfg):
 def our_engine(args, st, threads=1):
     """The scene's engine at the benchmark's dt (one thread unless asked), with the cached state
     written in."""
-    scene = build(scene_cfg(args.model, [f"time.dt={args.dt!r}", f"threads={threads}"]))
+    scene = build(scene_cfg(args.model, [f"time.dt={args.dt!r}", f"threads={threads}", *args.set]))
     eng = scene.engine
     eng.walls.active[scene.wall_ids["plate"]] = False
     idx = st["index"]
@@ -325,6 +327,7 @@ def run_ours(args, st):
             "particles_start": n0, "particles_end": int(eng.alive.size), "particles_mean": ps / args.steps,
             "steps": args.steps, "dt": eng.dt, "wall_s": wall, "particle_steps_per_s": ps / wall,
             "cpu_s": cpu, "particle_steps_per_cpu_s": ps / cpu, "neighbor_builds": eng.rebuilds - builds0, "skin_m": eng.skin,
+            "skin_horizon_steps": eng.skin_horizon, "pair_entries_per_particle": eng.pair_entries() / eng.alive.size,
             "ke_start_J": ke0, "ke_end_J": translational_ke(eng)}
 
 
@@ -355,6 +358,8 @@ def main():
                         "class LAMMPS runs here; no plastic overlaps for it to release)")
     p.add_argument("--skip-lammps", action="store_true")
     p.add_argument("--skip-ours", action="store_true")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="scene override for our timed engine only, e.g. neighbor.skin=0.5 (repeatable)")
     args = p.parse_args()
     if args.steps < 1 or args.warmup < 0 or not args.dt > 0 or args.repeat < 1:
         p.error("need --steps >= 1, --warmup >= 0, --dt > 0, --repeat >= 1")

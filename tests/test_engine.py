@@ -229,6 +229,53 @@ def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():
     np.testing.assert_array_equal(runs[2][0], runs[2][1])
 
 
+def box_walls(side):
+    walls = Walls()
+    corners = [(0.0, 0.0), (side, 0.0), (side, side), (0.0, side)]
+    for k in range(4):
+        walls.add(f"side{k}", corners[k], corners[(k + 1) % 4])
+    return walls
+
+
+def test_a_skin_horizon_gives_each_particle_room_for_its_speed_and_changes_no_result():
+    # A boxed gas, a tenth of it fast: each particle's half skin is half the rest skin plus
+    # what it covers in `horizon` steps at its speed of the build (at most the smallest
+    # diameter). The lists then hold exactly the pairs closer than r_i + r_j + h_i + h_j (walls:
+    # r_i + 2 h_i), the fast few stop forcing rebuilds, and the run is bit for bit the run
+    # with one skin for all (every contact is listed either way).
+    pos, radius, vel = random_gas(n=80, seed=3, speed=0.02)
+    vel[::10] *= 40.0
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.3)
+    runs = {}
+    for horizon in (0, 30):
+        eng = Engine(pos, radius, c, walls=box_walls(0.08), vel=vel, gravity=(0, -9.81), threads=1,
+                     skin=0.1 * radius.min(), skin_horizon=horizon)
+        eng.run(1500)
+        runs[horizon] = eng
+    a, b = runs[0], runs[30]
+    for name in ("pos", "vel", "omega"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert b.rebuilds < 0.6 * a.rebuilds
+    np.testing.assert_array_equal(a.half_skin, 0.05 * radius.min())
+    speed = np.hypot(*b.vel.T)
+    b.rebuild()
+    expect = 0.05 * radius.min() + np.minimum(30 * b.dt * speed, 2 * radius.min())
+    np.testing.assert_allclose(b.half_skin, expect, rtol=1e-12)
+    assert b.half_skin.max() > 3 * b.half_skin.min()
+    reach = radius + b.half_skin
+    d = np.hypot(*(b.pos[:, None] - b.pos[None]).transpose(2, 0, 1))
+    cap = b.nb[1].size // b.n
+    listed = {(i, int(j)) for i in range(b.n) for j in b.nb[1][i * cap:i * cap + b.nb[0][i]]}
+    assert listed == {(i, j) for i in range(b.n) for j in range(i + 1, b.n)
+                      if d[i, j] < reach[i] + reach[j]}
+    x, y = b.pos.T
+    gap = np.stack([y, 0.08 - x, 0.08 - y, x], 1)  # to the four sides, in the order added
+    near = gap < (radius + 2 * b.half_skin)[:, None]
+    assert b.wall_entries() == np.count_nonzero(near) > 0
+    with pytest.raises(ParameterError, match="neighbor.horizon"):
+        Engine(pos, radius, c, skin_horizon=-1)
+
+
 def test_disk_shape_mass_and_inertia():
     c = ContactModel(model="elastic")  # Thornton & Ning's plastic law is for spheres only
     eng = Engine([[0, 0]], [0.004], c, shape="disk", thickness=0.0032, gravity=(0, 0))

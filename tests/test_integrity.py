@@ -57,13 +57,17 @@ def test_one_two_and_four_threads_give_identical_files(reference, tmp_path):
 
 
 def test_the_skin_changes_how_often_lists_are_rebuilt_never_the_result(reference, tmp_path):
-    # Every contact is in the list whatever the skin, and particles that leave are parked, so
-    # the rebuild schedule must not show in the result.
-    for skin in (0.05, 0.6):
-        out = tmp_path / f"skin{skin}.nc"
-        rec = simulate_to_file(config.load(TINY, SETS + [f"neighbor.skin={skin}"]), out, progress=False)
+    # Every contact is in the list whatever the skin and its horizon, and particles that leave
+    # are parked, so the rebuild schedule must not show in the result.
+    rebuilds = {}
+    for skin, horizon in ((0.05, 0), (0.6, 0), (0.05, 200)):
+        out = tmp_path / f"skin{skin}_{horizon}.nc"
+        cfg = config.load(TINY, SETS + [f"neighbor.skin={skin}", f"neighbor.horizon={horizon}"])
+        rec = simulate_to_file(cfg, out, progress=False)
+        rebuilds[skin, horizon] = rec.rebuilds["discharge"]
         assert rec.rebuilds["discharge"] > 0
-        assert comparable(out).identical(comparable(reference)), skin
+        assert comparable(out).identical(comparable(reference)), (skin, horizon)
+    assert rebuilds[0.05, 200] < rebuilds[0.05, 0]
 
 
 def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):

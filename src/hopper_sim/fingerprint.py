@@ -36,9 +36,11 @@ ANALYSIS = ("analysis", "thesis.py", "data", "io")
 
 
 # Scene keys that change how a run goes, never what it gives: left out of its identity.
-# The skin is among them: it decides how often the lists are rebuilt, and a rebuild changes
-# nothing (every contact is in the list either way, and particles that leave are parked).
-NOT_RESULT_KEYS = (("threads",), ("output", "checkpoint_interval"), ("neighbor", "skin"))
+# The skin and its horizon are among them: they decide how often the lists are rebuilt, and a
+# rebuild changes nothing (every contact is in the list either way, rows are sorted, and
+# particles that leave are parked).
+NOT_RESULT_KEYS = (("threads",), ("output", "checkpoint_interval"), ("neighbor", "skin"),
+                   ("neighbor", "horizon"))
 
 
 def result_scene(cfg: dict) -> dict:

@@ -319,30 +319,33 @@ def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchun
 
 
 @njit(cache=True, parallel=True)
-def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, alive, prm, h,
-                dt, nchunk, rotate, disp):
-    """The first half of a Verlet step in one pass: v += h a, then x += dt v; disp[c] = the
-    largest squared displacement since the last rebuild in chunk c."""
+def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, half_skin, alive,
+                prm, h, dt, nchunk, rotate, disp):
+    """The first half of a Verlet step in one pass: v += h a, then x += dt v; disp[c] > 0 where
+    a particle of chunk c has moved farther than its half skin since the last rebuild (the
+    largest squared displacement less the squared half skin)."""
     gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
-        m = 0.0
+        m = -np.inf
         for k in range(lo, hi):
             i = alive[k]
             _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
-            m = max(m, _drift_one(pos, vel, pos_ref, i, dt))
+            m = max(m, _drift_one(pos, vel, pos_ref, i, dt) - half_skin[i] * half_skin[i])
         disp[c] = m
 
 
 @njit(cache=True, parallel=True)
-def _drift(pos, vel, pos_ref, alive, dt, nchunk, disp):
+def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
+    """x += dt v; disp as in ``_kick_drift``."""
     n = alive.size
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
-        m = 0.0
+        m = -np.inf
         for k in range(lo, hi):
-            m = max(m, _drift_one(pos, vel, pos_ref, alive[k], dt))
+            i = alive[k]
+            m = max(m, _drift_one(pos, vel, pos_ref, i, dt) - half_skin[i] * half_skin[i])
         disp[c] = m
 
 
@@ -377,19 +380,19 @@ def _health(vel, alive, v_limit):
 
 @njit(cache=True)
 def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive, pos_ref,
-            nb_count, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
+            half_skin, nb_count, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
             fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where, disks, rolling, plates):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
     its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
     ``where`` gets (step within the call, x, y) of the deepest overlap when it is reached.
 
-    The first half of a step is kick + drift; a drift past half the skin returns NEED_REBUILD
-    with the step half done, and the caller resumes it (resume_mid_step) after the rebuild.
+    The first half of a step is kick + drift; a particle's drift past its half skin (since the
+    last rebuild, at ``pos_ref``) returns NEED_REBUILD with the step half done, and the caller
+    resumes it (resume_mid_step) after the rebuild.
     On entry ``force``/``torque`` hold the forces at the current positions.
     """
     nchunk = fbuf.shape[0]
     dt = prm[DT]
-    half_skin2 = 0.25 * prm[SKIN] * prm[SKIN]
     predicted = iprm[INTEGRATOR] == VERLET_PREDICTED
     verlet = iprm[INTEGRATOR] == VERLET or predicted
     rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0 or iprm[ROLL_COLUMN] >= 0
@@ -404,12 +407,12 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
         if not (resume_mid_step and s == 0):
             if verlet:
                 _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref,
-                            alive, prm, 0.5 * dt, dt, nchunk, rotate, disp)
+                            half_skin, alive, prm, 0.5 * dt, dt, nchunk, rotate, disp)
             else:  # explicit Euler: position and velocity both from the state at step n
-                _drift(pos, vel, pos_ref, alive, dt, nchunk, disp)
+                _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp)
                 _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, dt, nchunk,
                       rotate, vmax2)
-            if disp.max() > half_skin2:
+            if disp.max() > 0.0:
                 return s, NEED_REBUILD, -1, worst_ratio, worst_part, deep_max, deep
         if predicted:
             force_old[:] = force

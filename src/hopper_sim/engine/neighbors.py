@@ -1,4 +1,11 @@
-"""O(N) neighbour search: cell binning into a half Verlet list with a skin.
+"""O(N) neighbour search: cell binning into a half Verlet list with a skin per particle.
+
+Each particle i may move ``half_skin[i]`` from where the list was built before the list must be
+rebuilt; the list holds every pair closer than r_i + r_j + half_skin[i] + half_skin[j], so no
+contact can form that it misses. The half skin is the rest skin's half plus the distance the
+particle covers at its speed of the build in ``horizon`` seconds (``half_skins``): a fast
+particle near the outlet gets the room it needs to last that long, the slow bulk keeps short
+rows. With no horizon every particle has half the skin, the classic single-skin list.
 
 The list is padded rows: row i holds ``count[i]`` partners j > i, sorted, at ``i*cap ...``, and
 every entry owns the history of its contact. A rebuild writes into the spare set of buffers of
@@ -17,10 +24,21 @@ from numba import njit, prange
 
 
 @njit(cache=True)
-def _bin_particles(pos, radius, alive, cell):
+def half_skins(vel, alive, skin, horizon, cap, out):
+    """out[i] = skin / 2 + min(horizon |v_i|, cap) for the alive particles."""
+    for k in range(alive.size):
+        i = alive[k]
+        speed = math.sqrt(vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1])
+        room = horizon * speed
+        out[i] = 0.5 * skin + (room if room < cap else cap)  # a NaN speed gets the cap
+
+
+@njit(cache=True)
+def _bin_particles(pos, reach, alive, cell):
     """Counting sort of alive particles into square cells, row by row: returns the grid, the
-    cell of each particle, and the members with their coordinates and radii in cell order (so
-    that a row of three cells is one contiguous stretch of memory to scan)."""
+    cell of each particle, and the members with their coordinates and reaches (radius + half
+    skin) in cell order (so that a row of three cells is one contiguous stretch of memory to
+    scan)."""
     n = alive.size
     xmin = ymin = np.inf
     xmax = ymax = -np.inf
@@ -49,23 +67,22 @@ def _bin_particles(pos, radius, alive, cell):
         i = alive[k]
         q = fill[cell_of[i]]
         members[q] = i
-        mxyr[q, 0], mxyr[q, 1], mxyr[q, 2] = pos[i, 0], pos[i, 1], radius[i]
+        mxyr[q, 0], mxyr[q, 1], mxyr[q, 2] = pos[i, 0], pos[i, 1], reach[i]
         fill[cell_of[i]] += 1
     return ncx, ncy, counts, members, mxyr, cell_of
 
 
 @njit(cache=True, parallel=True)
-def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl,
-                count, nj, xi, pl):
+def _build_rows(pos, reach, alive, geom, old_count, old_j, old_xi, old_pl, count, nj, xi, pl):
     ncx, ncy, counts, members, mxyr, cell_of = geom
-    n = radius.size
+    n = reach.size
     cap = nj.size // n
     old_cap = old_j.size // n if old_j.size else 0
     has_history = pl.shape[0] > 0
     keep_pl = has_history and old_pl.shape[0] > 0
     for k in prange(alive.size):
         i = alive[k]
-        xi_, yi_, ri = pos[i, 0], pos[i, 1], radius[i]
+        xi_, yi_, ri = pos[i, 0], pos[i, 1], reach[i]
         cy, cx = cell_of[i] // ncx, cell_of[i] % ncx
         x_lo, x_hi = max(cx - 1, 0), min(cx + 1, ncx - 1)
         lo = i * cap
@@ -75,7 +92,7 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
             for q in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
                 dx = mxyr[q, 0] - xi_
                 dy = mxyr[q, 1] - yi_
-                cut = ri + mxyr[q, 2] + skin
+                cut = ri + mxyr[q, 2]
                 j = members[q]
                 # Whether a candidate is in reach is a coin toss the CPU cannot predict, so it
                 # is no branch: every candidate is written to the next free slot and kept (m
@@ -114,21 +131,29 @@ def _build_rows(pos, radius, alive, skin, geom, old_count, old_j, old_xi, old_pl
 
 
 @njit(cache=True)
-def rebuild_lists(pos, radius, alive, skin, old_nb, new_nb, walls, corners, active, old_wn, new_wn):
-    """Both lists in one compiled call (one dispatch, no Python between the passes): the pair list
-    into ``new_nb`` and the wall list into ``new_wn``, each carrying its history from the old.
+def rebuild_lists(pos, vel, radius, alive, skin, horizon, cap, half_skin, reach, old_nb, new_nb,
+                  walls, corners, active, old_wn, new_wn):
+    """Both lists in one compiled call (one dispatch, no Python between the passes): each alive
+    particle's half skin into ``half_skin`` (``half_skins``), the pair list into ``new_nb`` and
+    the wall list into ``new_wn``, each carrying its history from the old. ``reach`` is scratch.
     Returns (longest pair row, -1 or a particle with more walls in reach than slots); a longest
     row beyond the buffers' cap means the pair list did not fit (the caller grows it and calls
     again)."""
-    geom = _bin_particles(pos, radius, alive, 2.0 * radius.max() + skin)
-    _build_rows(pos, radius, alive, skin, geom, old_nb[0], old_nb[1], old_nb[2], old_nb[3],
+    half_skins(vel, alive, skin, horizon, cap, half_skin)
+    longest_reach = 0.0
+    for k in range(alive.size):
+        i = alive[k]
+        reach[i] = radius[i] + half_skin[i]
+        longest_reach = max(longest_reach, reach[i])
+    geom = _bin_particles(pos, reach, alive, 2.0 * longest_reach)
+    _build_rows(pos, reach, alive, geom, old_nb[0], old_nb[1], old_nb[2], old_nb[3],
                 new_nb[0], new_nb[1], new_nb[2], new_nb[3])
     count = new_nb[0]
     longest = 0
     for k in range(alive.size):
         longest = max(longest, count[alive[k]])
-    bad = build_wall_list(pos, radius, alive, skin, walls, corners, active, old_wn[0], old_wn[1],
-                          old_wn[2], new_wn[0], new_wn[1], new_wn[2])
+    bad = build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_wn[0],
+                          old_wn[1], old_wn[2], new_wn[0], new_wn[1], new_wn[2])
     return longest, bad
 
 
@@ -159,11 +184,12 @@ def segment_contact(px, py, seg, corner):
 
 
 @njit(cache=True, parallel=True)
-def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, old_xi, old_pl,
+def build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_idx, old_xi, old_pl,
                     idx, xi, pl):
-    """Per-particle slots of the active walls within reach, written into (idx, xi, pl), each
-    slot carrying its contact's history from the old slots. Returns -1, or a particle that had
-    more walls within reach than there are slots."""
+    """Per-particle slots of the active walls within reach (radius + a whole skin: room for a
+    wall moved by hand between rebuilds too), written into (idx, xi, pl), each slot carrying its
+    contact's history from the old slots. Returns -1, or a particle that had more walls within
+    reach than there are slots."""
     slots = idx.shape[1]
     has_history = pl.shape[0] > 0
     keep_pl = has_history and old_pl.shape[0] > 0
@@ -179,7 +205,7 @@ def build_wall_list(pos, radius, alive, skin, walls, corners, active, old_idx, o
         line[w, 2] = line[w, 0] * walls[w, 0] + line[w, 1] * walls[w, 1]
     for k in prange(alive.size):
         i = alive[k]
-        px, py, reach = pos[i, 0], pos[i, 1], radius[i] + skin
+        px, py, reach = pos[i, 0], pos[i, 1], radius[i] + 2.0 * half_skin[i]
         m = 0
         for w in range(nw):
             if not active[w] or abs(line[w, 0] * px + line[w, 1] * py - line[w, 2]) >= reach:

@@ -51,7 +51,7 @@ class Engine:
 
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
-                 dt=None, safety=None, impact_speed=1.0, skin=None,
+                 dt=None, safety=None, impact_speed=1.0, skin=None, skin_horizon=0,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
                  overlap_check=0.3, overlap_limit=0.9, speed_limit=None):
         contact.validate(shape)
@@ -87,6 +87,12 @@ class Engine:
             self.dt = check_range("dt", dt, 0.0, None)
             check_user_dt(self.dt, self.dt_report, stacklevel=2)  # warn at the caller of Engine()
         self.skin = 0.5 * 2 * sizes.min() if skin is None else check_range("skin", skin, 0.0, None)
+        # Each particle's half skin grows by what it covers at its speed in skin_horizon steps
+        # (0: one skin for all), up to the smallest diameter (a runaway must not blow up the cells).
+        self.skin_horizon = int(check_range("neighbor.horizon", skin_horizon, 0, None, lo_open=False))
+        self.skin_cap = 2.0 * sizes.min()
+        self.half_skin = np.full(n, 0.5 * self.skin)
+        self._reach = np.zeros(n)  # scratch of the rebuild
         self.threads = numba.get_num_threads() if threads is None else int(threads)
         numba.set_num_threads(self.threads)
         # The work split is fixed by the scene, not by the threads: same result on any machine.
@@ -186,8 +192,10 @@ class Engine:
         """Rebuild the pair and wall lists at the current positions, carrying contact history."""
         started = _time.perf_counter()
         while True:
-            longest, bad = rebuild_lists(self.pos, self.radius, self.alive, self.skin, self.nb,
-                                         self._nb_spare, self.walls.segments, self.walls.corners,
+            longest, bad = rebuild_lists(self.pos, self.vel, self.radius, self.alive, self.skin,
+                                         self.skin_horizon * self.dt, self.skin_cap,
+                                         self.half_skin, self._reach, self.nb, self._nb_spare,
+                                         self.walls.segments, self.walls.corners,
                                          self.walls.active, self.wn, self._wn_spare)
             cap = self._nb_spare[1].size // max(self.n, 1)
             if longest <= cap:
@@ -253,7 +261,7 @@ class Engine:
             started = _time.perf_counter()
             done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance(
                 self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, inv_m,
-                inv_i, self.alive, self.pos_ref, *self.nb, self.walls.segments,
+                inv_i, self.alive, self.pos_ref, self.half_skin, *self.nb, self.walls.segments,
                 self.walls.corners, *self.wn, self.fbuf, self.ftouch, self.prm, self.iprm, left,
                 self._resume, self.worst, self._where, *self.units)
             self.time_kernel += _time.perf_counter() - started

@@ -105,7 +105,8 @@ def build(cfg) -> Scene:
     p, o = cfg["particles"], cfg["overlap"]
     eng = Engine(pos, radii, contact, walls=walls, shape=p["shape"], thickness=p["thickness"],
                  gravity=(0.0, -G), dt=t["dt"], safety=t["safety"], impact_speed=t["impact_speed"],
-                 skin=cfg["neighbor"]["skin"] * 2 * radii.min(), integrator=t["integrator"],
+                 skin=cfg["neighbor"]["skin"] * 2 * radii.min(),
+                 skin_horizon=cfg["neighbor"]["horizon"], integrator=t["integrator"],
                  threads=cfg["threads"], chunks=cfg["chunks"], overlap_record=o["record"],
                  overlap_check=o["check"], overlap_limit=o["limit"],
                  speed_limit=10 * math.sqrt(2 * G * height) + 10 * cfg["jam"]["kick_speed"])

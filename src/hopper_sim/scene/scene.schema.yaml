@@ -187,8 +187,10 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      skin: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.5,
-             description: "neighbour-list skin, fraction of the smallest diameter; only a matter of speed, never of the result. 0.5 was the fastest of 0.15-1.0 on the thesis case (benchmarks/whole_run.py)"}
+      skin: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.15,
+             description: "neighbour-list skin of a particle at rest, fraction of the smallest diameter; only a matter of speed, never of the result. 0.15 with a horizon of 40 steps was the fastest on the thesis case (benchmarks/whole_run.py, README Performance); with no horizon 0.5 was"}
+      horizon: {type: integer, minimum: 0, default: 40,
+                description: "steps: each particle's half skin grows by the distance it covers in this many steps at its speed when the list is built (at most the smallest diameter), so fast particles stop forcing rebuilds and slow ones keep short rows; 0: one skin for all. Only a matter of speed, never of the result"}
     default: {}
   overlap:
     type: object
