@@ -310,6 +310,32 @@ def test_blow_up_names_step_particle_and_safe_dt():
         eng.run(2000)
 
 
+def test_a_steps_closing_half_kick_riding_on_the_next_pass_changes_nothing():
+    # Within one call each step's closing half-kick shares a pass with the next step's opening
+    # one; a call of one step closes it on its own. Both must give the same bits, and a
+    # runaway must be caught at the same step and particle.
+    pos, radius, vel = random_gas(seed=5)
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4)
+    make = lambda: Engine(pos, radius, c, walls=box_walls(0.08), vel=vel, gravity=(0, -9.81),
+                          threads=1, skin=0.1 * radius.min())
+    whole, stepped = make().run(700), make()
+    for _ in range(700):
+        stepped.run(1)
+    assert whole.rebuilds > 10
+    for name in ("pos", "vel", "omega"):
+        np.testing.assert_array_equal(getattr(whole, name), getattr(stepped, name))
+    messages = []
+    for steps_per_call in (5000, 1):
+        eng = Engine([[0.0, 0.0], [0.1, 0.0]], [0.003, 0.003], c, gravity=(0, -9.81), threads=1,
+                     speed_limit=0.5)
+        eng.vel[1] = [0.0, 0.2]  # the second particle reaches the limit later
+        with pytest.raises(SimulationError, match=r"particle 0 has a runaway speed") as err:
+            for _ in range(5000 // steps_per_call):
+                eng.run(steps_per_call)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]
+
+
 def test_user_dt_above_the_stability_limit_is_refused_before_running():
     with pytest.raises(ParameterError, match=r"dt = 0.001 s is above the stability limit .* allowed: dt <="):
         Engine([[0, 0]], [0.003], ContactModel(), dt=1e-3)

@@ -337,6 +337,31 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
 
 
 @njit(cache=True, parallel=True)
+def _kick_kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, half_skin,
+                     alive, prm, h, dt, v2lim, nchunk, rotate, bad, disp):
+    """The last step's closing half-kick and this step's opening one, then the drift, in one
+    pass: the same arithmetic as ``_kick`` then ``_kick_drift``, one sweep over memory fewer.
+    bad[c] = the first particle of chunk c whose velocity at the end of the last step was
+    non-finite (-2 - i) or a runaway (i), -1 if none; disp as in ``_kick_drift``."""
+    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
+    n = alive.size
+    for c in prange(nchunk):
+        lo, hi = _chunk(c, nchunk, n)
+        m = -np.inf
+        first = -1
+        for k in range(lo, hi):
+            i = alive[k]
+            v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag,
+                           rotate)
+            if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
+                first = i if math.isfinite(v2) else -2 - i
+            _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
+            m = max(m, _drift_one(pos, vel, pos_ref, i, dt) - half_skin[i] * half_skin[i])
+        bad[c] = first
+        disp[c] = m
+
+
+@njit(cache=True, parallel=True)
 def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
     """x += dt v; disp as in ``_kick_drift``."""
     n = alive.size
@@ -388,7 +413,10 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
 
     The first half of a step is kick + drift; a particle's drift past its half skin (since the
     last rebuild, at ``pos_ref``) returns NEED_REBUILD with the step half done, and the caller
-    resumes it (resume_mid_step) after the rebuild.
+    resumes it (resume_mid_step) after the rebuild. With velocity Verlet a step's closing
+    half-kick rides on the next step's first pass (``_kick_kick_drift``), and its health check
+    with it; the call's last step closes with a pass of its own, so that the velocities are
+    whole-step ones whenever the call returns at a step's end.
     On entry ``force``/``torque`` hold the forces at the current positions.
     """
     nchunk = fbuf.shape[0]
@@ -403,9 +431,21 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
     deep_max, deep = 0, 0
     force_old = np.empty_like(force) if predicted else np.empty((0, 2))
     torque_old = np.empty_like(torque) if predicted else np.empty(0)
+    bad_end = np.full(nchunk, -1, np.int64)
+    closing = False  # the last step's closing half-kick is still to do
     for s in range(nsteps):
         if not (resume_mid_step and s == 0):
-            if verlet:
+            if closing:
+                _kick_kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref,
+                                 half_skin, alive, prm, 0.5 * dt, dt, v2lim, nchunk, rotate,
+                                 bad_end, disp)
+                closing = False
+                for c in range(nchunk):
+                    if bad_end[c] != -1:  # the last step ended unhealthy: it is the one reported
+                        b = bad_end[c]
+                        return (s - 1, NON_FINITE if b < -1 else RUNAWAY, b if b >= 0 else -2 - b,
+                                worst_ratio, worst_part, deep_max, deep)
+            elif verlet:
                 _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref,
                             half_skin, alive, prm, 0.5 * dt, dt, nchunk, rotate, disp)
             else:  # explicit Euler: position and velocity both from the state at step n
@@ -440,6 +480,9 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
             if worst[c, W_BAD] >= 0.0:
                 return (s, int(worst[c, W_BAD_KIND]), int(worst[c, W_BAD]), worst_ratio, worst_part,
                         deep_max, deep)
+        if verlet and not predicted and s < nsteps - 1:
+            closing = True
+            continue
         if verlet and not predicted:
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
                   nchunk, rotate, vmax2)
