@@ -43,6 +43,9 @@ NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)
 N_INT_PARAMS = 5
 VERLET, EXPLICIT_EULER, VERLET_PREDICTED = 0, 1, 2
 
+# A pre-test's slack: below a threshold by more than round-off, a ratio is not worth a division.
+LOOSE = 1.0 - 1e-9
+
 # Status codes
 OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY, OVERLAP_RUNAWAY = range(6)
 # Per-chunk diagnostics, worst[c, ...]: deepest overlap ratio and its particle, contacts deeper
@@ -140,25 +143,33 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     continue
                 d = math.sqrt(d2)
                 alpha = rsum - d
-                nx, ny = dx / d, dy / d
+                # one division each for the normal and the radii's ratios: divisions are the
+                # slowest of the contact's operations and their unit is shared by every one
+                inv_d = 1.0 / d
+                nx, ny = dx * inv_d, dy * inv_d
                 dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
                 t_lo, t_hi = min(t_lo, j), max(t_hi, j)
-                r_star = ri * rj / rsum
+                share_i = ri / rsum  # particle i's share of the centre distance
+                r_star = rj * share_i
                 kn = kn_pp0 * math.sqrt(r_star)
                 # the partner's mass only where the law reads it: one memory load less per contact
                 fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
                                         rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
                                         f_yield, nb_pl, e)
+                # The overlap's ratio to the smaller radius, divided out only where it may
+                # count: the loose pre-test lets every ratio the exact tests take through.
                 r_min = min(ri, rj)
-                ratio = alpha / r_min
-                if ratio > w_ratio:
-                    w_ratio, w_part = ratio, i
-                if ratio > rec_thr:
-                    n_deep += 1
-                    if ratio > check_thr and bad < 0:
-                        kind = _deep_overlap(ratio, dvx * nx + dvy * ny, r_min, limit_thr, rate)
-                        if kind != OK:
-                            bad, bad_kind = i, kind
+                if alpha > LOOSE * min(w_ratio, rec_thr) * r_min:
+                    ratio = alpha / r_min
+                    if ratio > w_ratio:
+                        w_ratio, w_part = ratio, i
+                    if ratio > rec_thr:
+                        n_deep += 1
+                        if ratio > check_thr and bad < 0:
+                            kind = _deep_overlap(ratio, dvx * nx + dvy * ny, r_min, limit_thr,
+                                                 rate)
+                            if kind != OK:
+                                bad, bad_kind = i, kind
                 fx, fy = -fn * nx, -fn * ny
                 if wedge:
                     fni += fn
@@ -167,7 +178,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     # t = z x n. Lever arms to the contact point split the centre distance in
                     # the ratio of the radii, so that they add up to d: angular momentum is
                     # then conserved exactly.
-                    li, lj = d * ri / rsum, d * rj / rsum
+                    li = d * share_i
+                    lj = d - li
                     vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
                     kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * r_star,
                                               e_pp, thick, rsum, k_el)
@@ -200,19 +212,22 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                             wn_pl[i, s, h] = 0.0
                         continue
                     alpha = ri - d
-                    nx, ny = (qx - xi_) / d, (qy - yi_) / d
+                    inv_d = 1.0 / d
+                    nx, ny = (qx - xi_) * inv_d, (qy - yi_) * inv_d
                     kn = kn_pw0 * math.sqrt(ri)
                     fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
                                             ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
-                    ratio = alpha / ri
-                    if ratio > w_ratio:
-                        w_ratio, w_part = ratio, i
-                    if ratio > rec_thr:
-                        n_deep += 1
-                        if ratio > check_thr and bad < 0:
-                            kind = _deep_overlap(ratio, vxi * nx + vyi * ny, ri, limit_thr, rate)
-                            if kind != OK:
-                                bad, bad_kind = i, kind
+                    if alpha > LOOSE * min(w_ratio, rec_thr) * ri:  # as for pairs
+                        ratio = alpha / ri
+                        if ratio > w_ratio:
+                            w_ratio, w_part = ratio, i
+                        if ratio > rec_thr:
+                            n_deep += 1
+                            if ratio > check_thr and bad < 0:
+                                kind = _deep_overlap(ratio, vxi * nx + vyi * ny, ri, limit_thr,
+                                                     rate)
+                                if kind != OK:
+                                    bad, bad_kind = i, kind
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if wedge:
