@@ -70,6 +70,26 @@ def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
     return OK
 
 
+@njit(cache=True, inline="always")
+def _record_overlap(alpha, r_min, closing_speed, i, w_ratio, w_part, n_deep, bad, bad_kind,
+                    rec_thr, check_thr, limit_thr, rate):
+    """One contact's overlap into the chunk's diagnostics (deepest ratio and its particle, deep
+    contacts, the first bad one); returns them updated. The ratio to the smaller radius is
+    divided out only where it may count: the loose pre-test lets every ratio the exact tests
+    take through."""
+    if alpha > LOOSE * min(w_ratio, rec_thr) * r_min:
+        ratio = alpha / r_min
+        if ratio > w_ratio:
+            w_ratio, w_part = ratio, i
+        if ratio > rec_thr:
+            n_deep += 1
+            if ratio > check_thr and bad < 0:
+                kind = _deep_overlap(ratio, closing_speed, r_min, limit_thr, rate)
+                if kind != OK:
+                    bad, bad_kind = i, kind
+    return w_ratio, w_part, n_deep, bad, bad_kind
+
+
 @njit(cache=True, parallel=True)
 def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
@@ -156,20 +176,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                 fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
                                         rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
                                         f_yield, nb_pl, e)
-                # The overlap's ratio to the smaller radius, divided out only where it may
-                # count: the loose pre-test lets every ratio the exact tests take through.
-                r_min = min(ri, rj)
-                if alpha > LOOSE * min(w_ratio, rec_thr) * r_min:
-                    ratio = alpha / r_min
-                    if ratio > w_ratio:
-                        w_ratio, w_part = ratio, i
-                    if ratio > rec_thr:
-                        n_deep += 1
-                        if ratio > check_thr and bad < 0:
-                            kind = _deep_overlap(ratio, dvx * nx + dvy * ny, r_min, limit_thr,
-                                                 rate)
-                            if kind != OK:
-                                bad, bad_kind = i, kind
+                w_ratio, w_part, n_deep, bad, bad_kind = _record_overlap(
+                    alpha, min(ri, rj), dvx * nx + dvy * ny, i, w_ratio, w_part, n_deep, bad,
+                    bad_kind, rec_thr, check_thr, limit_thr, rate)
                 fx, fy = -fn * nx, -fn * ny
                 if wedge:
                     fni += fn
@@ -217,17 +226,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     kn = kn_pw0 * math.sqrt(ri)
                     fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
                                             ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
-                    if alpha > LOOSE * min(w_ratio, rec_thr) * ri:  # as for pairs
-                        ratio = alpha / ri
-                        if ratio > w_ratio:
-                            w_ratio, w_part = ratio, i
-                        if ratio > rec_thr:
-                            n_deep += 1
-                            if ratio > check_thr and bad < 0:
-                                kind = _deep_overlap(ratio, vxi * nx + vyi * ny, ri, limit_thr,
-                                                     rate)
-                                if kind != OK:
-                                    bad, bad_kind = i, kind
+                    w_ratio, w_part, n_deep, bad, bad_kind = _record_overlap(
+                        alpha, ri, vxi * nx + vyi * ny, i, w_ratio, w_part, n_deep, bad, bad_kind,
+                        rec_thr, check_thr, limit_thr, rate)
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if wedge:
@@ -307,13 +308,14 @@ def _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, dr
 
 
 @njit(cache=True, inline="always")
-def _drift_one(pos, vel, pos_ref, i, dt):
-    """x += dt v for particle i; returns its squared displacement since the last rebuild."""
+def _drift_one(pos, vel, pos_ref, half_skin, i, dt):
+    """x += dt v for particle i; returns its squared displacement since the last rebuild less
+    its squared half skin (> 0: the lists must be rebuilt)."""
     pos[i, 0] += dt * vel[i, 0]
     pos[i, 1] += dt * vel[i, 1]
     ddx = pos[i, 0] - pos_ref[i, 0]
     ddy = pos[i, 1] - pos_ref[i, 1]
-    return ddx * ddx + ddy * ddy
+    return ddx * ddx + ddy * ddy - half_skin[i] * half_skin[i]
 
 
 @njit(cache=True, parallel=True)
@@ -347,7 +349,7 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
         for k in range(lo, hi):
             i = alive[k]
             _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
-            m = max(m, _drift_one(pos, vel, pos_ref, i, dt) - half_skin[i] * half_skin[i])
+            m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
         disp[c] = m
 
 
@@ -371,7 +373,7 @@ def _kick_kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_
             if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
                 first = i if math.isfinite(v2) else -2 - i
             _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
-            m = max(m, _drift_one(pos, vel, pos_ref, i, dt) - half_skin[i] * half_skin[i])
+            m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
         bad[c] = first
         disp[c] = m
 
@@ -385,7 +387,7 @@ def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
         m = -np.inf
         for k in range(lo, hi):
             i = alive[k]
-            m = max(m, _drift_one(pos, vel, pos_ref, i, dt) - half_skin[i] * half_skin[i])
+            m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
         disp[c] = m
 
 
