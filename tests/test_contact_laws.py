@@ -93,11 +93,14 @@ def test_plastic_loading_state_matches_thornton_ning_equations():
         k_unload = kn * math.sqrt(r_bar)
         alpha_p = a - (f_max / k_unload) ** (2 / 3)
         hist = np.zeros((1, 3))
-        assert thornton_ning_force(a, kn, f_y, hist, 0) == pytest.approx(f_max, rel=1e-13)
+
+        def force(alpha):
+            return thornton_ning_force(alpha, kn * alpha ** 1.5, kn, f_y, hist, 0)
+        assert force(a) == pytest.approx(f_max, rel=1e-13)
         assert hist[0, PL_K_UNLOAD] == pytest.approx(k_unload, rel=1e-13)
         assert hist[0, PL_ALPHA_P] == pytest.approx(alpha_p, rel=1e-12, abs=1e-15 * a)
-        assert thornton_ning_force(a * (1 - 1e-12), kn, f_y, hist, 0) == pytest.approx(f_max, rel=1e-9)
-        assert thornton_ning_force(hist[0, PL_ALPHA_P], kn, f_y, hist, 0) == 0.0
+        assert force(a * (1 - 1e-12)) == pytest.approx(f_max, rel=1e-9)
+        assert force(hist[0, PL_ALPHA_P]) == 0.0
 
 
 @pytest.mark.parametrize("model", ["elastic", "plastic"])

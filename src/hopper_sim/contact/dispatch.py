@@ -35,9 +35,9 @@ def normal_force(law, shape, alpha, alpha_dot, kn, e_star, thickness, r_sum, m_i
 
     ``kn`` is Hertz's k_n = 4/3 E* sqrt(R*) of a sphere contact; a disk contact uses E*, its
     thickness and ``r_sum`` (R1 + R2, or R against a wall) instead. ``m_j`` = 0: a wall. k_el is
-    a disk's elastic stiffness dF_el/dalpha, which its line-contact solve gives with the force
-    (``tangential_stiffness`` takes it instead of solving again); 0 for a sphere, whose
-    stiffness is one square root.
+    the elastic stiffness dF_el/dalpha at alpha (a sphere's 3/2 k_n sqrt(alpha), a disk's from
+    its line-contact solve), found with the force: ``tangential_stiffness`` takes it instead of
+    working it out again.
     """
     if shape == DISK:
         f_el, k_el = line_contact_force(alpha, e_star, thickness, r_sum)
@@ -45,23 +45,24 @@ def normal_force(law, shape, alpha, alpha_dot, kn, e_star, thickness, r_sum, m_i
             return viscous_restitution_force(f_el, k_el, alpha_dot, gamma, reduced_mass(m_i, m_j)), k_el
         f = f_el + beta * alpha * alpha_dot
         return (f if f > 0.0 else 0.0), k_el
+    # one square root of alpha for the force and the stiffness
+    sq = math.sqrt(alpha)
+    f_hertz = kn * alpha * sq
+    k_el = 1.5 * kn * sq
     if law == PLASTIC:
-        return thornton_ning_force(alpha, kn, f_yield, hist, e), 0.0
+        return thornton_ning_force(alpha, f_hertz, kn, f_yield, hist, e), k_el
     if law == RESTITUTION:
-        sq = math.sqrt(alpha)
-        return viscous_restitution_force(kn * alpha * sq, 1.5 * kn * sq, alpha_dot, gamma,
-                                         reduced_mass(m_i, m_j)), 0.0
-    return hertz_dashpot_force(alpha, alpha_dot, kn, beta), 0.0
+        return viscous_restitution_force(f_hertz, k_el, alpha_dot, gamma,
+                                         reduced_mass(m_i, m_j)), k_el
+    return hertz_dashpot_force(f_hertz, alpha, alpha_dot, beta), k_el
 
 
 @njit(cache=True, inline="always")
-def tangential_stiffness(model, shape, ratio, kn, alpha, alpha_ref, e_star, thickness, r_sum, k_el):
-    """Mindlin k_t = ratio * dF_el/dalpha at the current overlap (a disk's: ``k_el``, from
+def tangential_stiffness(model, shape, ratio, kn, alpha_ref, e_star, thickness, r_sum, k_el):
+    """Mindlin k_t = ratio * dF_el/dalpha at the current overlap (``k_el``, from
     ``normal_force``), or the same at alpha_ref."""
     if model == TANGENTIAL_MINDLIN:
-        if shape == DISK:
-            return ratio * k_el
-        return ratio * 1.5 * kn * math.sqrt(alpha)
+        return ratio * k_el
     if shape == DISK:
         return ratio * line_contact_force(alpha_ref, e_star, thickness, r_sum)[1]
     return ratio * 1.5 * kn * math.sqrt(alpha_ref)

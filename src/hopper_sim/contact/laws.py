@@ -25,15 +25,18 @@ PLASTIC_HISTORY = 3
 
 
 @njit(cache=True, inline="always")
-def hertz_dashpot_force(alpha, alpha_dot, kn, beta):
-    """Elastic Hertz + beta alpha alpha_dot (eq. 2.5), clamped at zero (no attraction)."""
-    f = kn * alpha * math.sqrt(alpha) + beta * alpha * alpha_dot
+def hertz_dashpot_force(f_hertz, alpha, alpha_dot, beta):
+    """Elastic Hertz ``f_hertz`` = k_n alpha^(3/2) + beta alpha alpha_dot (eq. 2.5), clamped at
+    zero (no attraction)."""
+    f = f_hertz + beta * alpha * alpha_dot
     return f if f > 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")
-def thornton_ning_force(alpha, kn, f_yield, hist, e):
+def thornton_ning_force(alpha, f_hertz, kn, f_yield, hist, e):
     """Thornton & Ning elasto-plastic normal force; updates the contact's history row ``hist[e]``.
+    ``f_hertz`` = k_n alpha^(3/2), the elastic force at this overlap (the caller's square root
+    of alpha serves the tangential stiffness too).
 
     Loading past the largest overlap: Hertz until F_y, then F_y + k_y (alpha - alpha_y) with
     k_y = 3/2 F_y / alpha_y (eq. 2.6). Below it: the Hertz curve of radius ratio
@@ -47,26 +50,18 @@ def thornton_ning_force(alpha, kn, f_yield, hist, e):
     """
     if alpha >= hist[e, PL_ALPHA_MAX]:
         hist[e, PL_ALPHA_MAX] = alpha
-        f_el = kn * alpha * math.sqrt(alpha)
-        if f_el <= f_yield:
-            return f_el
-        g = f_el / f_yield
+        if f_hertz <= f_yield:
+            return f_hertz
+        g = f_hertz / f_yield
         x = 1.5 * g ** (2.0 / 3.0) - 0.5
         hist[e, PL_K_UNLOAD] = kn * math.sqrt(g / x)
         hist[e, PL_ALPHA_P] = alpha * (1.0 - x / g)
         return f_yield * x
     k_unload = hist[e, PL_K_UNLOAD]
     if k_unload == 0.0:
-        return kn * alpha * math.sqrt(alpha)
+        return f_hertz
     d = alpha - hist[e, PL_ALPHA_P]
     return k_unload * d * math.sqrt(d) if d > 0.0 else 0.0
-
-
-@njit(cache=True, inline="always")
-def tangential_stiffness(model, kn, alpha, ratio, alpha_ref):
-    """Mindlin k_t = ratio * dF/dalpha of Hertz at the current overlap, or the same at alpha_ref."""
-    a = alpha if model == TANGENTIAL_MINDLIN else alpha_ref
-    return ratio * 1.5 * kn * math.sqrt(a)
 
 
 @njit(cache=True, inline="always")

@@ -42,7 +42,7 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
             adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
             fn, k_el = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PP], thick, rsum,
                                     mass[i], mass[j], beta, gamma, f_yield, hist, 0)
-            kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn, alpha,
+            kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn,
                                       prm[kernel.KT_REF] * r_star, prm[kernel.ESTAR_PP], thick, rsum,
                                       k_el)
             li = d * radius[i] / rsum
@@ -63,7 +63,7 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
             adot = (vel[i, 0] * (qx - pos[i, 0]) + vel[i, 1] * (qy - pos[i, 1])) / d
             fn, k_el = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PW], thick, radius[i],
                                     mass[i], 0.0, beta, gamma, f_yield, hist, 0)
-            kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn, alpha,
+            kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn,
                                       prm[kernel.KT_REF] * radius[i], prm[kernel.ESTAR_PW], thick, radius[i],
                                       k_el)
             out_i[m], out_j[m] = i, -1 - w

@@ -190,7 +190,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                     li = d * share_i
                     lj = d - li
                     vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
-                    kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * r_star,
+                    kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * r_star,
                                               e_pp, thick, rsum, k_el)
                     ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
                     fx -= ft * ny
@@ -235,7 +235,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
                         fni += fn
                     if mu_pw > 0.0:
                         vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
-                        kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, alpha, kt_ref * ri,
+                        kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * ri,
                                                   e_pw, thick, ri, k_el)
                         ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
                         fxi -= ft * ny
