@@ -161,10 +161,11 @@ def test_neighbour_list_forces_equal_brute_force():
     np.testing.assert_allclose(eng.force, brute, rtol=1e-9, atol=1e-12)
 
 
-def test_a_row_longer_than_the_lists_width_grows_them_and_keeps_every_pair_and_its_history():
+def test_a_row_longer_than_the_scratch_width_grows_it_and_keeps_every_pair_and_its_history():
     # A large particle (index 0) in a ring of 24 small ones: its row of partners j > 0 is three
-    # times the lists' starting width of 8. Every pair within reach must be listed once, rows
-    # sorted, and a tangential spring loaded before the growth must survive it.
+    # times the rebuild's starting scratch width of 8. Every pair within reach must be listed
+    # once, rows sorted and packed, and a tangential spring loaded before the growth must
+    # survive it.
     c = ContactModel(model="elastic", damping=0.0, friction=0.5, wall_friction=0.0)
     big, small, m = 0.02, 0.002, 24
     phi = 2 * np.pi * np.arange(m) / m
@@ -176,26 +177,53 @@ def test_a_row_longer_than_the_lists_width_grows_them_and_keeps_every_pair_and_i
     away = pos.copy()
     away[2:] *= 3.0  # the rest of the ring out of reach at first: rows fit the starting width
     eng = Engine(away, radius, c, gravity=(0, 0), vel=vel, threads=1, skin=0.2 * small)
-    assert eng.nb[1].size // eng.n == 8
+    assert eng._rows[1].size // eng.n == 8
     eng.run(3)  # the contact is still closed
     spring = eng.tangential_spring(0, 1)
     assert spring is not None and spring != 0.0
     eng.pos[2:] = pos[2:]
-    eng.invalidate()  # the rebuild that must grow the rows
-    cap = eng.nb[1].size // eng.n
-    assert cap >= m
+    eng.invalidate()  # the rebuild that must grow the scratch rows
+    width = eng._rows[1].size // eng.n
+    assert width >= m
     assert eng.tangential_spring(0, 1) == spring
-    eng.rebuild()
-    assert eng.nb[1].size // eng.n == cap and eng.tangential_spring(0, 1) == spring
+    eng.rebuild()  # into the other set of buffers, grown too
+    assert eng._rows[1].size // eng.n == width and eng.tangential_spring(0, 1) == spring
     d = np.hypot(*(eng.pos[:, None] - eng.pos[None]).transpose(2, 0, 1))
     reach = radius[:, None] + radius[None] + eng.skin
     listed = set()
     for i in range(eng.n):
-        row = eng.nb[1][i * cap:i * cap + eng.nb[0][i]]
+        row = eng.pair_row(i)
         assert list(row) == sorted(set(row)) and (row > i).all()
         listed |= {(i, int(j)) for j in row}
+    start = eng.nb[0]
+    assert start[0] == 0 and (np.diff(start) >= 0).all() and eng.pair_entries() == len(listed)
     assert listed == {(i, j) for i in range(eng.n) for j in range(i + 1, eng.n) if d[i, j] < reach[i, j]}
     assert {j for i, j in listed if i == 0} == set(range(1, m + 1))
+
+
+def test_more_pairs_than_the_lists_room_grows_both_sets_and_keeps_every_pair_and_its_history():
+    # 30 particles on a grid, two of them touching with a slip: with a skin of 20 radii every
+    # pair is in reach, 435 entries against the lists' starting room of 4 n + 64 = 184. The
+    # rebuild must grow the list (both sets, one per rebuild), list every pair once and carry
+    # the loaded tangential spring through.
+    c = ContactModel(model="elastic", damping=0.0, friction=0.5, wall_friction=0.0)
+    r = 0.002
+    pos = 2.5 * r * np.array([(x, y) for y in range(5) for x in range(6)], float)
+    pos[1] = pos[0] + [2 * r - 1e-5, 0.0]  # touching 0
+    vel = np.zeros_like(pos)
+    vel[1] = [0.0, 0.02]
+    eng = Engine(pos, np.full(30, r), c, gravity=(0, 0), vel=vel, threads=1, skin=0.2 * r)
+    assert eng.nb[1].size == 4 * 30 + 64 and eng.pair_entries() < 4 * 30
+    eng.run(3)
+    spring = eng.tangential_spring(0, 1)
+    assert spring is not None and spring != 0.0
+    eng.skin = 40 * r
+    for _ in range(2):  # the second rebuild writes into the other set, which must grow too
+        eng.invalidate()
+        assert eng.pair_entries() == 435 <= eng.nb[1].size
+        assert eng.tangential_spring(0, 1) == spring
+    assert {(i, int(j)) for i in range(30) for j in eng.pair_row(i)} == \
+        {(i, j) for i in range(30) for j in range(i + 1, 30)}
 
 
 def test_a_row_filled_to_the_lists_width_exactly_keeps_its_last_partner():
@@ -210,9 +238,8 @@ def test_a_row_filled_to_the_lists_width_exactly_keeps_its_last_partner():
     pos = np.vstack([[0.0, 0.0], ring, far, farther])
     radius = np.r_[big, np.full(24, small)]
     eng = Engine(pos, radius, c, gravity=(0, 0), threads=1, skin=0.5 * small)
-    cap = eng.nb[1].size // eng.n
-    assert cap == 8 and eng.nb[0][0] == 8
-    assert sorted(eng.nb[1][:8]) == list(range(1, 9))
+    assert eng._rows[1].size // eng.n == 8
+    assert list(eng.pair_row(0)) == list(range(1, 9))
 
 
 def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():
@@ -264,8 +291,7 @@ def test_a_skin_horizon_gives_each_particle_room_for_its_speed_and_changes_no_re
     assert b.half_skin.max() > 3 * b.half_skin.min()
     reach = radius + b.half_skin
     d = np.hypot(*(b.pos[:, None] - b.pos[None]).transpose(2, 0, 1))
-    cap = b.nb[1].size // b.n
-    listed = {(i, int(j)) for i in range(b.n) for j in b.nb[1][i * cap:i * cap + b.nb[0][i]]}
+    listed = {(i, int(j)) for i in range(b.n) for j in b.pair_row(i)}
     assert listed == {(i, j) for i in range(b.n) for j in range(i + 1, b.n)
                       if d[i, j] < reach[i] + reach[j]}
     x, y = b.pos.T

@@ -13,7 +13,7 @@ from .neighbors import segment_contact
 
 
 @njit(cache=True)
-def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, walls, corners,
+def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, walls, corners,
                  wn_idx, wn_xi, wn_pl, prm, iprm):
     """The kernel's forces (``contact.dispatch``), on a copy of each contact's history."""
     law, shape, tmodel = iprm[kernel.NORMAL_MODEL], iprm[kernel.SHAPE], iprm[kernel.TANGENTIAL_MODEL]
@@ -24,10 +24,9 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl, wa
     out_j = np.empty(n_max, np.int64)
     out = np.empty((n_max, 4))  # fn, ft, contact x, contact y
     m = 0
-    cap = nb_j.size // pos.shape[0]
     for k in range(alive.size):
         i = alive[k]
-        for e in range(i * cap, i * cap + nb_count[i]):
+        for e in range(nb_start[i], nb_start[i + 1]):
             j = nb_j[e]
             dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]
             d = math.sqrt(dx * dx + dy * dy)

@@ -91,7 +91,7 @@ def _record_overlap(alpha, r_min, closing_speed, i, w_ratio, w_part, n_deep, bad
 
 
 @njit(cache=True, parallel=True)
-def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
+def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
                    worst, disks, rolling, plates):
     """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst.
@@ -112,7 +112,6 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
     """
     nchunk = fbuf.shape[0]
     n = alive.size
-    cap = nb_j.size // pos.shape[0]
     dt = prm[DT]
     law, tmodel = iprm[NORMAL_MODEL], iprm[TANGENTIAL_MODEL]
     if disks is not None:
@@ -145,7 +144,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, 
             vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
             fxi = fyi = ti = fni = 0.0
             t_lo, t_hi = min(t_lo, i), max(t_hi, i)
-            for e in range(i * cap, i * cap + nb_count[i]):
+            for e in range(nb_start[i], nb_start[i + 1]):
                 j = nb_j[e]
                 rj = radius[j]
                 dx = pos[j, 0] - xi_
@@ -422,7 +421,7 @@ def _health(vel, alive, v_limit):
 
 @njit(cache=True)
 def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive, pos_ref,
-            half_skin, nb_count, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
+            half_skin, nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
             fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where, disks, rolling, plates):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
     its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
@@ -476,7 +475,7 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
             torque_old[:] = torque
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
                   rotate, vmax2)
-        compute_forces(pos, vel, omega, radius, mass, alive, nb_count, nb_j, nb_xi, nb_pl,
+        compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
                        iprm, worst, disks, rolling, plates)
         if predicted:

@@ -7,12 +7,16 @@ particle covers at its speed of the build in ``horizon`` seconds (``half_skins``
 particle near the outlet gets the room it needs to last that long, the slow bulk keeps short
 rows. With no horizon every particle has half the skin, the classic single-skin list.
 
-The list is padded rows: row i holds ``count[i]`` partners j > i, sorted, at ``i*cap ...``, and
-every entry owns the history of its contact. A rebuild writes into the spare set of buffers of
-the same shape (no allocation, no zero-fill: each new entry either inherits its contact's
-history from the old sorted row by a merge or is set to zero) and the two sets swap. Rows are
-built in parallel, each from the cell grid and its own old row only. A row longer than ``cap``
-is detected after the pass; the caller doubles ``cap`` and builds again.
+The list is compact rows (CSR): row i holds partners j > i, sorted, at ``start[i] ...
+start[i + 1]``, and every entry owns the history of its contact. Rows follow each other in
+particle order with no padding, so the force loop streams through memory that holds only
+entries (a padded row as wide as the longest one spread a flowing hopper's 2.5 entries per
+particle over 16 slots, and the force pass slowed with it). A rebuild scans the cell grid into a
+padded scratch row per particle (in parallel), lays the rows out by a prefix sum, and copies
+them into the spare set of buffers (in parallel), each new entry either inheriting its
+contact's history from the old sorted row by a merge or set to zero: no allocation, no
+zero-fill. The two sets then swap. A row longer than the scratch width, or more entries than
+the spare set holds, is detected and returned; the caller grows that buffer and builds again.
 """
 
 from __future__ import annotations
@@ -73,19 +77,18 @@ def _bin_particles(pos, reach, alive, cell):
 
 
 @njit(cache=True, parallel=True)
-def _build_rows(pos, reach, alive, geom, old_count, old_j, old_xi, old_pl, count, nj, xi, pl):
+def _scan_rows(pos, reach, alive, geom, row_count, row_j):
+    """Each alive particle's partners in reach into its padded scratch row (``row_j``, width
+    ``row_j.size // n``), sorted; ``row_count[i]`` = their number, which may exceed the width
+    (the row is then incomplete and the caller widens the scratch)."""
     ncx, ncy, counts, members, mxyr, cell_of = geom
-    n = reach.size
-    cap = nj.size // n
-    old_cap = old_j.size // n if old_j.size else 0
-    has_history = pl.shape[0] > 0
-    keep_pl = has_history and old_pl.shape[0] > 0
+    width = row_j.size // max(reach.size, 1)
     for k in prange(alive.size):
         i = alive[k]
         xi_, yi_, ri = pos[i, 0], pos[i, 1], reach[i]
         cy, cx = cell_of[i] // ncx, cell_of[i] % ncx
         x_lo, x_hi = max(cx - 1, 0), min(cx + 1, ncx - 1)
-        lo = i * cap
+        lo = i * width
         m = 0
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             # the three cells of a row are adjacent in the sorted members
@@ -98,24 +101,37 @@ def _build_rows(pos, reach, alive, geom, old_count, old_j, old_xi, old_pl, count
                 # is no branch: every candidate is written to the next free slot and kept (m
                 # advances) only if it counts. The only branch, a full row, is almost never
                 # taken; m goes on counting so that the caller sees the overflow.
-                if m < cap:
-                    nj[lo + m] = j
+                if m < width:
+                    row_j[lo + m] = j
                 m += (dx * dx + dy * dy < cut * cut) & (j > i)
-        count[i] = m
-        if m > cap:
-            continue  # the caller grows cap and builds again
+        row_count[i] = m
+        if m > width:
+            continue
         # Sorted rows let the history be carried by a merge (insertion sort: rows are short).
         for a in range(lo + 1, lo + m):
-            v = nj[a]
+            v = row_j[a]
             b = a - 1
-            while b >= lo and nj[b] > v:
-                nj[b + 1] = nj[b]
+            while b >= lo and row_j[b] > v:
+                row_j[b + 1] = row_j[b]
                 b -= 1
-            nj[b + 1] = v
-        a = i * old_cap
-        a_end = a + (old_count[i] if old_cap else 0)
-        for e in range(lo, lo + m):
-            j = nj[e]
+            row_j[b + 1] = v
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(alive, row_count, row_j, old_start, old_j, old_xi, old_pl, start, nj, xi, pl):
+    """The scratch rows into the compact list at ``start``, each entry carrying its contact's
+    history from the old list's row by a merge (both rows are sorted)."""
+    width = row_j.size // max(row_count.size, 1)
+    has_history = pl.shape[0] > 0
+    keep_pl = has_history and old_pl.shape[0] > 0
+    for k in prange(alive.size):
+        i = alive[k]
+        src = i * width
+        lo = start[i]
+        a, a_end = old_start[i], old_start[i + 1]
+        for e in range(lo, lo + row_count[i]):
+            j = row_j[src + e - lo]
+            nj[e] = j
             while a < a_end and old_j[a] < j:
                 a += 1
             if a < a_end and old_j[a] == j:
@@ -131,14 +147,15 @@ def _build_rows(pos, reach, alive, geom, old_count, old_j, old_xi, old_pl, count
 
 
 @njit(cache=True)
-def rebuild_lists(pos, vel, radius, alive, skin, horizon, cap, half_skin, reach, old_nb, new_nb,
-                  walls, corners, active, old_wn, new_wn):
+def rebuild_lists(pos, vel, radius, alive, skin, horizon, cap, half_skin, reach, rows, old_nb,
+                  new_nb, walls, corners, active, old_wn, new_wn):
     """Both lists in one compiled call (one dispatch, no Python between the passes): each alive
     particle's half skin into ``half_skin`` (``half_skins``), the pair list into ``new_nb`` and
-    the wall list into ``new_wn``, each carrying its history from the old. ``reach`` is scratch.
-    Returns (longest pair row, -1 or a particle with more walls in reach than slots); a longest
-    row beyond the buffers' cap means the pair list did not fit (the caller grows it and calls
-    again)."""
+    the wall list into ``new_wn``, each carrying its history from the old. ``reach`` and
+    ``rows`` (the padded scratch rows: counts, partners) are scratch.
+    Returns (longest pair row, pair entries, -1 or a particle with more walls in reach than
+    slots). The new lists are complete only if the longest row fits the scratch width and the
+    entries fit ``new_nb``; else the caller grows what was short and calls again."""
     half_skins(vel, alive, skin, horizon, cap, half_skin)
     longest_reach = 0.0
     for k in range(alive.size):
@@ -146,22 +163,36 @@ def rebuild_lists(pos, vel, radius, alive, skin, horizon, cap, half_skin, reach,
         reach[i] = radius[i] + half_skin[i]
         longest_reach = max(longest_reach, reach[i])
     geom = _bin_particles(pos, reach, alive, 2.0 * longest_reach)
-    _build_rows(pos, reach, alive, geom, old_nb[0], old_nb[1], old_nb[2], old_nb[3],
-                new_nb[0], new_nb[1], new_nb[2], new_nb[3])
-    count = new_nb[0]
+    row_count, row_j = rows
+    row_count[:] = 0  # the departed particles' rows: empty
+    _scan_rows(pos, reach, alive, geom, row_count, row_j)
+    start = new_nb[0]
     longest = 0
-    for k in range(alive.size):
-        longest = max(longest, count[alive[k]])
+    start[0] = 0
+    for i in range(row_count.size):
+        longest = max(longest, row_count[i])
+        start[i + 1] = start[i] + row_count[i]
+    total = start[row_count.size]
+    if longest > row_j.size // max(row_count.size, 1) or total > new_nb[1].size:
+        return longest, total, -1
+    _fill_rows(alive, row_count, row_j, old_nb[0], old_nb[1], old_nb[2], old_nb[3],
+               start, new_nb[1], new_nb[2], new_nb[3])
     bad = build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_wn[0],
                           old_wn[1], old_wn[2], new_wn[0], new_wn[1], new_wn[2])
-    return longest, bad
+    return longest, total, bad
 
 
-def empty_pair_list(n, cap, history):
-    """Buffers for a padded half list of n rows of cap entries (count, j, xi, and ``history``
-    further floats per contact: the plastic state, the rolling torque; none if 0)."""
-    return (np.zeros(n, np.int64), np.zeros(n * cap, np.int64), np.zeros(n * cap),
-            np.zeros((n * cap if history else 0, history)))
+def empty_pair_list(n, size, history):
+    """Buffers for a compact half list of n rows with room for ``size`` entries: (start (n + 1),
+    j, xi, and ``history`` further floats per contact: the plastic state, the rolling torque;
+    none if 0). Row i is entries start[i] ... start[i + 1]; all rows start empty."""
+    return (np.zeros(n + 1, np.int64), np.zeros(size, np.int64), np.zeros(size),
+            np.zeros((size if history else 0, history)))
+
+
+def empty_scratch_rows(n, width):
+    """A rebuild's padded scratch rows: each particle's count and ``width`` partner slots."""
+    return np.zeros(n, np.int64), np.zeros(n * width, np.int64)
 
 
 @njit(cache=True, inline="always")

@@ -16,7 +16,7 @@ from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 
 from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
 from . import kernel
-from .neighbors import empty_pair_list, rebuild_lists
+from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists
 from .timestep import auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
@@ -110,8 +110,9 @@ class Engine:
         self.speed_limit = speed_limit if speed_limit is not None else 100.0
         self._set_params()
         # Two sets of list buffers: a rebuild writes into the spare set and the sets swap.
-        self.nb = empty_pair_list(n, 8, self.history)
-        self._nb_spare = empty_pair_list(n, 8, self.history)
+        self.nb = empty_pair_list(n, 4 * n + 64, self.history)
+        self._nb_spare = empty_pair_list(n, 4 * n + 64, self.history)
+        self._rows = empty_scratch_rows(n, 8)
         self.wn = self._empty_wall_list(n)
         self._wn_spare = self._empty_wall_list(n)
         self.time_kernel = 0.0   # wall seconds in the compiled steps
@@ -192,20 +193,22 @@ class Engine:
         """Rebuild the pair and wall lists at the current positions, carrying contact history."""
         started = _time.perf_counter()
         while True:
-            longest, bad = rebuild_lists(self.pos, self.vel, self.radius, self.alive, self.skin,
-                                         self.skin_horizon * self.dt, self.skin_cap,
-                                         self.half_skin, self._reach, self.nb, self._nb_spare,
-                                         self.walls.segments, self.walls.corners,
-                                         self.walls.active, self.wn, self._wn_spare)
-            cap = self._nb_spare[1].size // max(self.n, 1)
-            if longest <= cap:
+            longest, total, bad = rebuild_lists(self.pos, self.vel, self.radius, self.alive,
+                                                self.skin, self.skin_horizon * self.dt,
+                                                self.skin_cap, self.half_skin, self._reach,
+                                                self._rows, self.nb, self._nb_spare,
+                                                self.walls.segments, self.walls.corners,
+                                                self.walls.active, self.wn, self._wn_spare)
+            width = self._rows[1].size // max(self.n, 1)
+            if longest <= width and total <= self._nb_spare[1].size:
                 break
-            # A row did not fit: wider rows for both sets, and build again.
-            self._nb_spare = empty_pair_list(self.n, max(2 * cap, longest + 4), self.history)
+            # A row did not fit its scratch, or the rows the list: grow what was short, build again.
+            if longest > width:
+                self._rows = empty_scratch_rows(self.n, max(2 * width, longest + 4))
+            if total > self._nb_spare[1].size:
+                self._nb_spare = empty_pair_list(self.n, total + total // 4 + 64, self.history)
         if bad >= 0:
             raise SimulationError(f"particle {bad} touches more than {WALL_SLOTS} walls at once")
-        if self.nb[1].size != self._nb_spare[1].size:
-            self.nb = empty_pair_list(self.n, cap, self.history)
         self.nb, self._nb_spare = self._nb_spare, self.nb
         self.wn, self._wn_spare = self._wn_spare, self.wn
         self.pos_ref[:] = self.pos
@@ -214,7 +217,12 @@ class Engine:
 
     def pair_entries(self):
         """Number of pairs in the neighbour list."""
-        return int(self.nb[0][self.alive].sum())
+        return int(self.nb[0][self.n])
+
+    def pair_row(self, i):
+        """Particle i's partners j > i in the neighbour list, sorted (a view)."""
+        start = self.nb[0]
+        return self.nb[1][start[i]:start[i + 1]]
 
     def wall_entries(self):
         """Number of (particle, wall) slots in the wall list."""
@@ -227,10 +235,8 @@ class Engine:
             slots = np.flatnonzero(self.wn[0][i] == -1 - j)
             return float(self.wn[1][i, slots[0]]) if slots.size else None
         i, j = min(i, j), max(i, j)
-        cap = self.nb[1].size // max(self.n, 1)
-        row = self.nb[1][i * cap:i * cap + self.nb[0][i]]
-        hit = np.flatnonzero(row == j)
-        return float(self.nb[2][i * cap + hit[0]]) if hit.size else None
+        hit = np.flatnonzero(self.pair_row(i) == j)
+        return float(self.nb[2][self.nb[0][i] + hit[0]]) if hit.size else None
 
     def invalidate(self):
         """Call after changing state by hand (velocities, walls, removals)."""
