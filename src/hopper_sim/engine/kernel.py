@@ -48,10 +48,11 @@ LOOSE = 1.0 - 1e-9
 
 # Status codes
 OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY, OVERLAP_RUNAWAY = range(6)
-# Per-chunk diagnostics, worst[c, ...]: deepest overlap ratio and its particle, contacts deeper
-# than OVERLAP_RECORD, and the first particle of a contact past the limit or running away.
-W_RATIO, W_PART, W_DEEP, W_BAD, W_BAD_KIND = range(5)
-N_WORST = 5
+# Per-chunk diagnostics, worst[c, ...]: deepest overlap ratio, its particle and where it was,
+# contacts deeper than OVERLAP_RECORD, and the first particle of a contact past the limit or
+# running away.
+W_RATIO, W_PART, W_DEEP, W_BAD, W_BAD_KIND, W_X, W_Y = range(7)
+N_WORST = 7
 
 
 @njit(cache=True, inline="always")
@@ -71,29 +72,30 @@ def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
 
 
 @njit(cache=True, inline="always")
-def _record_overlap(alpha, r_min, closing_speed, i, w_ratio, w_part, n_deep, bad, bad_kind,
+def _record_overlap(alpha, r_min, closing_speed, i, x, y, deepest, n_deep, bad, bad_kind,
                     rec_thr, check_thr, limit_thr, rate):
-    """One contact's overlap into the chunk's diagnostics (deepest ratio and its particle, deep
-    contacts, the first bad one); returns them updated. The ratio to the smaller radius is
-    divided out only where it may count: the loose pre-test lets every ratio the exact tests
-    take through."""
-    if alpha > LOOSE * min(w_ratio, rec_thr) * r_min:
+    """One contact's overlap (particle i, at x, y) into the chunk's diagnostics: ``deepest`` =
+    (ratio, particle, x, y) of the deepest, the deep contacts, the first bad one; returns them
+    updated. The ratio to the smaller radius is divided out only where it may count: the loose
+    pre-test lets every ratio the exact tests take through."""
+    if alpha > LOOSE * min(deepest[0], rec_thr) * r_min:
         ratio = alpha / r_min
-        if ratio > w_ratio:
-            w_ratio, w_part = ratio, i
+        if ratio > deepest[0]:
+            deepest = (ratio, i, x, y)
         if ratio > rec_thr:
             n_deep += 1
             if ratio > check_thr and bad < 0:
                 kind = _deep_overlap(ratio, closing_speed, r_min, limit_thr, rate)
                 if kind != OK:
                     bad, bad_kind = i, kind
-    return w_ratio, w_part, n_deep, bad, bad_kind
+    return deepest, n_deep, bad, bad_kind
 
 
 @njit(cache=True, parallel=True)
 def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
-                   worst, disks, rolling, plates):
+                   worst, disks, rolling, plates, inv_mass, inv_inertia, pos_ref, half_skin, v2lim,
+                   rotate, bad_end, disp, step_on):
     """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst.
 
     Chunk c accumulates into fbuf[c] and records in ftouch[c] the range of particle indices it
@@ -109,6 +111,13 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     The plates' friction is applied in the reduction, where each particle's forces are whole:
     its load may include a share of the normal contact forces on it (``plates[1]`` > 0, the
     wedge), which chunks then add up in a fourth buffer column (``fbuf`` has one only then).
+
+    With ``step_on`` (velocity Verlet within a call, see ``advance``) the reduction, where each
+    particle's force is whole, also closes this step and opens the next for it (the arithmetic of ``_kick`` then
+    ``_kick_drift``, with the closing velocity's health check into bad_end, -1 or the first
+    particle non-finite (-2 - i) or running away (i), and the displacement check into disp),
+    one pass over the particles fewer per step; unless a contact went bad, which leaves the
+    state at the forces.
     """
     nchunk = fbuf.shape[0]
     n = alive.size
@@ -135,7 +144,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
         buf = fbuf[c]
         lo, hi = _chunk(c, nchunk, n)
         t_lo, t_hi = pos.shape[0], -1
-        w_ratio, w_part = 0.0, -1
+        deepest = (0.0, -1, 0.0, 0.0)
         n_deep = 0
         bad, bad_kind = -1, 0
         for k in range(lo, hi):
@@ -175,8 +184,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                 fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
                                         rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
                                         f_yield, nb_pl, e)
-                w_ratio, w_part, n_deep, bad, bad_kind = _record_overlap(
-                    alpha, min(ri, rj), dvx * nx + dvy * ny, i, w_ratio, w_part, n_deep, bad,
+                deepest, n_deep, bad, bad_kind = _record_overlap(
+                    alpha, min(ri, rj), dvx * nx + dvy * ny, i, xi_, yi_, deepest, n_deep, bad,
                     bad_kind, rec_thr, check_thr, limit_thr, rate)
                 fx, fy = -fn * nx, -fn * ny
                 if wedge:
@@ -225,9 +234,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                     kn = kn_pw0 * math.sqrt(ri)
                     fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
                                             ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
-                    w_ratio, w_part, n_deep, bad, bad_kind = _record_overlap(
-                        alpha, ri, vxi * nx + vyi * ny, i, w_ratio, w_part, n_deep, bad, bad_kind,
-                        rec_thr, check_thr, limit_thr, rate)
+                    deepest, n_deep, bad, bad_kind = _record_overlap(
+                        alpha, ri, vxi * nx + vyi * ny, i, xi_, yi_, deepest, n_deep, bad,
+                        bad_kind, rec_thr, check_thr, limit_thr, rate)
                     fxi -= fn * nx
                     fyi -= fn * ny
                     if wedge:
@@ -251,15 +260,25 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
             buf[i, 2] += ti
             if wedge:
                 buf[i, 3] += fni
-        worst[c, W_RATIO] = w_ratio
-        worst[c, W_PART] = w_part
+        worst[c, W_RATIO] = deepest[0]
+        worst[c, W_PART] = deepest[1]
+        worst[c, W_X] = deepest[2]
+        worst[c, W_Y] = deepest[3]
         worst[c, W_DEEP] = n_deep
         worst[c, W_BAD] = bad
         worst[c, W_BAD_KIND] = bad_kind
         ftouch[c, 0] = t_lo
         ftouch[c, 1] = t_hi
+    # (bad_end and disp are arguments of their own: numba's parallel loops lose writes to
+    # arrays unpacked from a tuple argument)
+    for c in range(nchunk):  # a bad contact ends the call at these forces: no step on them
+        if worst[c, W_BAD] >= 0.0:
+            step_on = False
+    gx, gy, drag, half_dt = prm[GX], prm[GY], prm[DRAG], 0.5 * dt
     for c in prange(nchunk):
         lo, hi = _chunk(c, nchunk, n)
+        m = -np.inf
+        first = -1
         for k in range(lo, hi):
             i = alive[k]
             fx = fy = tq = f_contacts = 0.0
@@ -281,6 +300,17 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
             force[i, 0] = fx
             force[i, 1] = fy
             torque[i] = tq
+            if step_on:
+                v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, half_dt, gx,
+                               gy, drag, rotate)
+                if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
+                    first = i if math.isfinite(v2) else -2 - i
+                _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, half_dt, gx, gy,
+                          drag, rotate)
+                m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
+        if step_on:
+            bad_end[c] = first
+            disp[c] = m
 
 
 @njit(cache=True, inline="always")
@@ -353,31 +383,6 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
 
 
 @njit(cache=True, parallel=True)
-def _kick_kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, half_skin,
-                     alive, prm, h, dt, v2lim, nchunk, rotate, bad, disp):
-    """The last step's closing half-kick and this step's opening one, then the drift, in one
-    pass: the same arithmetic as ``_kick`` then ``_kick_drift``, one sweep over memory fewer.
-    bad[c] = the first particle of chunk c whose velocity at the end of the last step was
-    non-finite (-2 - i) or a runaway (i), -1 if none; disp as in ``_kick_drift``."""
-    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
-    n = alive.size
-    for c in prange(nchunk):
-        lo, hi = _chunk(c, nchunk, n)
-        m = -np.inf
-        first = -1
-        for k in range(lo, hi):
-            i = alive[k]
-            v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag,
-                           rotate)
-            if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
-                first = i if math.isfinite(v2) else -2 - i
-            _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
-            m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
-        bad[c] = first
-        disp[c] = m
-
-
-@njit(cache=True, parallel=True)
 def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
     """x += dt v; disp as in ``_kick_drift``."""
     n = alive.size
@@ -430,9 +435,9 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
     The first half of a step is kick + drift; a particle's drift past its half skin (since the
     last rebuild, at ``pos_ref``) returns NEED_REBUILD with the step half done, and the caller
     resumes it (resume_mid_step) after the rebuild. With velocity Verlet a step's closing
-    half-kick rides on the next step's first pass (``_kick_kick_drift``), and its health check
-    with it; the call's last step closes with a pass of its own, so that the velocities are
-    whole-step ones whenever the call returns at a step's end.
+    half-kick, its health check and the next step's kick + drift ride on the force reduction
+    (``compute_forces``' ``then``); the call's last step closes with a pass of its own, so that
+    the velocities are whole-step ones whenever the call returns at a step's end.
     On entry ``force``/``torque`` hold the forces at the current positions.
     """
     nchunk = fbuf.shape[0]
@@ -448,14 +453,11 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
     force_old = np.empty_like(force) if predicted else np.empty((0, 2))
     torque_old = np.empty_like(torque) if predicted else np.empty(0)
     bad_end = np.full(nchunk, -1, np.int64)
-    closing = False  # the last step's closing half-kick is still to do
+    opened = False  # the last force pass closed its step and opened this one
     for s in range(nsteps):
         if not (resume_mid_step and s == 0):
-            if closing:
-                _kick_kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref,
-                                 half_skin, alive, prm, 0.5 * dt, dt, v2lim, nchunk, rotate,
-                                 bad_end, disp)
-                closing = False
+            if opened:
+                opened = False
                 for c in range(nchunk):
                     if bad_end[c] != -1:  # the last step ended unhealthy: it is the one reported
                         b = bad_end[c]
@@ -475,9 +477,11 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
             torque_old[:] = torque
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
                   rotate, vmax2)
+        fused = verlet and not predicted and s < nsteps - 1
         compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
-                       iprm, worst, disks, rolling, plates)
+                       iprm, worst, disks, rolling, plates, inv_mass, inv_inertia, pos_ref,
+                       half_skin, v2lim, rotate, bad_end, disp, fused)
         if predicted:
             # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
             _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,
@@ -489,15 +493,15 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
                 worst_ratio = worst[c, W_RATIO]
                 worst_part = int(worst[c, W_PART])
                 where[0] = s
-                where[1] = pos[worst_part, 0]
-                where[2] = pos[worst_part, 1]
+                where[1] = worst[c, W_X]  # at the forces: the fused pass has moved on since
+                where[2] = worst[c, W_Y]
         deep_max = max(deep_max, deep)
         for c in range(nchunk):
             if worst[c, W_BAD] >= 0.0:
                 return (s, int(worst[c, W_BAD_KIND]), int(worst[c, W_BAD]), worst_ratio, worst_part,
                         deep_max, deep)
-        if verlet and not predicted and s < nsteps - 1:
-            closing = True
+        if fused:
+            opened = True
             continue
         if verlet and not predicted:
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,

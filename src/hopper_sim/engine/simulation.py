@@ -251,9 +251,12 @@ class Engine:
         re-evaluating after a change by hand does not count a step twice."""
         prm = self.prm.copy()
         prm[kernel.DT] = 0.0
+        no_step = (self.mass, self.mass, self.pos_ref, self.half_skin, 0.0, False,
+                   np.empty(0, np.int64), np.empty(0))  # read by no one: the step is off
         kernel.compute_forces(self.pos, self.vel, self.omega, self.radius, self.mass, self.alive, *self.nb,
                          self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
-                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst, *self.units)
+                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst, *self.units,
+                         *no_step, False)
         self._forces_valid = True
 
     def run(self, nsteps):
