@@ -61,6 +61,16 @@ def _chunk(c, nchunk, n):
 
 
 @njit(cache=True, inline="always")
+def _dealt(q, nchunk):
+    """The chunk that a parallel loop's q-th iteration works on: the even chunks, then the odd.
+    Numba gives each thread a contiguous run of iterations, so two threads get chunks spread
+    over the whole fill (its indices run bottom to top) rather than its lower and upper halves,
+    whose work differs while the bed settles. Which thread takes a chunk changes no result."""
+    half = (nchunk + 1) // 2
+    return 2 * q if q < half else 2 * (q - half) + 1
+
+
+@njit(cache=True, inline="always")
 def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
     """For a contact past the check depth: OVERLAP past the limit, OVERLAP_RUNAWAY while it is
     still closing by ``rate`` radii per second, else OK (the law's quasi-static answer)."""
@@ -140,7 +150,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
         prm[OVERLAP_LIMIT], prm[OVERLAP_RATE]
     has_walls = walls.shape[0] > 0
     wedge = plates is not None and fbuf.shape[2] > 3
-    for c in prange(nchunk):
+    for q in prange(nchunk):
+        c = _dealt(q, nchunk)
         buf = fbuf[c]
         lo, hi = _chunk(c, nchunk, n)
         t_lo, t_hi = pos.shape[0], -1
@@ -275,7 +286,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
         if worst[c, W_BAD] >= 0.0:
             step_on = False
     gx, gy, drag, half_dt = prm[GX], prm[GY], prm[DRAG], 0.5 * dt
-    for c in prange(nchunk):
+    for q in prange(nchunk):
+        c = _dealt(q, nchunk)
         lo, hi = _chunk(c, nchunk, n)
         m = -np.inf
         first = -1
@@ -353,7 +365,8 @@ def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchun
     inf if any is not finite), so that the step's health check costs no pass of its own."""
     gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
-    for c in prange(nchunk):
+    for q in prange(nchunk):
+        c = _dealt(q, nchunk)
         lo, hi = _chunk(c, nchunk, n)
         m = 0.0
         for k in range(lo, hi):
@@ -372,7 +385,8 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
     largest squared displacement less the squared half skin)."""
     gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
-    for c in prange(nchunk):
+    for q in prange(nchunk):
+        c = _dealt(q, nchunk)
         lo, hi = _chunk(c, nchunk, n)
         m = -np.inf
         for k in range(lo, hi):
@@ -386,7 +400,8 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
 def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
     """x += dt v; disp as in ``_kick_drift``."""
     n = alive.size
-    for c in prange(nchunk):
+    for q in prange(nchunk):
+        c = _dealt(q, nchunk)
         lo, hi = _chunk(c, nchunk, n)
         m = -np.inf
         for k in range(lo, hi):
@@ -400,7 +415,8 @@ def _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv
                  nchunk, rotate):
     """v += h (a_new - a_old): turns a predicted velocity into the Verlet one (gravity cancels)."""
     n = alive.size
-    for c in prange(nchunk):
+    for q in prange(nchunk):
+        c = _dealt(q, nchunk)
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
             i = alive[k]
