@@ -123,11 +123,11 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     wedge), which chunks then add up in a fourth buffer column (``fbuf`` has one only then).
 
     With ``step_on`` (velocity Verlet within a call, see ``advance``) the reduction, where each
-    particle's force is whole, also closes this step and opens the next for it (the arithmetic of ``_kick`` then
-    ``_kick_drift``, with the closing velocity's health check into bad_end, -1 or the first
-    particle non-finite (-2 - i) or running away (i), and the displacement check into disp),
-    one pass over the particles fewer per step; unless a contact went bad, which leaves the
-    state at the forces.
+    particle's force is whole, also closes this step and opens the next for it: the arithmetic
+    of ``_kick`` then ``_kick_drift``, with the closing velocity's health check into bad_end
+    (-1, or the first particle non-finite: -2 - i, or running away: i) and the displacement
+    check into disp; one pass over the particles fewer per step. Unless a contact went bad,
+    which leaves the state at the forces.
     """
     nchunk = fbuf.shape[0]
     n = alive.size
