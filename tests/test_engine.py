@@ -224,6 +224,8 @@ def test_more_pairs_than_the_lists_room_grows_both_sets_and_keeps_every_pair_and
         assert eng.tangential_spring(0, 1) == spring
     assert {(i, int(j)) for i in range(30) for j in eng.pair_row(i)} == \
         {(i, j) for i in range(30) for j in range(i + 1, 30)}
+    eng.remove([0])  # its row stays until the next rebuild, but no longer counts
+    assert eng.pair_entries() == 435 - 29
 
 
 def test_a_row_filled_to_the_lists_width_exactly_keeps_its_last_partner():

@@ -216,8 +216,10 @@ class Engine:
         self.time_rebuild += _time.perf_counter() - started
 
     def pair_entries(self):
-        """Number of pairs in the neighbour list."""
-        return int(self.nb[0][self.n])
+        """Number of pairs in the neighbour list's rows of the alive particles (the rows of
+        particles removed since the last rebuild are still there until the next)."""
+        start = self.nb[0]
+        return int((start[self.alive + 1] - start[self.alive]).sum())
 
     def pair_row(self, i):
         """Particle i's partners j > i in the neighbour list, sorted (a view)."""
