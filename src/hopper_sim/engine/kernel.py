@@ -452,7 +452,7 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
     last rebuild, at ``pos_ref``) returns NEED_REBUILD with the step half done, and the caller
     resumes it (resume_mid_step) after the rebuild. With velocity Verlet a step's closing
     half-kick, its health check and the next step's kick + drift ride on the force reduction
-    (``compute_forces``' ``then``); the call's last step closes with a pass of its own, so that
+    (``compute_forces`` with ``step_on``); the call's last step closes with a pass of its own, so that
     the velocities are whole-step ones whenever the call returns at a step's end.
     On entry ``force``/``torque`` hold the forces at the current positions.
     """
