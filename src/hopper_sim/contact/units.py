@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
@@ -78,24 +79,23 @@ class RollingLaw:
 
 # Head-on collision of one contact, integrated to 1e-11 --------------------------------------
 
-def head_on(law, shape, contact, speed, m_star, r_star, r_sum, e_star, thickness=0.0):
+def head_on(law, shape, contact, speed, m_star, r_star, r_sum, e_star, thickness=0.0, peak=True):
     """Normal restitution, contact time and peak overlap of one head-on impact under ``law``
     (an elastic-history-free normal law), from the kernel's own force function.
 
     The ODE m* alpha'' = -F(alpha, alpha') is integrated with DOP853 to a relative 1e-11; the
     contact ends when the overlap returns to zero (the force is clamped at zero, so a strongly
-    damped contact may let go before)."""
+    damped contact may let go before). The peak overlap needs the dense output of every step,
+    a fifth of the cost: without ``peak`` it is NaN (the steps, and so e and the contact time,
+    are the same either way)."""
     kn = mat.hertz_stiffness(e_star, r_star)
     hist = np.zeros((1, 3))
     beta, gamma = contact.damping, contact.damping_ratio
     code, geo = NORMAL_LAWS[law].code, SHAPES[shape]
-    m_i, m_j = m_star, 0.0  # reduced_mass(m_i, 0) = m_i
 
     def rhs(_t, y):
-        a = max(y[0], 0.0)
-        f = normal_force(code, geo, a, y[1], kn, e_star, thickness, r_sum, m_i, m_j, beta, gamma,
-                         math.inf, hist, 0)[0] if a > 0.0 else 0.0
-        return [y[1], -f / m_star]
+        return _head_on_rhs(y[0], y[1], code, geo, kn, e_star, thickness, r_sum, m_star, beta,
+                            gamma, hist)
 
     def separated(_t, y):
         return y[0]
@@ -108,13 +108,27 @@ def head_on(law, shape, contact, speed, m_star, r_star, r_sum, e_star, thickness
         a_scale = mat.hertz_max_overlap(m_star, r_star, e_star, speed)
     sol = solve_ivp(rhs, (0.0, 200 * t_scale), [0.0, speed], method="DOP853", events=separated,
                     rtol=1e-11, atol=[1e-13 * a_scale, 1e-13 * speed], max_step=t_scale / 50,
-                    dense_output=True)
+                    dense_output=peak)
     if not sol.t_events[0].size:
         raise ParameterError(f"{law}: the contact at {speed} m/s does not end (the particles stick)")
     t_end = float(sol.t_events[0][0])
     v_end = float(sol.y_events[0][0][1])
+    if not peak:
+        return -v_end / speed, t_end, math.nan
     ts = np.linspace(0.0, t_end, 2001)
     return -v_end / speed, t_end, float(sol.sol(ts)[0].max())
+
+
+@njit(cache=True)
+def _head_on_rhs(alpha, alpha_dot, code, geo, kn, e_star, thickness, r_sum, m_star, beta, gamma,
+                 hist):
+    """(alpha', alpha'') of the head-on impact: compiled, because the integrator calls it a
+    thousand times per impact and a compiled call from Python costs a fifth of the force's own
+    dispatch from Python (``reduced_mass(m_star, 0)`` is m_star: the wall's form)."""
+    a = max(alpha, 0.0)
+    f = normal_force(code, geo, a, alpha_dot, kn, e_star, thickness, r_sum, m_star, 0.0, beta,
+                     gamma, math.inf, hist, 0)[0] if a > 0.0 else 0.0
+    return alpha_dot, -f / m_star
 
 
 def reference_pair(contact, diameter, diameter2, wall, shape, thickness):
@@ -141,7 +155,8 @@ def _fit_by_collision(contact, name, law, target, speed, pair, hi0):
 
     def e_of(value):
         c = replace(contact, **{name: value})
-        return head_on(law, shape, c, speed, m_star, r_star, r_sum, e_star, thickness)[0] - target
+        return head_on(law, shape, c, speed, m_star, r_star, r_sum, e_star, thickness,
+                       peak=False)[0] - target
 
     hi = hi0(m_star, r_star, r_sum, e_star, thickness, speed)
     while e_of(hi) > 0:
