@@ -359,14 +359,17 @@ def _drift_one(pos, vel, pos_ref, half_skin, i, dt):
     return ddx * ddx + ddy * ddy - half_skin[i] * half_skin[i]
 
 
-@njit(cache=True, parallel=True)
+# The passes below run outside the force reduction: with velocity Verlet only at a call's first
+# and last step (the reduction does every other step's), with the other integrators at every
+# step. They are serial: a pass over 8750 particles takes about 20 us, and each parallel
+# function costs about 2 s of compile per fresh cache; the per-chunk maxima stay per chunk.
+@njit(cache=True)
 def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate, vmax2):
     """v += h a for the alive particles; vmax2[c] = the largest v^2 of chunk c after it (NaN or
     inf if any is not finite), so that the step's health check costs no pass of its own."""
     gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
-    for q in prange(nchunk):
-        c = _dealt(q, nchunk)
+    for c in range(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         m = 0.0
         for k in range(lo, hi):
@@ -377,7 +380,7 @@ def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchun
         vmax2[c] = m
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, half_skin, alive,
                 prm, h, dt, nchunk, rotate, disp):
     """The first half of a Verlet step in one pass: v += h a, then x += dt v; disp[c] > 0 where
@@ -385,8 +388,7 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
     largest squared displacement less the squared half skin)."""
     gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
     n = alive.size
-    for q in prange(nchunk):
-        c = _dealt(q, nchunk)
+    for c in range(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         m = -np.inf
         for k in range(lo, hi):
@@ -396,12 +398,11 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
         disp[c] = m
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
     """x += dt v; disp as in ``_kick_drift``."""
     n = alive.size
-    for q in prange(nchunk):
-        c = _dealt(q, nchunk)
+    for c in range(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         m = -np.inf
         for k in range(lo, hi):
@@ -410,13 +411,12 @@ def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
         disp[c] = m
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia, alive, h,
                  nchunk, rotate):
     """v += h (a_new - a_old): turns a predicted velocity into the Verlet one (gravity cancels)."""
     n = alive.size
-    for q in prange(nchunk):
-        c = _dealt(q, nchunk)
+    for c in range(nchunk):
         lo, hi = _chunk(c, nchunk, n)
         for k in range(lo, hi):
             i = alive[k]
