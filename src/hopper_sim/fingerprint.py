@@ -32,6 +32,9 @@ def _walk(node):
 
 
 PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "thesis.py", "data", "io")
+# The subpackages that hold every jitted function and every global one reads: the key of the
+# compiled-code cache (compiled_cache.py).
+COMPILED = ("engine", "contact")
 ANALYSIS = ("analysis", "thesis.py", "data", "io")
 
 
