@@ -33,10 +33,10 @@ from ..contact.laws import DISK, RESTITUTION, SPHERE, cundall_strack_force, plat
 from .neighbors import segment_contact
 
 # Float parameters, prm[...]
-DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, SKIN, \
+DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, \
     OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG, GAMMA, THICKNESS, \
-    MU_ROLL, PLATE_ACCEL, PLATE_WEDGE = range(23)
-N_FLOAT_PARAMS = 23
+    MU_ROLL, PLATE_ACCEL, PLATE_WEDGE = range(22)
+N_FLOAT_PARAMS = 22
 # Integer parameters, iprm[...]: the normal law, the tangential stiffness rule, the integrator,
 # the contact geometry (sphere or disk), and the history column of the rolling torque (-1: off)
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)

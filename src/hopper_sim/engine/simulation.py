@@ -148,7 +148,6 @@ class Engine:
         prm[kernel.MU_PP], prm[kernel.MU_PW] = c.friction, c.wall_friction
         prm[kernel.KT_RATIO] = mat.mindlin_stiffness_ratio(c.poisson)
         prm[kernel.KT_REF] = c.tangential_reference_overlap
-        prm[kernel.SKIN] = self.skin
         prm[kernel.OVERLAP_RECORD] = self.overlap_record
         prm[kernel.OVERLAP_CHECK] = self.overlap_check
         prm[kernel.OVERLAP_LIMIT] = self.overlap_limit
