@@ -7,12 +7,17 @@ Each run is the full thesis scene (8750 particles, 43 cm, plastic, seed 0, no fr
 fill to the end. Prints one JSON line per run and a table of the phase split: settle (the whole
 fill), and in the discharge the compiled steps, the neighbour-list rebuilds and the rest
 (checks, snapshots, kicks), with particle-steps per second of the whole run.
+
+A small hopper of the same model runs first, so that no timed run pays for compiling the
+kernels (after an edit of the engine, a minute; otherwise loading them, about a second): a
+campaign compiles once per version of the code, not once per run. Its wall time is printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 
 from hopper_sim.scene import config as scene_config
 from hopper_sim.scene.discharge import run_discharge
@@ -30,6 +35,17 @@ def whole_run(angle, opening, threads, seed=0, model="plastic", extra=()):
                 overrides=list(extra))
 
 
+def warm_up(model, threads, extra=()):
+    """Compile (or load) the kernels a thesis run of ``model`` uses: 200 particles, 0.05 s."""
+    t0 = time.perf_counter()
+    cfg = scene_config.resolve({}, ["container.width=0.1", "container.height=0.25",
+                                    "particles.count=200", "time.max_time=0.05",
+                                    f"material.model={model}", f"threads={threads}",
+                                    "output.frames_per_second=0", *extra])
+    run_discharge(cfg, progress=False)
+    return time.perf_counter() - t0
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cases", nargs="+", default=["60:0.045", "30:0.035"],
@@ -39,6 +55,7 @@ def main(argv=None):
     p.add_argument("--model", default="plastic", help="default: %(default)s")
     p.add_argument("--set", action="append", default=[], help="scene override KEY=VALUE")
     args = p.parse_args(argv)
+    print(json.dumps({"warm_up_s": warm_up(args.model, args.threads[0], args.set)}), flush=True)
     rows = []
     for case in args.cases:
         angle, opening = (float(x) for x in case.split(":"))
