@@ -159,13 +159,19 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
         n_deep = 0
         bad, bad_kind = -1, 0
         for k in range(lo, hi):
-            i = alive[k]
+            # Indices loaded from memory index as unsigned: numba then leaves out the
+            # negative-index wraparound it adds to every access (identical results). The
+            # signed copies serve arithmetic: numba takes int64 with uint64 to a float.
+            i_s = alive[k]
+            i = np.uint64(i_s)
             xi_, yi_, ri, mi = pos[i, 0], pos[i, 1], radius[i], mass[i]
             vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
             fxi = fyi = ti = fni = 0.0
-            t_lo, t_hi = min(t_lo, i), max(t_hi, i)
-            for e in range(nb_start[i], nb_start[i + 1]):
-                j = nb_j[e]
+            t_lo, t_hi = min(t_lo, i_s), max(t_hi, i_s)
+            for es in range(nb_start[i], nb_start[i_s + 1]):
+                e = np.uint64(es)
+                js = nb_j[e]
+                j = np.uint64(js)
                 rj = radius[j]
                 dx = pos[j, 0] - xi_
                 dy = pos[j, 1] - yi_
@@ -187,7 +193,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                 inv_d = 1.0 / d
                 nx, ny = dx * inv_d, dy * inv_d
                 dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
-                t_lo, t_hi = min(t_lo, j), max(t_hi, j)
+                t_lo, t_hi = min(t_lo, js), max(t_hi, js)
                 share_i = ri / rsum  # particle i's share of the centre distance
                 r_star = rj * share_i
                 kn = kn_pp0 * math.sqrt(r_star)
@@ -196,7 +202,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                                         rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
                                         f_yield, nb_pl, e)
                 deepest, n_deep, bad, bad_kind = _record_overlap(
-                    alpha, min(ri, rj), dvx * nx + dvy * ny, i, xi_, yi_, deepest, n_deep, bad,
+                    alpha, min(ri, rj), dvx * nx + dvy * ny, i_s, xi_, yi_, deepest, n_deep, bad,
                     bad_kind, rec_thr, check_thr, limit_thr, rate)
                 fx, fy = -fn * nx, -fn * ny
                 if wedge:
@@ -246,7 +252,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                     fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
                                             ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
                     deepest, n_deep, bad, bad_kind = _record_overlap(
-                        alpha, ri, vxi * nx + vyi * ny, i, xi_, yi_, deepest, n_deep, bad,
+                        alpha, ri, vxi * nx + vyi * ny, i_s, xi_, yi_, deepest, n_deep, bad,
                         bad_kind, rec_thr, check_thr, limit_thr, rate)
                     fxi -= fn * nx
                     fyi -= fn * ny
@@ -292,10 +298,11 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
         m = -np.inf
         first = -1
         for k in range(lo, hi):
-            i = alive[k]
+            i_s = alive[k]
+            i = np.uint64(i_s)  # (unsigned to index, as above)
             fx = fy = tq = f_contacts = 0.0
             for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
-                if ftouch[b, 0] <= i <= ftouch[b, 1]:
+                if ftouch[b, 0] <= i_s <= ftouch[b, 1]:
                     fx += fbuf[b, i, 0]
                     fy += fbuf[b, i, 1]
                     tq += fbuf[b, i, 2]
@@ -316,7 +323,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                 v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, half_dt, gx,
                                gy, drag, rotate)
                 if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
-                    first = i if math.isfinite(v2) else -2 - i
+                    first = i_s if math.isfinite(v2) else -2 - i_s
                 _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, half_dt, gx, gy,
                           drag, rotate)
                 m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
