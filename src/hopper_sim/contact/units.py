@@ -122,9 +122,9 @@ def head_on(law, shape, contact, speed, m_star, r_star, r_sum, e_star, thickness
 @njit(cache=True)
 def _head_on_rhs(alpha, alpha_dot, code, geo, kn, e_star, thickness, r_sum, m_star, beta, gamma,
                  hist):
-    """(alpha', alpha'') of the head-on impact: compiled, because the integrator calls it a
-    thousand times per impact and a compiled call from Python costs a fifth of the force's own
-    dispatch from Python (``reduced_mass(m_star, 0)`` is m_star: the wall's form)."""
+    """(alpha', alpha'') of the head-on impact: compiled, because the integrator calls it about
+    a thousand times per impact, and one call with the force inlined costs about a tenth of
+    calling the force's own dispatcher from Python (``reduced_mass(m_star, 0)`` is m_star)."""
     a = max(alpha, 0.0)
     f = normal_force(code, geo, a, alpha_dot, kn, e_star, thickness, r_sum, m_star, 0.0, beta,
                      gamma, math.inf, hist, 0)[0] if a > 0.0 else 0.0
