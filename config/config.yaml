@@ -1,5 +1,5 @@
-# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 13 min 8 s on 2 cores
-# from a fresh clone (2026-12-15).
+# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 22 min 53 s on 2 cores
+# from a fresh clone (2026-12-17, a slow phase of the machine; README "Set-up").
 preset:
   name: quick
   quick: true
