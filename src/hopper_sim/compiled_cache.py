@@ -30,8 +30,8 @@ def _writable(path: Path) -> bool:
 
 
 def keyed_cache_dir(root: str | None = None) -> str:
-    """The cache directory for this checkout's compiled code under ``root`` (default: the
-    user's NUMBA_CACHE_DIR, else the package's ``__pycache__``, else the user's cache)."""
+    """The cache directory for this checkout's compiled code under ``root`` (none given: the
+    package's ``__pycache__``, else the user's cache)."""
     key = f"numba-{code_fingerprint(*COMPILED)}"
     if root:
         return str(Path(root) / key)
@@ -49,6 +49,7 @@ def use_keyed_cache() -> str:
     if _chosen is None:
         from numba.core import config
 
-        _chosen = keyed_cache_dir(os.environ.get("NUMBA_CACHE_DIR") or None)
+        # numba's own setting: NUMBA_CACHE_DIR, or what a caller set before importing us
+        _chosen = keyed_cache_dir(config.CACHE_DIR or None)
         config.CACHE_DIR = _chosen
     return _chosen
