@@ -8,10 +8,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import quad
-from scipy.optimize import brentq
 
 from .errors import ParameterError, check_range
+from .memo import stored
 
 HERTZ_TIME_COEFF = 2.868  # t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5) for a Hertz impact
 
@@ -114,6 +113,8 @@ def _line_peak_compression(m_star, r_sum, e_star, thickness, speed):
     if line_contact_work(q_fold, r_sum, e_star, thickness) <= energy:
         raise ValueError(f"an impact at {speed} m/s compresses the disks past the line-contact "
                          f"law's range (approach above 0.54 (R1 + R2))")
+    from scipy.optimize import brentq  # here: a run whose contact time is stored never imports it
+
     return brentq(lambda q: line_contact_work(q, r_sum, e_star, thickness) - energy,
                   1e-300, q_fold, xtol=1e-300, rtol=1e-14)
 
@@ -127,9 +128,12 @@ def line_max_force(m_star, r_sum, e_star, thickness, speed) -> float:
     return math.pi * e_star * thickness * _line_peak_compression(m_star, r_sum, e_star, thickness, speed)
 
 
+@stored
 def line_contact_time(m_star, r_sum, e_star, thickness, speed) -> float:
     """t_c = 2 int_0^q_max (d alpha / dq) dq / sqrt(v^2 - 2 W(q) / m*), with q = q_max (1 - s^2)
     to take out the square-root end point."""
+    from scipy.integrate import quad
+
     q_max = _line_peak_compression(m_star, r_sum, e_star, thickness, speed)
 
     def integrand(s):

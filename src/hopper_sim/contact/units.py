@@ -15,11 +15,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from .. import materials as mat
 from ..errors import ParameterError, check_range
+from ..memo import stored
 from ..thesis import SMALL_DIAMETER_M
 from . import laws
 from .dispatch import normal_force
@@ -88,6 +87,8 @@ def head_on(law, shape, contact, speed, m_star, r_star, r_sum, e_star, thickness
     damped contact may let go before). The peak overlap needs the dense output of every step,
     a fifth of the cost: without ``peak`` it is NaN (the steps, and so e and the contact time,
     are the same either way)."""
+    from scipy.integrate import solve_ivp  # here: a run whose fit is stored never imports it
+
     kn = mat.hertz_stiffness(e_star, r_star)
     hist = np.zeros((1, 3))
     beta, gamma = contact.damping, contact.damping_ratio
@@ -145,6 +146,8 @@ def reference_pair(contact, diameter, diameter2, wall, shape, thickness):
 def _fit_by_collision(contact, name, law, target, speed, pair, hi0):
     """The value of ``name`` that gives restitution ``target`` at ``speed`` (root of e - target;
     e falls monotonically with more damping)."""
+    from scipy.optimize import brentq
+
     check_range("target restitution", target, 0.0, 1.0, hi_open=True)
     check_range("at-speed", speed, 0.0, None)
     shape = pair.get("shape", "sphere")
@@ -166,6 +169,7 @@ def _fit_by_collision(contact, name, law, target, speed, pair, hi0):
     return brentq(e_of, 0.0, hi, xtol=1e-12 * hi, rtol=1e-12)
 
 
+@stored
 def damping_for_restitution(contact, target, speed, **pair):
     """β of the elastic law (F = F_el + β α α̇) giving restitution ``target`` at ``speed``."""
     def scale(m_star, r_star, r_sum, e_star, thickness, v):
@@ -174,6 +178,7 @@ def damping_for_restitution(contact, target, speed, **pair):
     return _fit_by_collision(contact, "damping", "elastic", target, speed, pair, scale)
 
 
+@stored
 def damping_ratio_for_restitution(contact, target, speed, **pair):
     """γ of the constant-restitution law giving ``target`` at ``speed``. For spheres the answer
     does not depend on speed, pair or wall (the ODE has no scale); for disks it does weakly."""
@@ -181,10 +186,13 @@ def damping_ratio_for_restitution(contact, target, speed, **pair):
                              lambda *a: 1.0)
 
 
+@stored
 def yield_force_for_restitution(contact, target, speed, diameter=SMALL_DIAMETER_M, diameter2=None,
                                 wall=False, shape="sphere", thickness=None):
     """F_y giving restitution ``target`` at ``speed``: inverts Thornton & Ning's closed form,
     which this engine's plastic law reproduces (tests/test_contact_laws.py)."""
+    from scipy.optimize import brentq
+
     check_range("target restitution", target, 0.0, 1.0, hi_open=True)
     check_range("at-speed", speed, 0.0, None)
     m_star, r_star, _, e_star = reference_pair(contact, diameter, diameter2, wall, shape,
