@@ -44,3 +44,53 @@ def test_the_cache_is_keyed_by_the_compiled_code_under_a_given_root(tmp_path):
     key = code_fingerprint(*COMPILED)
     assert compiled_cache.keyed_cache_dir(str(tmp_path)) == str(tmp_path / f"numba-{key}")
     assert key in compiled_cache.use_keyed_cache()  # this process's choice, made once
+
+
+def test_kernel_variant_names_the_sub_models_the_engine_compiles_in():
+    from hopper_sim.scene import config
+    from hopper_sim.scene.build import build
+
+    cases = {
+        (): "sphere",
+        ("particles.shape=disk", "material.model=elastic"): "disk",
+        ("rolling.model=epsd2", "rolling.friction=0.05"): "sphere+rolling",
+        ("plates.friction=0.2", "plates.load=0.1"): "sphere+plates",
+        ("plates.friction=0.2", "plates.wedge=0.5", "particles.shape=disk",
+         "material.model=elastic"): "disk+plates",
+        ("plates.friction=0.2",): "sphere",  # no load, no wedge: no plate force
+    }
+    small = ["particles.count=20", "container.width=0.1", "container.height=0.1"]
+    for overrides, name in cases.items():
+        scene = config.resolve({}, small + list(overrides))
+        assert compiled_cache.kernel_variant(scene) == name, overrides
+        disks, rolling, plates = (u is not None for u in build(scene).engine.units)
+        assert name == "+".join([scene["particles"]["shape"]] + ["rolling"] * rolling + ["plates"] * plates)
+        assert disks == (scene["particles"]["shape"] == "disk")
+
+
+def test_a_run_waits_for_the_run_compiling_its_kernel_version_then_loads_it():
+    import fcntl
+    import threading
+    import time
+
+    from hopper_sim.scene import config
+
+    scene = config.resolve({}, ["particles.count=20", "container.width=0.1", "container.height=0.1"])
+    compiled_cache.warm_kernels(scene)  # compiled (or loaded) beforehand: the timing is the lock's
+    lock = Path(compiled_cache.use_keyed_cache()) / f"{compiled_cache.kernel_variant(scene)}.lock"
+    done = []
+    with open(lock, "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)  # another run compiling this version
+        waiter = threading.Thread(target=lambda: done.append(compiled_cache.warm_kernels(scene)))
+        waiter.start()
+        time.sleep(1.0)
+        assert waiter.is_alive() and not done
+    waiter.join(timeout=60)
+    assert done and done[0] >= 0.0
+    # another version's lock does not hold it up
+    other = config.resolve({}, ["particles.count=20", "container.width=0.1", "container.height=0.1",
+                                "particles.shape=disk", "material.model=elastic"])
+    assert compiled_cache.kernel_variant(other) != compiled_cache.kernel_variant(scene)
+    with open(lock, "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        assert compiled_cache.warm_kernels(other) >= 0.0

@@ -53,3 +53,45 @@ def use_keyed_cache() -> str:
         _chosen = keyed_cache_dir(config.CACHE_DIR or None)
         config.CACHE_DIR = _chosen
     return _chosen
+
+
+def kernel_variant(scene: dict) -> str:
+    """The compiled version of the kernel a resolved scene runs on: its shape, and the optional
+    sub-models it uses ("sphere", "disk+rolling", "sphere+plates", ...). Every normal and
+    tangential law, integrator and parameter value shares one version (they are numbers the
+    kernel reads); these three are compiled in or left out."""
+    from .contact.units import ContactModel
+    from .engine.simulation import sub_models
+
+    shape = scene["particles"]["shape"]
+    plates = scene["plates"]
+    contact = ContactModel(rolling=scene["rolling"]["model"], plate_friction=plates["friction"],
+                           plate_load=plates["load"], plate_wedge=plates["wedge"])
+    disks, rolling, plate = sub_models(shape, contact)
+    return "+".join([shape] + (["rolling"] if rolling else []) + (["plates"] if plate else []))
+
+
+def warm_kernels(scene: dict) -> float:
+    """Compile (or load) the kernels a resolved scene uses, by running a miniature of it (at
+    most 60 of its particles, 0.02 s of discharge, no files), while holding a lock on its kernel
+    version; returns the wall time. A campaign's run calls it first: of runs that start at once
+    only one compiles a version, the others wait for it and then load it, where each would
+    otherwise compile the same code (about 50 s, and on a cluster as often as runs start
+    together)."""
+    import fcntl
+    import time
+
+    from .scene import config as scene_config
+    from .scene.discharge import run_discharge
+
+    started = time.perf_counter()
+    count = min(int(scene["particles"]["count"]), 60)
+    mini = scene_config.resolve(scene, [f"particles.count={count}", "time.max_time=0.02",
+                                        "output.frames_per_second=0", "output.force_times=[0.01]",
+                                        "output.forces_at_jams=0"])
+    lock = Path(use_keyed_cache()) / f"{kernel_variant(scene)}.lock"
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)  # released when the file closes
+        run_discharge(mini, progress=False)
+    return time.perf_counter() - started

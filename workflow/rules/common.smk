@@ -1,6 +1,6 @@
 # Helpers and config validation only; each stage lives in its own .smk file.
 import hopper_sim
-from hopper_sim import campaign
+from hopper_sim import campaign, compiled_cache
 from hopper_sim.contact.units import NORMAL_LAWS
 from hopper_sim.figures import catalogue as figure_catalogue
 from snakemake.utils import validate
@@ -109,3 +109,23 @@ def run_runtime(wildcards, threads):
 
 def run_memory(wildcards):
     return campaign.memory_mb(run_scene(wildcards))
+
+
+
+def run_priority(wildcards):
+    """1 for the first run of each compiled kernel version (compiled_cache.kernel_variant), so
+    that a campaign's first jobs compile different versions side by side; 0 for the rest, which
+    wait for their version's compile (compiled_cache.warm_kernels) rather than repeat it."""
+    run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
+               seed=wildcards.seed)
+    return int(campaign.run_path(run, ROOT, wildcards.scene_hash) in first_run_of_each_kernel())
+
+
+_FIRST_RUNS = {}
+
+
+def first_run_of_each_kernel():
+    if not _FIRST_RUNS:
+        for path, scene in sorted(ALL_RUN_SCENES.items()):
+            _FIRST_RUNS.setdefault(compiled_cache.kernel_variant(scene), path)
+    return set(_FIRST_RUNS.values())

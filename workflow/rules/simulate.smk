@@ -7,6 +7,7 @@ rule simulate:
         scene=lambda wc, threads: run_scene(wc, threads),
         code=PHYSICS_CODE,  # rerun when the physics code changes
     threads: config["threads_per_run"]
+    priority: run_priority
     resources:
         runtime=run_runtime,
         mem_mb=lambda wc: run_memory(wc),

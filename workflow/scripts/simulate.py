@@ -6,6 +6,7 @@ from _log import logged  # noqa: E402
 with logged(snakemake):
     import numba
 
+    from hopper_sim.compiled_cache import warm_kernels
     from hopper_sim.io.run_checks import check_run
     from hopper_sim.run_file import simulate_to_file
     from hopper_sim.scene.checkpoint import StaleCheckpoint
@@ -13,6 +14,7 @@ with logged(snakemake):
     numba.set_num_threads(snakemake.threads)  # Snakemake sets OMP_NUM_THREADS, not numba's
     scene = dict(snakemake.params.scene)
     out = snakemake.output[0]
+    print(f"kernels ready in {warm_kernels(scene):.1f} s")  # compiled by one run, the others wait
     try:  # a job restarted after a kill or a cluster time limit continues where it was
         rec = simulate_to_file(scene, out, resume=True, progress=False, check=check_run)
     except StaleCheckpoint as exc:

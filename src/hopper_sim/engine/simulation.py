@@ -27,6 +27,15 @@ INTEGRATORS = {"verlet": kernel.VERLET, "verlet_predicted": kernel.VERLET_PREDIC
 PLATE_SLIP_FRACTION = 0.05
 
 
+def sub_models(shape, contact: ContactModel, gravity=STANDARD_GRAVITY) -> tuple:
+    """(disks, rolling resistance, plate friction): the optional sub-models a scene's kernel is
+    compiled with (``gravity``: its magnitude, which the plates' load is a fraction of). Each
+    combination is its own compiled version of the kernel."""
+    plates = (contact.plate_friction * contact.plate_load * gravity > 0.0
+              or contact.plate_friction * contact.plate_wedge > 0.0)
+    return shape == "disk", contact.rolling_column >= 0, plates
+
+
 @dataclass
 class Walls:
     """Line segments (x0, y0, x1, y1); an end flagged as a corner acts as a point contact."""
@@ -163,11 +172,11 @@ class Engine:
         iprm[kernel.ROLL_COLUMN] = c.rolling_column
         self.prm, self.iprm = prm, iprm
         # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled in).
-        self.units = (np.array([prm[kernel.THICKNESS]]) if self.shape == "disk" else None,
-                      np.array([prm[kernel.MU_ROLL]]) if c.rolling_column >= 0 else None,
+        disks, rolling, plates = sub_models(self.shape, c, math.hypot(*self.gravity))
+        self.units = (np.array([prm[kernel.THICKNESS]]) if disks else None,
+                      np.array([prm[kernel.MU_ROLL]]) if rolling else None,
                       np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_WEDGE],
-                                self.dt / PLATE_SLIP_FRACTION])
-                      if prm[kernel.PLATE_ACCEL] > 0.0 or prm[kernel.PLATE_WEDGE] > 0.0 else None)
+                                self.dt / PLATE_SLIP_FRACTION]) if plates else None)
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
