@@ -73,11 +73,12 @@ def kernel_variant(scene: dict) -> str:
 
 def warm_kernels(scene: dict) -> float:
     """Compile (or load) the kernels a resolved scene uses, by running a miniature of it (at
-    most 60 of its particles, 0.02 s of discharge, no files), while holding a lock on its kernel
-    version; returns the wall time. A campaign's run calls it first: of runs that start at once
-    only one compiles a version, the others wait for it and then load it, where each would
-    otherwise compile the same code (about 50 s, and on a cluster as often as runs start
-    together)."""
+    most 60 of its particles, settled loosely, 0.02 s of discharge, no files), while holding a
+    lock on its kernel version; returns the wall time. A campaign's run calls it first: of runs
+    that start at once only one compiles a version, the others wait for it and then load it,
+    where each would otherwise compile the same code (about 50 s, and on a cluster as often as
+    runs start together). With the kernels cached it costs what loading them would cost the
+    run itself, about half a second."""
     import fcntl
     import time
 
@@ -86,9 +87,10 @@ def warm_kernels(scene: dict) -> float:
 
     started = time.perf_counter()
     count = min(int(scene["particles"]["count"]), 60)
+    # settled loosely: only the code paths matter, not the bed
     mini = scene_config.resolve(scene, [f"particles.count={count}", "time.max_time=0.02",
-                                        "output.frames_per_second=0", "output.force_times=[0.01]",
-                                        "output.forces_at_jams=0"])
+                                        "fill.kinetic_energy=1e-3", "output.frames_per_second=0",
+                                        "output.force_times=[0.01]", "output.forces_at_jams=0"])
     lock = Path(use_keyed_cache()) / f"{kernel_variant(scene)}.lock"
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "a") as fh:

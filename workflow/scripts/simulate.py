@@ -14,7 +14,10 @@ with logged(snakemake):
     numba.set_num_threads(snakemake.threads)  # Snakemake sets OMP_NUM_THREADS, not numba's
     scene = dict(snakemake.params.scene)
     out = snakemake.output[0]
-    print(f"kernels ready in {warm_kernels(scene):.1f} s")  # compiled by one run, the others wait
+    try:  # compiled by one run at a time, the others wait and load (compiled_cache.warm_kernels)
+        print(f"kernels ready in {warm_kernels(scene):.1f} s")
+    except Exception as exc:  # a speed-up only: the run compiles what it needs itself
+        print(f"kernel warm-up skipped ({type(exc).__name__}: {exc})")
     try:  # a job restarted after a kill or a cluster time limit continues where it was
         rec = simulate_to_file(scene, out, resume=True, progress=False, check=check_run)
     except StaleCheckpoint as exc:
