@@ -1,5 +1,5 @@
-# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 22 min 53 s on 2 cores
-# from a fresh clone (2026-12-17, a slow phase of the machine; README "Set-up").
+# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 19 min 16 s on 2 cores
+# from a fresh clone (2026-12-17 12:12; 22 min 53 s in a slow phase that morning; README "Set-up").
 preset:
   name: quick
   quick: true
