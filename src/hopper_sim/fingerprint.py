@@ -31,7 +31,8 @@ def _walk(node):
             yield from _walk(child)
 
 
-PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "thesis.py", "data", "io")
+PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "memo.py", "thesis.py", "data",
+           "io")
 # The subpackages that hold every jitted function and every global one reads: the key of the
 # compiled-code cache (compiled_cache.py).
 COMPILED = ("engine", "contact")

@@ -30,8 +30,8 @@ from pathlib import Path
 from .fingerprint import code_fingerprint
 
 # The code a stored value depends on: the laws and the fit (contact), the closed forms and the
-# quadrature (materials), the defaults they read (thesis, errors), and this file.
-MEMO_CODE = ("contact", "materials.py", "thesis.py", "errors.py", "memo.py")
+# quadrature (materials), the defaults they read (thesis and its data, errors), and this file.
+MEMO_CODE = ("contact", "materials.py", "thesis.py", "data", "errors.py", "memo.py")
 LIBRARIES = ("numpy", "scipy", "numba")
 
 _directory: Path | None = None
