@@ -63,9 +63,8 @@ def test_kernel_variant_names_the_sub_models_the_engine_compiles_in():
     for overrides, name in cases.items():
         scene = config.resolve({}, small + list(overrides))
         assert compiled_cache.kernel_variant(scene) == name, overrides
-        disks, rolling, plates = (u is not None for u in build(scene).engine.units)
-        assert name == "+".join([scene["particles"]["shape"]] + ["rolling"] * rolling + ["plates"] * plates)
-        assert disks == (scene["particles"]["shape"] == "disk")
+        compiled_in = (u is not None for u in build(scene).engine.units)
+        assert compiled_cache.variant_name(*compiled_in) == name, overrides
 
 
 def test_a_run_waits_for_the_run_compiling_its_kernel_version_then_loads_it():

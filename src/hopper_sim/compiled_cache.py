@@ -67,8 +67,12 @@ def kernel_variant(scene: dict) -> str:
     plates = scene["plates"]
     contact = ContactModel(rolling=scene["rolling"]["model"], plate_friction=plates["friction"],
                            plate_load=plates["load"], plate_wedge=plates["wedge"])
-    disks, rolling, plate = sub_models(shape, contact)
-    return "+".join([shape] + (["rolling"] if rolling else []) + (["plates"] if plate else []))
+    return variant_name(*sub_models(shape, contact))
+
+
+def variant_name(disks, rolling, plates) -> str:
+    """The name of the kernel version with these optional sub-models compiled in."""
+    return "+".join(["disk" if disks else "sphere"] + ["rolling"] * rolling + ["plates"] * plates)
 
 
 def warm_kernels(scene: dict) -> float:

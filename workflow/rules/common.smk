@@ -7,6 +7,7 @@ from snakemake.utils import validate
 
 validate(config, schema="../schemas/config.schema.yaml")
 
+import functools
 import json
 from pathlib import Path
 
@@ -85,13 +86,18 @@ def all_outputs():
     )
 
 
+def wildcard_run_path(wildcards):
+    """The run file a simulate job's wildcards name."""
+    run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
+               seed=wildcards.seed)
+    return campaign.run_path(run, ROOT, wildcards.scene_hash)
+
+
 def run_scene(wildcards, threads=1):
     """The scene of the run a path asks for (grid, survival, snapshot, jamming, release-study or
     full-size run); refused
     if no run of this config has that path, i.e. that scene hash."""
-    run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
-               seed=wildcards.seed)
-    path = campaign.run_path(run, ROOT, wildcards.scene_hash)
+    path = wildcard_run_path(wildcards)
     if path not in ALL_RUN_SCENES:
         known = sorted(p for p in ALL_RUN_SCENES if p.rsplit("/", 1)[0] == path.rsplit("/", 1)[0])
         raise ValueError(f"a run with scene hash {wildcards.scene_hash} was asked for, but this "
@@ -116,16 +122,12 @@ def run_priority(wildcards):
     """1 for the first run of each compiled kernel version (compiled_cache.kernel_variant), so
     that a campaign's first jobs compile different versions side by side; 0 for the rest, which
     wait for their version's compile (compiled_cache.warm_kernels) rather than repeat it."""
-    run = dict(angle=wildcards.angle, opening=wildcards.opening, model=wildcards.model,
-               seed=wildcards.seed)
-    return int(campaign.run_path(run, ROOT, wildcards.scene_hash) in first_run_of_each_kernel())
+    return int(wildcard_run_path(wildcards) in first_run_of_each_kernel())
 
 
-_FIRST_RUNS = {}
-
-
+@functools.cache  # called once per job; ALL_RUN_SCENES is complete by then (calibrate.smk adds to it)
 def first_run_of_each_kernel():
-    if not _FIRST_RUNS:
-        for path, scene in sorted(ALL_RUN_SCENES.items()):
-            _FIRST_RUNS.setdefault(compiled_cache.kernel_variant(scene), path)
-    return set(_FIRST_RUNS.values())
+    first = {}
+    for path, scene in sorted(ALL_RUN_SCENES.items()):
+        first.setdefault(compiled_cache.kernel_variant(scene), path)
+    return frozenset(first.values())
