@@ -1,7 +1,7 @@
 """Our kernel and LAMMPS' GRANULAR package on the same settled bed, same dt, one core each.
 
     python benchmarks/lammps_side_by_side.py [--particles 8750] [--steps 20000] [--lmp lmp]
-        [--lammps-pair granular hertz/history]
+        [--lammps-pair granular hertz/history] [--repeat N] [--concurrent]
 
 Needs LAMMPS on the PATH (Debian: apt-get install lammps). The bed is settled by hopper_sim,
 written as a LAMMPS data file, and
@@ -12,7 +12,10 @@ run by both codes from the same positions (each atom's mass set explicitly to it
 - hertz/history: pair_style gran/hertz/history (the classic style issue 9's static-bed target is
   stated against), with parameters mapped from our elastic material (see HERTZ_HISTORY_INPUT).
 Prints one JSON line per code (with --repeat N, N of each, the codes alternating), then one with
-the ratios ours / LAMMPS (of the medians).
+the ratios ours / LAMMPS (of the medians). With --concurrent each LAMMPS run has one of ours
+beside it on the other core (the machine's speed swings, by up to ±20 % within an hour here,
+then hit both alike) and each ratio is the median over such pairs of ours over the LAMMPS run
+it shared the machine with.
 """
 
 import argparse
@@ -142,17 +145,44 @@ def write_data(path, eng, top):
         "".join(f"set atom {k} mass {eng.mass[i]:.9g}\n" for k, i in enumerate(a, 1)))
 
 
+def start_lammps(lmp, eng, top, text, tmp):
+    """Start one LAMMPS input on the bed in folder ``tmp``, its screen output to a file there
+    (a pipe would fill with the per-atom 'set' lines and stall it); returns the process."""
+    write_data(Path(tmp) / "bed.data", eng, top)
+    (Path(tmp) / "in.bed").write_text(text)
+    with open(Path(tmp) / "screen.txt", "w") as screen:
+        return subprocess.Popen([lmp, "-in", "in.bed", "-log", "none"], cwd=tmp, stdout=screen,
+                                stderr=subprocess.STDOUT, env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+
+
+def lammps_result(proc, tmp):
+    """(wall s, steps, atoms) of a finished LAMMPS run's last 'Loop time'."""
+    proc.wait()
+    stdout = (Path(tmp) / "screen.txt").read_text()
+    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", stdout)
+    if not loops:
+        raise SystemExit(f"LAMMPS failed (rc {proc.returncode}):\n{stdout[-3000:]}")
+    return float(loops[-1][0]), int(loops[-1][1]), int(loops[-1][2])
+
+
 def run_lammps(lmp, eng, top, text):
     """Run one LAMMPS input on the bed; returns (wall s, steps, atoms) of the last 'Loop time'."""
     with tempfile.TemporaryDirectory() as tmp:
-        write_data(Path(tmp) / "bed.data", eng, top)
-        (Path(tmp) / "in.bed").write_text(text)
-        out = subprocess.run([lmp, "-in", "in.bed", "-log", "none"], cwd=tmp, capture_output=True,
-                             text=True, env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
-        loops = re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", out.stdout)
-        if not loops:
-            raise SystemExit(f"LAMMPS failed:\n{out.stdout[-2000:]}\n{out.stderr[-2000:]}")
-        return float(loops[-1][0]), int(loops[-1][1]), int(loops[-1][2])
+        return lammps_result(start_lammps(lmp, eng, top, text, tmp), tmp)
+
+
+def ours_beside(proc, eng, chunk):
+    """Time our engine in calls of ``chunk`` steps for as long as ``proc`` (LAMMPS, on the other
+    core) runs: only calls that ended before it did count, so both codes ran at once throughout.
+    Returns (wall s, steps) summed over those calls."""
+    wall = steps = 0
+    while proc.poll() is None:
+        t0 = time.perf_counter()
+        eng.run(chunk)
+        dt = time.perf_counter() - t0
+        if proc.poll() is None:
+            wall, steps = wall + dt, steps + chunk
+    return wall, steps
 
 
 def main():
@@ -166,6 +196,11 @@ def main():
     p.add_argument("--repeat", type=int, default=1,
                    help="time every code this many times, alternating (a busy machine then hits all "
                         "alike); the ratios are of the medians")
+    p.add_argument("--concurrent", action="store_true",
+                   help="run each LAMMPS run and one of ours at once, one per core, ours in calls "
+                        "of 2000 steps for as long as LAMMPS runs (a 2-core machine's swings then "
+                        "hit both codes alike); every LAMMPS run is paired with each of our models "
+                        "in turn")
     args = p.parse_args()
     eng = bed(args.particles, "elastic", 0.5, args.dt, threads=1)
     top = float(eng.pos[:, 1].max()) + 0.1
@@ -190,29 +225,48 @@ def main():
     for o in ours.values():
         o.run(200)
     runs = {}
+    paired = {}  # with --concurrent: "ours / LAMMPS" -> the ratio of each pair that ran at once
+
+    def record(code, atoms, steps, wall, rep, extra=None):
+        runs.setdefault(code, []).append({"code": code, "particles": atoms, "steps": steps,
+                                          "wall_time_s": wall, "particle_steps_per_s": atoms * steps / wall,
+                                          **(extra if extra and rep == 0 else {})})
+        print(json.dumps({**runs[code][-1], "repeat": rep}), flush=True)
+
     for rep in range(args.repeat):
+        if args.concurrent:
+            for code, text, extra in inputs:
+                for model, o in ours.items():
+                    with tempfile.TemporaryDirectory() as tmp:
+                        proc = start_lammps(args.lmp, eng, top, text, tmp)
+                        wall_o, steps_o = ours_beside(proc, o, 2000)
+                        wall, steps, atoms = lammps_result(proc, tmp)
+                    lmp_code, our_code = f"{code} [beside {model}]", f"hopper_sim ({model}, mu = 0.5) [beside {code}]"
+                    record(lmp_code, atoms, steps, wall, rep, extra)
+                    record(our_code, int(o.alive.size), steps_o, wall_o, rep)
+                    paired.setdefault(f"{our_code} / {lmp_code}", []).append(
+                        runs[our_code][-1]["particle_steps_per_s"] / runs[lmp_code][-1]["particle_steps_per_s"])
+            continue
         for code, text, extra in inputs:
             wall, steps, atoms = run_lammps(args.lmp, eng, top, text)
-            runs.setdefault(code, []).append({"code": code, "particles": atoms, "steps": steps, "wall_time_s": wall,
-                                              "particle_steps_per_s": atoms * steps / wall,
-                                              **(extra if rep == 0 else {})})
-            print(json.dumps({**runs[code][-1], "repeat": rep}), flush=True)
+            record(code, atoms, steps, wall, rep, extra)
         for model, o in ours.items():
             t0 = time.perf_counter()
             o.run(args.steps)
-            wall = time.perf_counter() - t0
-            code = f"hopper_sim ({model}, mu = 0.5)"
-            runs.setdefault(code, []).append({"code": code, "particles": int(o.alive.size), "steps": args.steps,
-                                              "wall_time_s": wall,
-                                              "particle_steps_per_s": o.alive.size * args.steps / wall})
-            print(json.dumps({**runs[code][-1], "repeat": rep}), flush=True)
+            record(f"hopper_sim ({model}, mu = 0.5)", int(o.alive.size), args.steps,
+                   time.perf_counter() - t0, rep)
     med = {code: float(np.median([r["particle_steps_per_s"] for r in rs])) for code, rs in runs.items()}
     lmp_codes = [c for c in med if c.startswith("LAMMPS")]
     our_codes = [c for c in med if c.startswith("hopper_sim")]
+    if args.concurrent:  # the median over the pairs that ran at once
+        ratios = {k: float(np.median(v)) for k, v in paired.items()}
+    else:
+        ratios = {f"{o} / {r}": med[o] / med[r] for r in lmp_codes for o in our_codes}
     if lmp_codes:
-        print(json.dumps({"repeats": args.repeat, **({"median_particle_steps_per_s": med} if args.repeat > 1 else {}),
-                          "ratios_ours_over_lammps": {f"{o} / {r}": med[o] / med[r]
-                                                      for r in lmp_codes for o in our_codes}}))
+        print(json.dumps({"repeats": args.repeat, "concurrent": args.concurrent,
+                          **({"median_particle_steps_per_s": med} if args.repeat > 1 else {}),
+                          "ratios_ours_over_lammps": ratios,
+                          **({"paired_ratios": paired} if args.concurrent else {})}))
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
     python benchmarks/whole_run.py                        # 60/4.5 and 30/3.5 cm, 1 and 2 threads
     python benchmarks/whole_run.py --cases 60:0.045 --threads 1 --set neighbor.skin=0.3
+    python benchmarks/whole_run.py --cases 60:0.045 --threads 1 --static-beside
 
 Each run is the full thesis scene (8750 particles, 43 cm, plastic, seed 0, no frames) from the
 fill to the end. Prints one JSON line per run and a table of the phase split: settle (the whole
@@ -11,13 +12,25 @@ fill), and in the discharge the compiled steps, the neighbour-list rebuilds and 
 A small hopper of the same model runs first, so that no timed run pays for compiling the
 kernels (after an edit of the engine, a minute; otherwise loading them, about a second): a
 campaign compiles once per version of the code, not once per run. Its wall time is printed.
+
+``--static-beside`` (one-thread rows only) runs the static-bed bench (``hopper-sim bench``'s
+settled 8750-particle bed, plastic, dt = 2e-5 s) on the other core for as long as the whole runs
+last, in calls of 8000 steps, and prints each whole run over the median of the calls that ran
+within it: both then see the same phase of a machine whose speed swings by up to ±20 % within
+an hour, which back-to-back figures do not.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
+import subprocess
+import sys
 import time
+
+import numpy as np
 
 from hopper_sim.scene import config as scene_config
 from hopper_sim.scene.discharge import run_discharge
@@ -46,6 +59,49 @@ def warm_up(model, threads, extra=()):
     return time.perf_counter() - t0
 
 
+def static_loop(steps=8000):
+    """The static bed, timed call after call until SIGTERM: one JSON line per call, with its
+    wall-clock start and end (``time.time``), after a line {"ready": true} once the bed is
+    settled."""
+    from hopper_sim.bench import bed
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    eng = bed(8750, "plastic", 0.5, 2e-5, threads=1)
+    eng.run(10)
+    print(json.dumps({"ready": True}), flush=True)
+    while not stop:
+        t0, c0 = time.time(), time.perf_counter()
+        eng.run(steps)
+        wall = time.perf_counter() - c0
+        print(json.dumps({"start": t0, "end": time.time(), "particle_steps_per_s": eng.alive.size * steps / wall}),
+              flush=True)
+
+
+class StaticBeside:
+    """The static bench in a child process, on the other core; ``within(t0, t1)`` gives the
+    throughputs of its calls that began and ended inside a wall-clock interval."""
+
+    def __enter__(self):
+        self.proc = subprocess.Popen([sys.executable, __file__, "--static-loop"], stdout=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if not line.strip():
+            raise SystemExit("the static bench beside did not start")
+        return self
+
+    def stop(self):
+        self.proc.send_signal(signal.SIGTERM)
+        out, _ = self.proc.communicate()
+        self.calls = [json.loads(x) for x in out.splitlines() if x.strip()]
+
+    def within(self, t0, t1):
+        return [c["particle_steps_per_s"] for c in self.calls if c["start"] >= t0 and c["end"] <= t1]
+
+    def __exit__(self, *exc):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cases", nargs="+", default=["60:0.045", "30:0.035"],
@@ -54,24 +110,47 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0, help="default: %(default)s")
     p.add_argument("--model", default="plastic", help="default: %(default)s")
     p.add_argument("--set", action="append", default=[], help="scene override KEY=VALUE")
+    p.add_argument("--static-beside", action="store_true",
+                   help="time the static-bed bench on the other core meanwhile (one-thread rows only)")
+    p.add_argument("--static-loop", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.static_loop:
+        return static_loop()
+    if args.static_beside and args.threads != [1]:
+        p.error(f"--static-beside needs --threads 1 (got {args.threads}): the bench takes the other core")
     print(json.dumps({"warm_up_s": warm_up(args.model, args.threads[0], args.set)}), flush=True)
     rows = []
-    for case in args.cases:
-        angle, opening = (float(x) for x in case.split(":"))
-        for threads in args.threads:
-            row = whole_run(angle, opening, threads, args.seed, args.model, args.set)
-            rows.append(row)
-            print(json.dumps(row), flush=True)
+    beside = StaticBeside() if args.static_beside else None
+    spans = []
+    with beside or contextlib.nullcontext():
+        for case in args.cases:
+            angle, opening = (float(x) for x in case.split(":"))
+            for threads in args.threads:
+                t0 = time.time()
+                row = whole_run(angle, opening, threads, args.seed, args.model, args.set)
+                spans.append((t0, time.time()))
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+        if beside is not None:
+            beside.stop()
+            for row, (t0, t1) in zip(rows, spans):
+                static = beside.within(t0, t1)
+                if not static:  # a run shorter than one call of the bench
+                    raise SystemExit(f"no static-bench call ran within the {row['angle']:g} deg run")
+                row["static_beside"] = dict(calls=len(static), median=float(np.median(static)),
+                                            low=min(static), high=max(static))
+                row["whole_over_static"] = row["particle_steps_per_s"] / row["static_beside"]["median"]
+                print(json.dumps({k: row[k] for k in ("angle", "opening", "static_beside", "whole_over_static")}))
     print(f"\n{'case':>11} {'thr':>3} {'wall s':>7} {'settle':>7} {'kernel':>7} {'rebuild':>7} "
-          f"{'other':>6} {'rebuilds':>8} {'M p-steps/s':>11}")
+          f"{'other':>6} {'rebuilds':>8} {'M p-steps/s':>11}" + ("  static beside  whole/static" if beside else ""))
     for r in rows:
         ph, wall = r["phases_s"], r["wall_s"]
         share = {k: 100 * v / wall for k, v in ph.items()}
         print(f"{r['angle']:>5g}/{100 * r['opening']:.1f}cm {r['threads']:>3} {wall:7.1f} "
               f"{share['settle']:6.1f}% {share['kernel']:6.1f}% {share['rebuild']:6.1f}% "
               f"{share['bookkeeping']:5.1f}% {r['rebuilds']['discharge']:>8} "
-              f"{r['particle_steps_per_s'] / 1e6:11.2f}")
+              f"{r['particle_steps_per_s'] / 1e6:11.2f}"
+              + (f"  {r['static_beside']['median'] / 1e6:11.2f} M  {r['whole_over_static']:12.3f}" if beside else ""))
 
 
 if __name__ == "__main__":
