@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from hopper_sim.analysis.beverloo import empty_time_from_line, fit_beverloo
-from hopper_sim.analysis.flux import flowing_time, steady_rate
+from hopper_sim.analysis.flux import flowing_time, part_rates, steady_rate
 from hopper_sim.analysis.survival import exponential_tau, fit_tau_law, kaplan_meier
 
 
@@ -148,3 +148,34 @@ def test_the_expected_cost_is_the_scheduled_one_times_the_fraction_the_runs_took
     assert est["core_hours"] == pytest.approx(4.0)
     # 0: 0.5; 7.5, as near to both: the larger, 0.5; 30 and 60: nearest is 15, 0.25
     assert est["expected_core_hours"] == pytest.approx(0.5 + 0.5 + 0.25 + 0.25)
+
+
+def test_part_rates_find_a_slow_tail_and_add_up_to_the_whole_discharge():
+    """900 exits at 100 a second, then the last 100 spread over 4 s, and the hopper empty a
+    second after the last exit: the parts before the tail run at 100 /s, the tail (to the empty
+    time) at 20 /s, and the parts' seconds add up to the empty time, so their amounts over it
+    are the whole discharge's flux."""
+    t = np.concatenate([np.arange(1, 901) / 100.0, 9.0 + np.arange(1, 101) * 0.04])
+    empty = 14.0
+    parts = part_rates(t, np.ones_like(t), empty, (0.1, 0.5, 0.9))
+    assert [(a, b) for a, b, _, _ in parts] == [(0.0, 0.1), (0.1, 0.5), (0.5, 0.9), (0.9, 1.0)]
+    rates = [r for *_, r in parts]
+    assert rates[:3] == pytest.approx([100.0, 100.0, 100.0])
+    assert rates[3] == pytest.approx(20.0)
+    assert sum(sec for _, _, sec, _ in parts) == pytest.approx(empty)
+    assert sum(r * sec for *_, sec, r in parts) == pytest.approx(t.size)
+    # the order of the record does not matter, nor do the amounts' units
+    shuffled = np.random.default_rng(0).permutation(t.size)
+    again = part_rates(t[shuffled], 2.0 * np.ones_like(t), empty, (0.1, 0.5, 0.9))
+    assert [r for *_, r in again] == pytest.approx([2 * r for r in rates])
+
+
+@pytest.mark.parametrize("fractions", [(0.5, 0.3), (0.0, 0.5), (0.5, 1.0), (), (0.2, 0.2)])
+def test_part_rates_refuse_fractions_that_do_not_cut_the_discharge(fractions):
+    with pytest.raises(ValueError, match="strictly increasing list of numbers between 0 and 1"):
+        part_rates(np.arange(1.0, 11.0), np.ones(10), 11.0, fractions)
+
+
+def test_part_rates_refuse_a_run_where_nothing_left():
+    with pytest.raises(ValueError, match="no particle left"):
+        part_rates(np.zeros(0), np.zeros(0), 5.0)

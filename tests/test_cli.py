@@ -90,3 +90,12 @@ def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys)
     assert main(["flux-ratio", "--full", wide, "--small", other]) == 2
     err = capsys.readouterr().err
     assert "o.nc: not the same model and case" in err and "(differs in hopper)" in err
+    # flux-parts on the same run: the parts' seconds add up to the empty time and their mass to
+    # what left; fractions that do not cut the discharge are refused by the option's name
+    parts = run_json(capsys, "flux-parts", wide, "--at", "0.25", "0.75", "--json")
+    seconds = [parts[f"seconds_{a}_{b}"] for a, b in ((0, 25), (25, 75), (75, 100))]
+    rates = [parts[f"g_per_s_{a}_{b}"] for a, b in ((0, 25), (25, 75), (75, 100))]
+    assert parts["emptied"] and sum(seconds) == pytest.approx(float(ds.empty_time))
+    assert sum(r * s for r, s in zip(rates, seconds)) == pytest.approx(float(ds.exit_mass.sum()) * 1e3)
+    assert main(["flux-parts", wide, "--at", "0.75", "0.25"]) == 2
+    assert "--at: fractions = [0.75, 0.25]" in capsys.readouterr().err

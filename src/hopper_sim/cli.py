@@ -1,4 +1,4 @@
-"""hopper-sim: run | validate | collide | bench | movie | flux-ratio."""
+"""hopper-sim: run | validate | collide | bench | movie | flux-ratio | flux-parts."""
 
 from __future__ import annotations
 
@@ -106,6 +106,28 @@ def _flux_ratio(args):
     emit(out, args.json)
 
 
+def _flux_parts(args):
+    from .analysis.flux import part_mass_rates
+    from .io.run_checks import RunFileError, open_run
+
+    for path in args.runs:
+        try:
+            ds = open_run(path)
+        except RunFileError as exc:
+            raise ParameterError(str(exc)) from exc
+        try:
+            parts = part_mass_rates(ds, args.at)
+        except ValueError as exc:
+            raise ParameterError(f"{path}: {exc}" if "fractions" not in str(exc) else f"--at: {exc}") from exc
+        out = {"run": path, "angle": float(ds.attrs["angle_deg"]), "opening": float(ds.attrs["opening_m"]),
+               "emptied": bool(ds.emptied), "empty_time_s": float(ds.empty_time) if bool(ds.emptied) else None,
+               "jams": int(ds.n_jams), "mass_discharged_g": float(ds.exit_mass.sum()) * 1e3}
+        for a, b, sec, rate in parts:
+            out[f"g_per_s_{100 * a:g}_{100 * b:g}"] = rate
+            out[f"seconds_{100 * a:g}_{100 * b:g}"] = sec
+        emit(out, args.json)
+
+
 def build_parser():
     from . import __version__
     from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
@@ -113,7 +135,7 @@ def build_parser():
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts}")
 
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
@@ -207,6 +229,19 @@ def build_parser():
     f.add_argument("--small", nargs="+", required=True, help="run files in the calibration's container")
     f.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     f.set_defaults(func=_flux_ratio)
+
+    fp = sub.add_parser("flux-parts", help="a run's mass flux over successive parts of its discharge",
+                        description="Each run's discharged mass cut at the given fractions: the mass "
+                                    "flux (g/s) and the seconds of each part, from the plate's "
+                                    "removal to the empty time (to the end for a run that did not "
+                                    "empty), stops at jams included as the experiment's flux "
+                                    "counts them. Shows where a whole discharge is slower than "
+                                    "its steady part.")
+    fp.add_argument("runs", nargs="+", help="run files")
+    fp.add_argument("--at", nargs="+", type=float, default=[0.1, 0.5, 0.9],
+                    help="the fractions of the discharged mass that cut the parts")
+    fp.add_argument("--json", action="store_true", help="print one JSON object per run instead of key-value lines")
+    fp.set_defaults(func=_flux_parts)
 
     run_command.add_parsers(sub)  # run | validate
     return p

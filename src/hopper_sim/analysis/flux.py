@@ -1,8 +1,11 @@
-"""Discharge rates: the thesis' flux (1024.65 g / empty time) and the measured steady rate.
+"""Discharge rates: the thesis' flux (1024.65 g / empty time), the measured steady rate, and
+the rate over successive parts of the discharge.
 
 The steady rate counts what left between 20 % and 80 % of the discharged amount, over the time
 the hopper was actually flowing in that window (the stops between a jam and the kick that
-released it are taken out), so jams do not bias it.
+released it are taken out), so jams do not bias it. The parts' rates keep the stops, as the
+experiment's flux does: they show where a whole discharge is slower than its steady part (a
+shallow hopper's last tenth, the layer left on its walls).
 """
 
 from __future__ import annotations
@@ -76,6 +79,36 @@ def whole_discharge_area_flux(ds, jams=False) -> float:
         stops = downtime_intervals(ds.jam_time.values, ds.restart_time.values)
         duration -= float(np.sum(stops[:, 1] - stops[:, 0])) if len(stops) else 0.0
     return float(np.sum(np.pi * ds.exit_radius.values ** 2) / duration)
+
+
+def part_rates(times, amounts, end_time, fractions=(0.1, 0.5, 0.9)):
+    """The discharge cut at ``fractions`` of the total amount (strictly increasing, inside
+    (0, 1)): one (first fraction, last fraction, seconds, amount per second) per part, from
+    t = 0 to the exit that completes the first fraction, ..., from the last one to ``end_time``
+    (the empty time: the parts' seconds add up to it, so the amount over it is the whole
+    discharge's flux). Times are the simulated clock, stops at jams included."""
+    f = np.asarray(fractions, float)
+    if f.ndim != 1 or f.size == 0 or not (np.all(f > 0.0) and np.all(f < 1.0) and np.all(np.diff(f) > 0.0)):
+        raise ValueError(f"fractions = {[float(x) for x in np.atleast_1d(fractions)]}: allowed a strictly increasing "
+                         f"list of numbers between 0 and 1 (exclusive)")
+    times = np.asarray(times, float)
+    if times.size == 0:
+        raise ValueError("no particle left: there is no discharge to cut into parts")
+    order = np.argsort(times, kind="stable")
+    t, cum = times[order], np.cumsum(np.asarray(amounts, float)[order])
+    cuts = t[np.minimum(np.searchsorted(cum, f * cum[-1]), cum.size - 1)]
+    edges = np.concatenate([[0.0], f, [1.0]])
+    bounds = np.concatenate([[0.0], cuts, [float(end_time)]])  # the parts add up to end_time
+    return [(float(a), float(b), float(t1 - t0), float((b - a) * cum[-1] / (t1 - t0)) if t1 > t0 else float("nan"))
+            for a, b, t0, t1 in zip(edges[:-1], edges[1:], bounds[:-1], bounds[1:])]
+
+
+def part_mass_rates(ds, fractions=(0.1, 0.5, 0.9)):
+    """``part_rates`` of a run's discharged mass in g/s, to its empty time (a run that did not
+    empty: to its end)."""
+    end = float(ds.empty_time) if bool(ds.emptied) else float(ds.end_time)
+    return [(a, b, sec, rate * 1e3) for a, b, sec, rate in
+            part_rates(ds.exit_time.values, ds.exit_mass.values, end, fractions)]
 
 
 def thesis_flux(empty_time_s):
