@@ -99,3 +99,7 @@ def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys)
     assert sum(r * s for r, s in zip(rates, seconds)) == pytest.approx(float(ds.exit_mass.sum()) * 1e3)
     assert main(["flux-parts", wide, "--at", "0.75", "0.25"]) == 2
     assert "--at: fractions = [0.75, 0.25]" in capsys.readouterr().err
+    # a bad file among good ones: one error line and nothing printed for the others
+    assert main(["flux-parts", wide, str(tmp_path / "missing.nc")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "missing.nc: not a readable run file" in err

@@ -107,24 +107,28 @@ def _flux_ratio(args):
 
 
 def _flux_parts(args):
-    from .analysis.flux import part_mass_rates
+    from .analysis.flux import check_fractions, part_mass_rates
     from .io.run_checks import RunFileError, open_run
 
+    try:
+        check_fractions(args.at)
+    except ValueError as exc:
+        raise ParameterError(f"--at: {exc}") from exc
+    results = []  # every file is read and cut before anything is printed
     for path in args.runs:
         try:
             ds = open_run(path)
-        except RunFileError as exc:
-            raise ParameterError(str(exc)) from exc
-        try:
             parts = part_mass_rates(ds, args.at)
-        except ValueError as exc:
-            raise ParameterError(f"{path}: {exc}" if "fractions" not in str(exc) else f"--at: {exc}") from exc
+        except (RunFileError, ValueError) as exc:
+            raise ParameterError(str(exc) if isinstance(exc, RunFileError) else f"{path}: {exc}") from exc
         out = {"run": path, "angle": float(ds.attrs["angle_deg"]), "opening": float(ds.attrs["opening_m"]),
                "emptied": bool(ds.emptied), "empty_time_s": float(ds.empty_time) if bool(ds.emptied) else None,
                "jams": int(ds.n_jams), "mass_discharged_g": float(ds.exit_mass.sum()) * 1e3}
         for a, b, sec, rate in parts:
             out[f"g_per_s_{100 * a:g}_{100 * b:g}"] = rate
             out[f"seconds_{100 * a:g}_{100 * b:g}"] = sec
+        results.append(out)
+    for out in results:
         emit(out, args.json)
 
 

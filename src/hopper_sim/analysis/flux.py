@@ -81,16 +81,22 @@ def whole_discharge_area_flux(ds, jams=False) -> float:
     return float(np.sum(np.pi * ds.exit_radius.values ** 2) / duration)
 
 
+def check_fractions(fractions):
+    """The cuts of ``part_rates`` as an array; ValueError unless strictly increasing inside (0, 1)."""
+    f = np.asarray(fractions, float)
+    if f.ndim != 1 or f.size == 0 or not (np.all(f > 0.0) and np.all(f < 1.0) and np.all(np.diff(f) > 0.0)):
+        raise ValueError(f"fractions = {[float(x) for x in np.atleast_1d(fractions)]}: allowed a strictly increasing "
+                         f"list of numbers between 0 and 1 (exclusive)")
+    return f
+
+
 def part_rates(times, amounts, end_time, fractions=(0.1, 0.5, 0.9)):
     """The discharge cut at ``fractions`` of the total amount (strictly increasing, inside
     (0, 1)): one (first fraction, last fraction, seconds, amount per second) per part, from
     t = 0 to the exit that completes the first fraction, ..., from the last one to ``end_time``
     (the empty time: the parts' seconds add up to it, so the amount over it is the whole
     discharge's flux). Times are the simulated clock, stops at jams included."""
-    f = np.asarray(fractions, float)
-    if f.ndim != 1 or f.size == 0 or not (np.all(f > 0.0) and np.all(f < 1.0) and np.all(np.diff(f) > 0.0)):
-        raise ValueError(f"fractions = {[float(x) for x in np.atleast_1d(fractions)]}: allowed a strictly increasing "
-                         f"list of numbers between 0 and 1 (exclusive)")
+    f = check_fractions(fractions)
     times = np.asarray(times, float)
     if times.size == 0:
         raise ValueError("no particle left: there is no discharge to cut into parts")
