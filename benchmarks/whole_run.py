@@ -63,18 +63,15 @@ def static_loop(steps=8000):
     """The static bed, timed call after call until SIGTERM: one JSON line per call, with its
     wall-clock start and end (``time.time``), after a line {"ready": true} once the bed is
     settled."""
-    from hopper_sim.bench import bed
+    from hopper_sim.bench import bed, time_steps
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
     eng = bed(8750, "plastic", 0.5, 2e-5, threads=1)
-    eng.run(10)
     print(json.dumps({"ready": True}), flush=True)
     while not stop:
-        t0, c0 = time.time(), time.perf_counter()
-        eng.run(steps)
-        wall = time.perf_counter() - c0
-        print(json.dumps({"start": t0, "end": time.time(), "particle_steps_per_s": eng.alive.size * steps / wall}),
-              flush=True)
+        t0 = time.time()
+        rate, _ = time_steps(eng, steps)  # the bench's own timing
+        print(json.dumps({"start": t0, "end": time.time(), "particle_steps_per_s": rate}), flush=True)
 
 
 class StaticBeside:
