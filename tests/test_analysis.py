@@ -179,3 +179,49 @@ def test_part_rates_refuse_fractions_that_do_not_cut_the_discharge(fractions):
 def test_part_rates_refuse_a_run_where_nothing_left():
     with pytest.raises(ValueError, match="no particle left"):
         part_rates(np.zeros(0), np.zeros(0), 5.0)
+
+
+def _rows_on_the_experiments_lines(cases, scale=1.0):
+    """Run rows (tables.run_row's columns) whose fluxes lie on the experiment's Beverloo lines
+    times ``scale``, as cross-section rates (m^2/s)."""
+    from hopper_sim.analysis.calibration import experiment_areal_density, experiment_targets
+
+    rows = pd.DataFrame(cases, columns=["angle", "opening", "seed"])
+    area = scale * experiment_targets(rows) / (1e4 * experiment_areal_density())
+    rows["whole_area_rate"], rows["steady_area_rate"] = area, 0.9 * area
+    rows["path"] = [f"r{i}.nc" for i in range(len(rows))]
+    return rows
+
+
+def test_runs_beverloo_recovers_the_experiments_lines_from_runs_on_them():
+    """Runs whose fluxes are the experiment's lines give back its kd and slopes; runs at a
+    fraction s of them keep kd and scale the slopes by s^(2/3); the steady observable is read
+    from its own column."""
+    from hopper_sim.analysis.calibration import runs_beverloo
+
+    cases = [(15, 0.029, 0), (15, 0.045, 0), (60, 0.029, 0), (60, 0.037, 1), (60, 0.045, 0)]
+    res = runs_beverloo(_rows_on_the_experiments_lines(cases))
+    fit = res["fit"]
+    assert fit.kd == pytest.approx(0.95, abs=1e-6) and res["experiment_kd"] == 0.95
+    assert fit.slopes[15.0] == pytest.approx(3.7238, rel=1e-6)
+    assert fit.slopes[60.0] == pytest.approx(4.4918, rel=1e-6)
+    pts = res["points"]
+    assert np.allclose(pts.flux, pts.experiment) and np.allclose(pts.fit, pts.experiment)
+    assert list(pts.seed) == [0, 0, 0, 1, 0]
+    half = runs_beverloo(_rows_on_the_experiments_lines(cases, 0.5), observable="steady_rate")["fit"]
+    assert half.kd == pytest.approx(0.95, abs=1e-6)
+    assert half.slopes[60.0] == pytest.approx(4.4918 * 0.45 ** (2 / 3), rel=1e-6)
+
+
+def test_runs_beverloo_refuses_runs_that_cannot_determine_the_fit():
+    from hopper_sim.analysis.calibration import runs_beverloo
+
+    with pytest.raises(ValueError, match="every run has opening 0.045"):
+        runs_beverloo(_rows_on_the_experiments_lines([(15, 0.045, 0), (60, 0.045, 0), (60, 0.045, 1),
+                                                      (15, 0.045, 1)]))
+    with pytest.raises(ValueError, match="3 runs at 2 angle"):
+        runs_beverloo(_rows_on_the_experiments_lines([(15, 0.029, 0), (15, 0.045, 0), (60, 0.045, 0)]))
+    rows = _rows_on_the_experiments_lines([(15, 0.029, 0), (15, 0.045, 0), (60, 0.029, 0), (60, 0.045, 0)])
+    rows.loc[2, "whole_area_rate"] = np.nan  # a run that did not empty
+    with pytest.raises(ValueError, match="r2.nc: did not empty"):
+        runs_beverloo(rows)

@@ -103,3 +103,34 @@ def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys)
     assert main(["flux-parts", wide, str(tmp_path / "missing.nc")]) == 2
     out, err = capsys.readouterr()
     assert out == "" and "missing.nc: not a readable run file" in err
+
+
+def test_beverloo_fits_one_models_runs_and_refuses_another(tmp_path, capsys):
+    """Three tiny real runs at three openings: the fit is fit_beverloo of their empty-time fluxes
+    as the experiment's mass flux; a run of another container is refused by name."""
+    from hopper_sim.analysis.beverloo import fit_beverloo
+    from hopper_sim.analysis.calibration import experiment_flux
+    from hopper_sim.analysis.tables import run_row
+    from hopper_sim.io.netcdf import read_run, write_run
+    from hopper_sim.scene import config
+    from hopper_sim.scene.discharge import run_discharge
+
+    def tiny(name, opening, width=0.12):
+        scene = {"container": {"width": width, "height": 0.14}, "hopper": {"angle": 60.0, "opening": opening},
+                 "particles": {"count": 90}, "time": {"max_time": 10.0},
+                 "output": {"frames_per_second": 0, "force_times": [], "forces_at_jams": 0}}
+        write_run(run_discharge(config.resolve(scene), progress=False), tmp_path / name)
+        return str(tmp_path / name)
+
+    runs = [tiny(f"d{d}.nc", d / 1000) for d in (40, 50, 60)]
+    out = run_json(capsys, "beverloo", *runs, "--json")
+    rows = [run_row(read_run(p)) for p in runs]
+    flux = experiment_flux([r["whole_area_rate"] for r in rows])
+    expect = fit_beverloo([60.0] * 3, [4.0, 5.0, 6.0], flux)
+    assert out["runs"] == 3 and out["dof"] == 1 and out["observable"] == "empty_time"
+    assert out["kd_cm"] == pytest.approx(expect.kd) and out["slope_60"] == pytest.approx(expect.slopes[60.0])
+    assert out["kd_lo"] < out["kd_cm"] < out["kd_hi"] and out["experiment_slope_60"] == 4.4918
+    assert out["flux_60deg_4cm_seed0"] == pytest.approx(flux[0])
+    assert main(["beverloo", *runs[:2], tiny("narrow.nc", 0.05, width=0.1)]) == 2
+    err = capsys.readouterr().err
+    assert "narrow.nc: not the same model and container" in err and "(differs in container)" in err

@@ -1,4 +1,4 @@
-"""hopper-sim: run | validate | collide | bench | movie | flux-ratio | flux-parts."""
+"""hopper-sim: run | validate | collide | bench | movie | flux-ratio | flux-parts | beverloo."""
 
 from __future__ import annotations
 
@@ -82,14 +82,7 @@ def _flux_ratio(args):
         raise ParameterError(str(exc)) from exc
 
     def model(ds):
-        scene = scene_of(ds)
-        for key in BOX_KEYS:
-            head, _, tail = key.partition(".")
-            if tail and isinstance(scene.get(head), dict):
-                scene[head] = {k: v for k, v in scene[head].items() if k != tail}
-            elif not tail:
-                scene.pop(head, None)
-        return scene
+        return _scene_less(scene_of(ds), BOX_KEYS)
 
     first = model(full[0])
     for path, ds in zip(args.full + args.small, full + small):
@@ -132,6 +125,65 @@ def _flux_parts(args):
         emit(out, args.json)
 
 
+# Scene keys the runs of one Beverloo fit may differ in: the case, the seed and how a run is
+# recorded. The container stays: a whole-discharge flux depends on the fill.
+FIT_KEYS = ("hopper.angle", "hopper.opening", "seed", "time", "output")
+
+
+def _scene_less(scene, keys):
+    """``scene`` without ``keys`` (top-level names or head.tail pairs)."""
+    scene = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scene.items()}
+    for key in keys:
+        head, _, tail = key.partition(".")
+        if tail and isinstance(scene.get(head), dict):
+            scene[head].pop(tail, None)
+        elif not tail:
+            scene.pop(head, None)
+    return scene
+
+
+def _beverloo(args):
+    import pandas as pd
+
+    from .analysis.calibration import runs_beverloo
+    from .analysis.tables import run_row
+    from .io.netcdf import scene_of
+    from .io.run_checks import RunFileError, open_run
+
+    rows, first = [], None
+    for path in args.runs:
+        try:
+            ds = open_run(path)
+        except RunFileError as exc:
+            raise ParameterError(str(exc)) from exc
+        model = _scene_less(scene_of(ds), FIT_KEYS)
+        if first is None:
+            first = model
+        elif model != first:
+            diff = sorted(k for k in set(first) | set(model) if first.get(k) != model.get(k))
+            raise ParameterError(f"{path}: not the same model and container as {args.runs[0]} (differs "
+                                 f"in {', '.join(diff)}); one Beverloo fit takes one model's runs "
+                                 f"(allowed to differ: {', '.join(FIT_KEYS)})")
+        rows.append(dict(run_row(ds), path=path))
+    try:
+        res = runs_beverloo(pd.DataFrame(rows), args.observable)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from exc
+    fit = res["fit"]
+    out = {"observable": args.observable, "runs": fit.n, "dof": fit.dof, "rmse": fit.rmse,
+           "kd_cm": fit.kd, "kd_lo": fit.kd_ci[0], "kd_hi": fit.kd_ci[1], "experiment_kd_cm": res["experiment_kd"]}
+    for a, slope in fit.slopes.items():
+        out[f"slope_{a:g}"] = slope
+        out[f"slope_{a:g}_lo"], out[f"slope_{a:g}_hi"] = fit.slopes_ci[a]
+        out[f"experiment_slope_{a:g}"] = res["experiment_slopes"][a]
+    for p in res["points"].itertuples():
+        case = f"{p.angle:g}deg_{100 * p.opening:g}cm_seed{p.seed}"
+        out[f"flux_{case}"] = p.flux
+        out[f"fit_{case}"] = p.fit
+        out[f"experiment_{case}"] = p.experiment
+    emit(out, args.json)
+
+
 def build_parser():
     from . import __version__
     from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
@@ -139,7 +191,7 @@ def build_parser():
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts,beverloo}")
 
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
@@ -226,7 +278,7 @@ def build_parser():
                        description="The box correction of calibration.flux_ratio at one case: the "
                                    "full-size runs' flux over the whole discharge (their particles' "
                                    "cross-section over the empty time, the experiment's definition) "
-                                   "over the small container's steady rate (20-80 %% of the "
+                                   "over the small container's steady rate (20-80 % of the "
                                    "discharge), seed means of each, in the runs' own units; with its "
                                    "standard error from the seed scatter of each side.")
     f.add_argument("--full", nargs="+", required=True, help="emptied full-size run files")
@@ -246,6 +298,20 @@ def build_parser():
                     help="the fractions of the discharged mass that cut the parts")
     fp.add_argument("--json", action="store_true", help="print one JSON object per run instead of key-value lines")
     fp.set_defaults(func=_flux_parts)
+
+    bv = sub.add_parser("beverloo", help="the Beverloo fit of one model's runs beside the experiment's lines",
+                        description="One kd and a slope per angle fitted to flux^(2/3) against the "
+                                    "opening over the given runs of one model and container, each "
+                                    "run's flux taken as the experiment's mass flux (the same "
+                                    "cross-section rate of its disks, g/s), with 95 % intervals; "
+                                    "beside the experiment's kd, slopes and line at each case. "
+                                    "Runs at the same case (seeds) enter as separate points.")
+    bv.add_argument("runs", nargs="+", help="run files of one model and container, at two openings or more")
+    bv.add_argument("--observable", choices=("empty_time", "steady_rate"), default="empty_time",
+                    help="each run's flux: its fill over its empty time, stops at jams included (the "
+                         "experiment's own measure), or its steady rate over 20-80 %% of the discharge")
+    bv.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    bv.set_defaults(func=_beverloo)
 
     run_command.add_parsers(sub)  # run | validate
     return p

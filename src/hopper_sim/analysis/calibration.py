@@ -410,6 +410,42 @@ def beverloo_of(angles, openings_m, flux):
     return f
 
 
+def runs_beverloo(runs: pd.DataFrame, observable="empty_time") -> dict:
+    """The joint Beverloo fit (one kd, a slope per angle) of run rows (``tables.run_row``: angle,
+    opening, the ``observable``'s column), each run's flux taken as the experiment's mass flux,
+    beside the experiment's lines: kd, slopes and their 95 % intervals, and per run its flux,
+    the experiment's line at its case and the fit's residual. ValueError, naming what is missing,
+    where the runs cannot determine the fit: a run without the observable (one that did not
+    empty has no empty-time flux), fewer than two openings, or no more runs than parameters."""
+    column = OBSERVABLES[observable]
+    runs = runs.reset_index(drop=True)
+    flux = experiment_flux(runs[column].to_numpy(float))
+    bad = ~(np.isfinite(flux) & (flux > 0))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        why = ("did not empty, so it has no empty-time flux" if observable == "empty_time"
+               else "has no steady rate")
+        raise ValueError(f"{runs.path[i] if 'path' in runs else f'run {i}'}: {why} "
+                         f"(observable {observable}); leave it out or use another observable")
+    openings = sorted(set(runs.opening.astype(float)))
+    if len(openings) < 2:
+        raise ValueError(f"every run has opening {openings[0]:g} m: a Beverloo line needs runs at two "
+                         "openings or more")
+    angles = sorted(set(runs.angle.astype(float)))
+    if len(runs) <= 1 + len(angles):
+        raise ValueError(f"{len(runs)} runs at {len(angles)} angle(s): one kd and a slope per angle "
+                         f"need more than {1 + len(angles)} runs")
+    fit = fit_beverloo(runs.angle, 100 * runs.opening.astype(float), flux)
+    ref = beverloo_reference()["experiment"]
+    exp_slopes = {float(k): float(v) for k, v in ref["slope_by_angle"].items()}
+    points = pd.DataFrame({"angle": runs.angle.astype(float), "opening": runs.opening.astype(float),
+                           "seed": runs.seed.astype(int), "flux": flux})
+    points["fit"] = [line_flux(fit.kd, fit.slopes[a], 100 * d) for a, d in zip(points.angle, points.opening)]
+    points["experiment"] = experiment_targets(points)
+    return {"fit": fit, "experiment_kd": float(ref["kd"]),
+            "experiment_slopes": {a: exp_slopes.get(a, np.nan) for a in angles}, "points": points}
+
+
 def calibrated_numbers(cal: Calibration) -> pd.DataFrame:
     """The calibrated model's kd, slopes, empty times of the quoted cases and flux per case, each
     with its bootstrap 95 % interval (long format: quantity, angle, opening, value, lo, hi)."""
