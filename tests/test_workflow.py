@@ -55,6 +55,24 @@ def test_presets_dry_run(preset, tmp_path):
     assert counts["movie_snapshot"] == 1
 
 
+def test_full_size_calibration_overlay_dry_run(tmp_path):
+    """config/calibrate_full_size.yaml read after config/thesis.yaml: every designed run is the
+    thesis' container and fill with plates that carry the wedge's load only, in its own folder."""
+    presets = [ROOT / "config" / "thesis.yaml", ROOT / "config" / "calibrate_full_size.yaml"]
+    res = snakemake(tmp_path, "-n", "calibrate", "--configfile", *map(str, presets))
+    from snakemake.utils import update_config  # how Snakemake lays a second configfile on the first
+
+    cfg = yaml.safe_load(presets[0].read_text())
+    update_config(cfg, yaml.safe_load(presets[1].read_text()))
+    scenes = campaign.calibration_run_files(cfg)
+    assert job_counts(res.stdout)["simulate"] == len(scenes) == 104
+    assert all(sc["particles"]["count"] == 8750 and sc["container"]["width"] == 0.43 for sc in scenes.values())
+    design = [sc for sc in scenes.values() if sc["particles"]["shape"] == "disk"]
+    assert len(design) == 96 and all(sc["plates"]["load"] == 0.0 and sc["plates"]["wedge"] == 0.1 for sc in design)
+    assert all(path.startswith("results/thesis_full_size/") for path in scenes)
+    assert "results/thesis_full_size/calibrated.yaml" in res.stdout
+
+
 def test_slurm_profile_dry_run(tmp_path):
     res = snakemake(tmp_path, "-n", "--profile", str(ROOT / "profiles" / "slurm"), "--configfile",
                     str(ROOT / "config" / "thesis.yaml"))
