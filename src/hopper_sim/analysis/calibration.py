@@ -414,7 +414,7 @@ def runs_beverloo(runs: pd.DataFrame, observable="empty_time") -> dict:
     """The joint Beverloo fit (one kd, a slope per angle) of run rows (``tables.run_row``: angle,
     opening, the ``observable``'s column), each run's flux taken as the experiment's mass flux,
     beside the experiment's lines: kd, slopes and their 95 % intervals, and per run its flux,
-    the experiment's line at its case and the fit's residual. ValueError, naming what is missing,
+    the fit's line and the experiment's at its case. ValueError, naming what is missing,
     where the runs cannot determine the fit: a run without the observable (one that did not
     empty has no empty-time flux), fewer than two openings, or no more runs than parameters."""
     column = OBSERVABLES[observable]
