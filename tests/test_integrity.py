@@ -94,6 +94,63 @@ def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):
     assert (out.stat().st_mode & 0o777) == 0o666 & ~_umask()
 
 
+def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, tmp_path):
+    """A run told to stop (SIGTERM: a kill or a cluster's time limit) saves its state at the next
+    check and exits 143, naming the signal and --resume; resuming gives the uninterrupted file.
+    Periodic checkpoints are off: what the resumed run starts from is the one the signal saved."""
+    out = tmp_path / "run.nc"
+    args = ["run", TINY, "--out", out, *[a for s in SETS for a in ("--set", s)]]
+    proc = subprocess.Popen([sys.executable, "-m", "hopper_sim.cli", *map(str, args),
+                             "--set", "output.checkpoint_interval=null"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    frames = checkpoint_dir(out) / "frames"
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and time.monotonic() < deadline and not frames.exists():
+        time.sleep(0.02)
+    time.sleep(1.0)  # the fill takes a fraction of a second here, the discharge over a second
+    assert proc.poll() is None, "the run ended before it could be stopped"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "stopped by SIGTERM" in err and "--resume continues it" in err
+    assert not out.exists() and (checkpoint_dir(out) / "checkpoint.pkl").exists()
+    res = hopper_sim(*args, "--resume")
+    assert res.returncode == 0, res.stderr
+    assert read_run(out).attrs["resumed"] == 1
+    assert comparable(out).identical(comparable(reference))
+
+
+def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp_path, monkeypatch):
+    """The signal arrives at a known check (the fifth): RunStopped carries it and the time, the
+    saved state resumes to the uninterrupted file, and the handlers are put back."""
+    from hopper_sim.errors import RunStopped
+    from hopper_sim.scene import discharge
+
+    class SignalAtFifthCheck(discharge.DischargeRules):
+        calls = 0
+
+        def after_check(self, t, *args):
+            SignalAtFifthCheck.calls += 1
+            if SignalAtFifthCheck.calls == 5:
+                os.kill(os.getpid(), signal.SIGTERM)
+                self.signalled_at = t
+            return super().after_check(t, *args)
+
+    monkeypatch.setattr(discharge, "DischargeRules", SignalAtFifthCheck)
+    cfg = config.load(TINY, SETS + ["output.checkpoint_interval=null"])
+    out = tmp_path / "run.nc"
+    with pytest.raises(RunStopped) as stop:
+        simulate_to_file(cfg, out, progress=False)
+    assert stop.value.signum == signal.SIGTERM and "SIGTERM" in str(stop.value)
+    assert SignalAtFifthCheck.calls == 5  # it stopped before the next check
+    assert stop.value.t == pytest.approx(5 * cfg["time"]["check_interval"], rel=0.05)
+    assert stop.value.checkpoint == checkpoint_dir(out) / "checkpoint.pkl" and stop.value.checkpoint.exists()
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    monkeypatch.undo()
+    simulate_to_file(cfg, out, resume=True, progress=False)
+    assert comparable(out).identical(comparable(reference))
+
+
 def _umask():
     m = os.umask(0)
     os.umask(m)

@@ -8,7 +8,7 @@ import warnings
 
 from . import run_command
 from .cli_types import Parser, emit, finite, integer_at_least, positive, thread_count
-from .errors import ParameterError, SimulationError
+from .errors import ParameterError, RunStopped, SimulationError
 
 
 def _collide(args):
@@ -331,7 +331,8 @@ def _show_warnings():
 
 def main(argv=None):
     """Exit codes: 0 done, 2 bad input (one line on stderr, before any computation) or a run that
-    blew up, 130 interrupted (Ctrl-C)."""
+    blew up, 130 interrupted (Ctrl-C), 143 stopped by SIGTERM (a run saves its checkpoint first:
+    130 then too)."""
     prog = "hopper-sim"
     try:
         args = build_parser().parse_args(argv)
@@ -342,6 +343,10 @@ def main(argv=None):
     except (ParameterError, SimulationError) as exc:
         print(f"{prog}: error: {' '.join(str(exc).splitlines())}", file=sys.stderr)
         return 2
+    except RunStopped as exc:  # a signal, answered with a checkpoint: 128 + its number, as a shell reports it
+        again = "; the same command with --resume continues it" if exc.checkpoint is not None else ""
+        print(f"{prog}: {exc}{again}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130

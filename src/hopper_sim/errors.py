@@ -19,6 +19,21 @@ class ParameterError(ValueError):
     """A bad parameter: names it, its value and the allowed range."""
 
 
+class RunStopped(Exception):
+    """A discharge stopped by a signal (SIGTERM: a kill or a cluster's time limit; SIGINT:
+    Ctrl-C) at its next check, after its state was saved to ``checkpoint`` (None for a run
+    without a checkpoint folder), from which ``--resume`` continues bit-identically."""
+
+    def __init__(self, signum, t, checkpoint):
+        import signal
+
+        self.signum, self.t, self.checkpoint = int(signum), float(t), checkpoint
+        name = signal.Signals(self.signum).name
+        saved = (f"its state is saved in {checkpoint}" if checkpoint is not None
+                 else "it had no checkpoint folder, so nothing was saved")
+        super().__init__(f"stopped by {name} at t = {self.t:.3f} s after the plate's removal; {saved}")
+
+
 def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False, allow_inf=False):
     """Raise ParameterError unless lo < value <= hi (openness per flag); None means unbounded.
 

@@ -8,8 +8,11 @@ tap or a kick, escalating, within an energy bound), or stop emptied, jammed, or 
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..engine.contacts import contact_forces
+from ..errors import RunStopped
 from ..io.frames import FrameSpool
 from . import checkpoint
 from .build import build
@@ -235,8 +239,48 @@ class Discharge:
     def _wall(self):
         return self.wall_before + _time.perf_counter() - self.started
 
+    # Stopping on a signal -------------------------------------------------------------------
+    STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    @contextlib.contextmanager
+    def _stop_on_signals(self):
+        """While the loop runs, SIGTERM and SIGINT only ask it to stop: it saves a checkpoint
+        at its next check (a fraction of a second) and raises RunStopped, so a kill, Ctrl-C or
+        a cluster's time limit (SIGTERM, then SIGKILL after its grace time) loses no work. A
+        signal the process was started ignoring (a background job's SIGINT) stays ignored;
+        outside the main thread, where Python cannot take signals, nothing changes."""
+        self.stop_signal = None
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = {s: signal.getsignal(s) for s in self.STOP_SIGNALS}
+
+        def ask_to_stop(signum, frame):
+            self.stop_signal = signum
+
+        for s, handler in previous.items():
+            if handler is not signal.SIG_IGN:
+                signal.signal(s, ask_to_stop)
+        try:
+            yield
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+
+    def _stop(self):
+        """Save the state and raise RunStopped (the loop's answer to a stop signal)."""
+        saved = None
+        if self.workdir is not None:
+            self.save_checkpoint()
+            saved = self.workdir / checkpoint.CHECKPOINT_FILE
+        raise RunStopped(self.stop_signal, self.eng.t - self.t_start, saved)
+
     # The loop -----------------------------------------------------------------------------
     def run(self) -> RunRecord:
+        with self._stop_on_signals():
+            return self._loop()
+
+    def _loop(self) -> RunRecord:
         eng, cfg, rec = self.eng, self.cfg, self.rec
         monitor = rec.monitor
         jam, empty, out = cfg["jam"], cfg["empty"], cfg["output"]
@@ -249,6 +293,8 @@ class Discharge:
         bar.update(len(rec.exit_time), eng.t - self.t_start, eng.alive.size, len(monitor.jam_time))
         try:
             while True:
+                if self.stop_signal is not None:
+                    self._stop()
                 if every is not None and _time.perf_counter() - self.last_checkpoint >= every:
                     self.save_checkpoint()
                 eng.run(steps)
