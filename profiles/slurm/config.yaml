@@ -20,7 +20,8 @@ executor: slurm
 jobs: 200
 latency-wait: 60
 # A job killed by a time limit or a node failure is resubmitted and resumes from its
-# checkpoint (scene.output.checkpoint_interval), so a retry continues rather than restarts.
+# checkpoint (scene.output.checkpoint_interval; at a time limit also the one the run saves on
+# SLURM's SIGTERM, well inside its grace time), so a retry continues rather than restarts.
 retries: 2
 default-resources:
   mem_mb: 2000
