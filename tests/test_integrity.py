@@ -3,6 +3,7 @@ overlaps are the contact law's answer, not a blow-up."""
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -148,6 +149,20 @@ def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     monkeypatch.undo()
     simulate_to_file(cfg, out, resume=True, progress=False)
+    assert comparable(out).identical(comparable(reference))
+
+
+def test_without_a_bar_each_checkpoint_logs_one_line(reference, tmp_path, capfd):
+    """A run with no progress bar (a pipe, a cluster job) says where it is at each checkpoint,
+    on stderr, and the result is the same."""
+    out = tmp_path / "run.nc"
+    simulate_to_file(config.load(TINY, SETS + ["output.checkpoint_interval=0.1"]), out, progress=False)
+    pattern = re.compile(r"checkpoint: t = [\d.]+ s after the plate's removal, (\d+) of 200 particles out "
+                         r"\([\d.]+ g\), \d+ jams, \d+ s wall$")
+    found = [pattern.match(x) for x in capfd.readouterr().err.splitlines() if x.startswith("checkpoint:")]
+    assert found and all(found)
+    out_so_far = [int(m.group(1)) for m in found]
+    assert out_so_far == sorted(out_so_far) and out_so_far[-1] > 0
     assert comparable(out).identical(comparable(reference))
 
 

@@ -236,6 +236,14 @@ class Discharge:
         checkpoint.save(self.workdir, state)
         self.last_checkpoint = _time.perf_counter()
 
+    def _status(self):
+        """Where the discharge is, in one line: simulated time, particles and mass out, jams."""
+        rec, eng = self.rec, self.eng
+        out = len(rec.exit_time)
+        mass = float(rec.mass[rec.exit_particle].sum()) * 1e3 if out else 0.0
+        return (f"t = {eng.t - self.t_start:.2f} s after the plate's removal, {out} of {eng.n} "
+                f"particles out ({mass:.1f} g), {len(rec.monitor.jam_time)} jams, {self._wall():.0f} s wall")
+
     def _wall(self):
         return self.wall_before + _time.perf_counter() - self.started
 
@@ -297,6 +305,8 @@ class Discharge:
                     self._stop()
                 if every is not None and _time.perf_counter() - self.last_checkpoint >= every:
                     self.save_checkpoint()
+                    if not self.show:  # no bar (a pipe, a cluster job's log): one line instead
+                        print(f"checkpoint: {self._status()}", file=sys.stderr, flush=True)
                 eng.run(steps)
                 t = eng.t - self.t_start
                 a = eng.alive
