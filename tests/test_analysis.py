@@ -188,7 +188,7 @@ def _rows_on_the_experiments_lines(cases, scale=1.0):
 
     rows = pd.DataFrame(cases, columns=["angle", "opening", "seed"])
     area = scale * experiment_targets(rows) / (1e4 * experiment_areal_density())
-    rows["whole_area_rate"], rows["steady_area_rate"] = area, 0.9 * area
+    rows["whole_area_rate"], rows["flowing_area_rate"], rows["steady_area_rate"] = area, 1.1 * area, 0.9 * area
     rows["path"] = [f"r{i}.nc" for i in range(len(rows))]
     return rows
 
@@ -211,6 +211,8 @@ def test_runs_beverloo_recovers_the_experiments_lines_from_runs_on_them():
     half = runs_beverloo(_rows_on_the_experiments_lines(cases, 0.5), observable="steady_rate")["fit"]
     assert half.kd == pytest.approx(0.95, abs=1e-6)
     assert half.slopes[60.0] == pytest.approx(4.4918 * 0.45 ** (2 / 3), rel=1e-6)
+    flowing = runs_beverloo(_rows_on_the_experiments_lines(cases, 0.5), observable="flowing_time")["fit"]
+    assert flowing.slopes[15.0] == pytest.approx(3.7238 * 0.55 ** (2 / 3), rel=1e-6)
 
 
 def test_runs_beverloo_refuses_runs_that_cannot_determine_the_fit():
@@ -225,3 +227,21 @@ def test_runs_beverloo_refuses_runs_that_cannot_determine_the_fit():
     rows.loc[2, "whole_area_rate"] = np.nan  # a run that did not empty
     with pytest.raises(ValueError, match="r2.nc: did not empty"):
         runs_beverloo(rows)
+
+
+def test_the_whole_discharge_flux_with_and_without_the_stops_at_jams():
+    """Two jams, freed after 1 s and 0.5 s, in a 10 s discharge: with the stops the flux is the
+    particles' cross-section over 10 s, without them over 8.5 s; a run that did not empty has
+    neither."""
+    import xarray as xr
+
+    from hopper_sim.analysis.flux import whole_discharge_area_flux
+
+    radius = np.full(40, 0.003)
+    ds = xr.Dataset({"exit_radius": ("exit", radius), "jam_time": ("jam", [2.0, 6.0]),
+                     "restart_time": ("restart", [0.0, 3.0, 6.5]), "emptied": ((), 1),
+                     "empty_time": ((), 10.0)})
+    area = float(np.sum(np.pi * radius ** 2))
+    assert whole_discharge_area_flux(ds, jams=True) == pytest.approx(area / 10.0)
+    assert whole_discharge_area_flux(ds) == pytest.approx(area / 8.5)
+    assert np.isnan(whole_discharge_area_flux(ds.assign(emptied=0)))

@@ -343,9 +343,11 @@ def test_the_observable_picks_the_runs_steady_or_whole_discharge_rate():
     listing = pd.DataFrame(dict(scene_hash=["a", "b"], point=[0, 0], role=["fit", "fit"], path=["pa", "pb"]))
     runs = pd.DataFrame(dict(scene_hash=["a", "b"], status=["emptied", "max_time"], angle=[60.0, 60.0],
                              opening=[0.045, 0.045], steady_area_rate=[2e-4, 1e-4],
-                             whole_area_rate=[1.5e-4, np.nan]))
+                             whole_area_rate=[1.5e-4, np.nan], flowing_area_rate=[1.7e-4, np.nan]))
     steady = cal.observations(runs, listing)
     whole = cal.observations(runs, listing, "empty_time")
+    flowing = cal.observations(runs, listing, "flowing_time")
+    assert flowing.flux[0] == pytest.approx(float(cal.experiment_flux(1.7e-4))) and np.isnan(flowing.flux[1])
     assert np.allclose(steady.flux, cal.experiment_flux([2e-4, 1e-4]))
     assert whole.flux[0] == pytest.approx(float(cal.experiment_flux(1.5e-4))) and np.isnan(whole.flux[1])
     with pytest.raises(ValueError, match="needs the runs table's whole_area_rate column"):

@@ -87,6 +87,7 @@ def test_flux_ratio_compares_one_models_runs_in_two_containers(tmp_path, capsys)
     ds = read_run(wide)
     total = float((np.pi * ds.exit_radius.values ** 2).sum())
     assert run_row(ds)["whole_area_rate"] == pytest.approx(total / float(ds.empty_time))
+    assert run_row(ds)["flowing_area_rate"] == pytest.approx(whole_discharge_area_flux(ds))  # calibration's flowing_time
     assert main(["flux-ratio", "--full", wide, "--small", other]) == 2
     err = capsys.readouterr().err
     assert "o.nc: not the same model and case" in err and "(differs in hopper)" in err

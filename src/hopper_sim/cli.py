@@ -307,9 +307,10 @@ def build_parser():
                                     "beside the experiment's kd, slopes and line at each case. "
                                     "Runs at the same case (seeds) enter as separate points.")
     bv.add_argument("runs", nargs="+", help="run files of one model and container, at two openings or more")
-    bv.add_argument("--observable", choices=("empty_time", "steady_rate"), default="empty_time",
+    bv.add_argument("--observable", choices=("empty_time", "flowing_time", "steady_rate"), default="empty_time",
                     help="each run's flux: its fill over its empty time, stops at jams included (the "
-                         "experiment's own measure), or its steady rate over 20-80 %% of the discharge")
+                         "experiment's own measure), over that time less the stops between each jam "
+                         "and the tap that freed it, or its steady rate over 20-80 %% of the discharge")
     bv.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     bv.set_defaults(func=_beverloo)
 

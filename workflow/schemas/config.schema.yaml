@@ -176,8 +176,8 @@ properties:
             opening: {type: number, exclusiveMinimum: 0}
       reference: {type: boolean, default: true,
                   description: "also run the base scene without model: (the thesis' model) at every case and seed"}
-      observable: {enum: [steady_rate, empty_time], default: steady_rate,
-                   description: "what of a run is the experiment's flux: its steady rate (20-80 % of the discharge, jam stops left out; for a small container) or its fill over its empty time, jam stops and all (the experiment's own definition; for a full-size design)"}
+      observable: {enum: [steady_rate, empty_time, flowing_time], default: steady_rate,
+                   description: "what of a run is the experiment's flux: its steady rate (20-80 % of the discharge, jam stops left out; for a small container), its fill over its empty time, jam stops and all (the experiment's own definition; for a full-size design), or its fill over its empty time less the stops between each jam and the tap that freed it (flowing_time: a full-size design whose small openings jam, where the stops are the release rule's)"}
       flux_ratio:
         description: "the box correction of the calibrated model: the full-size hopper's flux (fill / empty time) over the calibration container's steady rate at the same case; the prediction compared with the experiment is the correction x the steady flux. One number for every case, or anchors measured with hopper-sim flux-ratio, linear in the opening between an angle's anchors and held beyond them; every angle of the cases needs one"
         default: 1.0

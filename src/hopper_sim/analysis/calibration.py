@@ -423,8 +423,8 @@ def runs_beverloo(runs: pd.DataFrame, observable="empty_time") -> dict:
     bad = ~(np.isfinite(flux) & (flux > 0))
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        why = ("did not empty, so it has no empty-time flux" if observable == "empty_time"
-               else "has no steady rate")
+        why = ("has no steady rate" if observable == "steady_rate"
+               else "did not empty, so it has no whole-discharge flux")
         raise ValueError(f"{runs.path[i] if 'path' in runs else f'run {i}'}: {why} "
                          f"(observable {observable}); leave it out or use another observable")
     openings = sorted(set(runs.opening.astype(float)))
@@ -572,8 +572,11 @@ def point_table(fits: dict) -> pd.DataFrame:
 
 # calibration.observable: what of a run is compared with the experiment's flux. The steady rate
 # (20-80 % of the discharge, jam stops out) suits a small container; a full-size design compares
-# what the experiment measured, the fill over the empty time, jam stops and all.
-OBSERVABLES = {"steady_rate": "steady_area_rate", "empty_time": "whole_area_rate"}
+# what the experiment measured, the fill over the empty time, jam stops and all, or that time
+# less the stops (flowing_time) where small openings jam: how long a jam stands before a tap
+# frees it is the release rule's (SPEC), and at 2.9 cm it can be half the discharge.
+OBSERVABLES = {"steady_rate": "steady_area_rate", "empty_time": "whole_area_rate",
+               "flowing_time": "flowing_area_rate"}
 
 
 def observations(runs: pd.DataFrame, listing: pd.DataFrame, observable="steady_rate") -> pd.DataFrame:

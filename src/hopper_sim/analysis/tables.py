@@ -52,6 +52,9 @@ def run_row(ds) -> dict:
         "steady_area_rate": steady_area_rate(ds),
         # the experiment's flux as cross-section: all of it over the empty time, jam stops included
         "whole_area_rate": whole_discharge_area_flux(ds, jams=True),
+        # the same without the stops between each jam and the tap that freed it: their length is
+        # the release rule's, not the flow's
+        "flowing_area_rate": whole_discharge_area_flux(ds),
         # The thesis' flux: its fill mass over the empty time, per particle discharged here.
         "thesis_flux": discharged * THESIS_TOTAL_MASS_G / THESIS_PARTICLES / empty
         if np.isfinite(empty) and empty > 0 else np.nan,
