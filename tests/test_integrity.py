@@ -98,7 +98,9 @@ def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):
 def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, tmp_path):
     """A run told to stop (SIGTERM: a kill or a cluster's time limit) saves its state at the next
     check and exits 143, naming the signal and --resume; resuming gives the uninterrupted file.
-    Periodic checkpoints are off: what the resumed run starts from is the one the signal saved."""
+    The signal comes as soon as the run has made its folder, while it compiles or fills: it takes
+    effect at the first check. Periodic checkpoints are off: the resumed run starts from the one
+    the signal saved."""
     out = tmp_path / "run.nc"
     args = ["run", TINY, "--out", out, *[a for s in SETS for a in ("--set", s)]]
     proc = subprocess.Popen([sys.executable, "-m", "hopper_sim.cli", *map(str, args),
@@ -107,11 +109,10 @@ def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, 
     frames = checkpoint_dir(out) / "frames"
     deadline = time.monotonic() + 300
     while proc.poll() is None and time.monotonic() < deadline and not frames.exists():
-        time.sleep(0.02)
-    time.sleep(1.0)  # the fill takes a fraction of a second here, the discharge over a second
+        time.sleep(0.01)
     assert proc.poll() is None, "the run ended before it could be stopped"
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "stopped by SIGTERM" in err and "--resume continues it" in err
     assert not out.exists() and (checkpoint_dir(out) / "checkpoint.pkl").exists()
@@ -119,6 +120,22 @@ def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, 
     assert res.returncode == 0, res.stderr
     assert read_run(out).attrs["resumed"] == 1
     assert comparable(out).identical(comparable(reference))
+
+
+def test_stop_on_signals_asks_once_a_second_ctrl_c_stops_at_once_and_handlers_come_back():
+    from hopper_sim.scene.discharge import stop_on_signals
+
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        with stop_on_signals() as request:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)  # Python runs the handler at its next instruction
+            assert request.signum == signal.SIGINT
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)
+            pytest.fail("a second Ctrl-C must stop at once")
+    assert signal.getsignal(signal.SIGINT) is before
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp_path, monkeypatch):

@@ -159,6 +159,49 @@ def _positions(eng):
     return pos
 
 
+class StopRequest:
+    """The signal that asked a run to stop (``stop_on_signals``), None until one did."""
+
+    signum = None
+
+
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+
+@contextlib.contextmanager
+def stop_on_signals():
+    """While a run is set up, fills and discharges, SIGTERM and SIGINT only ask it to stop: the
+    loop saves a checkpoint at its next check (a fraction of a second; after the fill, if the
+    signal came during it) and raises RunStopped, so a kill, Ctrl-C or a cluster's time limit
+    (SIGTERM, then SIGKILL after its grace time) loses no work. A second Ctrl-C stops at once. A
+    signal the process was started ignoring (a background job's SIGINT) stays ignored; outside
+    the main thread, where Python takes no signals, nothing changes. Yields the StopRequest."""
+    request = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield request
+        return
+    previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+
+    def ask_to_stop(signum, frame):
+        if signum == signal.SIGINT and request.signum is not None:
+            raise KeyboardInterrupt
+        request.signum = signum
+        try:  # a terminal user may wait for the fill: say what happens
+            print(f"hopper-sim: {signal.Signals(signum).name}: the run saves a checkpoint at its "
+                  "next check and stops (Ctrl-C again: at once)", file=sys.stderr, flush=True)
+        except RuntimeError:  # stderr busy in this very thread
+            pass
+
+    for s, handler in previous.items():
+        if handler is not signal.SIG_IGN:
+            signal.signal(s, ask_to_stop)
+    try:
+        yield request
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 class Discharge:
     """One discharge as a loop of checks whose whole state can be checkpointed and resumed.
 
@@ -166,9 +209,10 @@ class Discharge:
     none, frames go to a temporary folder and no checkpoint is written.
     """
 
-    def __init__(self, cfg, progress=None, workdir=None, resume=False):
+    def __init__(self, cfg, progress=None, workdir=None, resume=False, stop=None):
         self.started = _time.perf_counter()
         self.cfg = cfg
+        self.stop = StopRequest() if stop is None else stop
         self.workdir = None if workdir is None else Path(workdir)
         self.show = sys.stderr.isatty() if progress is None else progress
         self.scene = build(cfg)
@@ -248,47 +292,16 @@ class Discharge:
         return self.wall_before + _time.perf_counter() - self.started
 
     # Stopping on a signal -------------------------------------------------------------------
-    STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
-
-    @contextlib.contextmanager
-    def _stop_on_signals(self):
-        """While the loop runs, SIGTERM and SIGINT only ask it to stop: it saves a checkpoint
-        at its next check (a fraction of a second) and raises RunStopped, so a kill, Ctrl-C or
-        a cluster's time limit (SIGTERM, then SIGKILL after its grace time) loses no work. A
-        signal the process was started ignoring (a background job's SIGINT) stays ignored;
-        outside the main thread, where Python cannot take signals, nothing changes."""
-        self.stop_signal = None
-        if threading.current_thread() is not threading.main_thread():
-            yield
-            return
-        previous = {s: signal.getsignal(s) for s in self.STOP_SIGNALS}
-
-        def ask_to_stop(signum, frame):
-            self.stop_signal = signum
-
-        for s, handler in previous.items():
-            if handler is not signal.SIG_IGN:
-                signal.signal(s, ask_to_stop)
-        try:
-            yield
-        finally:
-            for s, handler in previous.items():
-                signal.signal(s, handler)
-
     def _stop(self):
-        """Save the state and raise RunStopped (the loop's answer to a stop signal)."""
+        """Save the state and raise RunStopped (the loop's answer to a stop request)."""
         saved = None
         if self.workdir is not None:
             self.save_checkpoint()
             saved = self.workdir / checkpoint.CHECKPOINT_FILE
-        raise RunStopped(self.stop_signal, self.eng.t - self.t_start, saved)
+        raise RunStopped(self.stop.signum, self.eng.t - self.t_start, saved)
 
     # The loop -----------------------------------------------------------------------------
     def run(self) -> RunRecord:
-        with self._stop_on_signals():
-            return self._loop()
-
-    def _loop(self) -> RunRecord:
         eng, cfg, rec = self.eng, self.cfg, self.rec
         monitor = rec.monitor
         jam, empty, out = cfg["jam"], cfg["empty"], cfg["output"]
@@ -301,7 +314,7 @@ class Discharge:
         bar.update(len(rec.exit_time), eng.t - self.t_start, eng.alive.size, len(monitor.jam_time))
         try:
             while True:
-                if self.stop_signal is not None:
+                if self.stop.signum is not None:
                     self._stop()
                 if every is not None and _time.perf_counter() - self.last_checkpoint >= every:
                     self.save_checkpoint()
@@ -390,4 +403,5 @@ class Discharge:
 
 def run_discharge(cfg, progress=None, workdir=None, resume=False) -> RunRecord:
     """Simulate one discharge of a resolved scene config (see ``Discharge``)."""
-    return Discharge(cfg, progress, workdir, resume).run()
+    with stop_on_signals() as stop:
+        return Discharge(cfg, progress, workdir, resume, stop).run()
