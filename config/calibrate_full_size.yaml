@@ -9,8 +9,9 @@
 # wedge's load, so plate friction and wedge act as their product mu_p * kappa: kappa = 0.1 with
 # the preset's plates.friction range [0, 1] spans mu_p * kappa over 0-0.1.
 # Measured cost here (2026-12-17, one core a run): 16-31 min a 4.5 cm run; a 2.9 cm run covers
-# about 3 s of simulated time in 5 minutes and, with its stops, needs 60-100 s of it, so several
-# hours. Far beyond 2 cores: on the SLURM profile each of the 104 runs is its own job.
+# about 3 s of simulated time in 5 minutes and, with its stops, needs 60-100 s of it: 2-4 hours.
+# Of the order of 150 core-hours in all, far beyond 2 cores: on the SLURM profile each of the
+# 104 runs is its own job (one whose time limit ends it saves its checkpoint and resumes).
 preset:
   name: thesis_full_size
   description: >
