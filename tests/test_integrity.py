@@ -183,6 +183,27 @@ def test_without_a_bar_each_checkpoint_logs_one_line(reference, tmp_path, capfd)
     assert comparable(out).identical(comparable(reference))
 
 
+def test_checkpoints_and_run_files_record_the_code_that_ran_not_the_files_on_disk(tmp_path, monkeypatch):
+    """Code edited (or pulled) while a run goes on must not relabel it: the fingerprint a
+    checkpoint and a run file record is the one hashed when the run's code was loaded, whatever
+    the files on disk hash to when they are written."""
+    from hopper_sim import fingerprint
+    from hopper_sim.io import netcdf
+    from hopper_sim.io.netcdf import to_dataset
+    from hopper_sim.scene import checkpoint
+    from hopper_sim.scene.discharge import Discharge
+
+    for module in (fingerprint, checkpoint, netcdf):  # wherever a hash of the files could be taken
+        monkeypatch.setattr(module, "code_fingerprint", lambda *parts: "edited-on-disk", raising=False)
+    cfg = config.load(TINY, SETS)
+    work = checkpoint_dir(tmp_path / "run.nc")
+    d = Discharge(cfg, progress=False, workdir=work)
+    d.save_checkpoint()
+    assert checkpoint.load(work, cfg)["physics_code"] == fingerprint.LOADED_PHYSICS_CODE != "edited-on-disk"
+    rec = Discharge(cfg, progress=False, workdir=work, resume=True).run()
+    assert to_dataset(rec, frames=False).attrs["physics_code"] == fingerprint.LOADED_PHYSICS_CODE
+
+
 def _umask():
     m = os.umask(0)
     os.umask(m)

@@ -33,6 +33,10 @@ def _walk(node):
 
 PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "memo.py", "thesis.py", "data",
            "io")
+# The physics code this process runs, hashed once, when this module is first imported (a run's
+# own imports, before it starts). A run file and its checkpoints record this, not the files on
+# disk when they are written: code edited or pulled while a run goes on is not the code it ran.
+LOADED_PHYSICS_CODE = code_fingerprint(*PHYSICS)
 # The subpackages that hold every jitted function and every global one reads: the key of the
 # compiled-code cache (compiled_cache.py).
 COMPILED = ("engine", "contact")

@@ -31,7 +31,7 @@ import xarray as xr
 import yaml
 
 from .. import __version__
-from ..fingerprint import PHYSICS, code_fingerprint, result_scene, scene_hash
+from ..fingerprint import LOADED_PHYSICS_CODE, result_scene, scene_hash
 
 COMPRESS = {"zlib": True, "complevel": 4, "shuffle": True}
 FRAME_BLOCK = 64  # frames written per block when streaming from the spool
@@ -283,7 +283,7 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
         "checkpoint_interval": -1.0 if rec.cfg["output"]["checkpoint_interval"] is None
         else rec.cfg["output"]["checkpoint_interval"],
         "scene_hash": scene_hash(rec.cfg),
-        "physics_code": code_fingerprint(*PHYSICS),
+        "physics_code": LOADED_PHYSICS_CODE,
         "resumed": rec.resumed,
         "seed": rec.cfg["seed"],
         "angle_deg": rec.cfg["hopper"]["angle"],

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import ParameterError
-from ..fingerprint import PHYSICS, code_fingerprint, result_scene
+from ..fingerprint import LOADED_PHYSICS_CODE, result_scene
 from ..io.run_checks import flatten_keys
 
 CHECKPOINT_FILE = "checkpoint.pkl"
@@ -61,7 +61,7 @@ class StaleCheckpoint(ParameterError):
 def save(directory, state: dict):
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    state = dict(state, format=FORMAT, physics_code=code_fingerprint(*PHYSICS))
+    state = dict(state, format=FORMAT, physics_code=LOADED_PHYSICS_CODE)
     fd, tmp = tempfile.mkstemp(prefix=".checkpoint.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -88,7 +88,7 @@ def load(directory, cfg) -> dict | None:
     if state.get("format") != FORMAT:
         raise StaleCheckpoint(f"checkpoint {path} has format {state.get('format')}, this version "
                               f"reads {FORMAT}; delete it to start afresh")
-    if state["physics_code"] != code_fingerprint(*PHYSICS):
+    if state["physics_code"] != LOADED_PHYSICS_CODE:
         raise StaleCheckpoint(f"checkpoint {path} was made by other physics code; delete it to "
                               f"start afresh")
     had, want = flatten_keys(result_scene(state["cfg"])), flatten_keys(result_scene(cfg))
