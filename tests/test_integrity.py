@@ -105,7 +105,8 @@ def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, 
     args = ["run", TINY, "--out", out, *[a for s in SETS for a in ("--set", s)]]
     proc = subprocess.Popen([sys.executable, "-m", "hopper_sim.cli", *map(str, args),
                              "--set", "output.checkpoint_interval=null"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL))
     frames = checkpoint_dir(out) / "frames"
     deadline = time.monotonic() + 300
     while proc.poll() is None and time.monotonic() < deadline and not frames.exists():
@@ -123,9 +124,25 @@ def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, 
 
 
 def test_stop_on_signals_asks_once_a_second_ctrl_c_stops_at_once_and_handlers_come_back():
+    """Whatever this process inherited (a background job starts with SIGINT ignored), with
+    Python's own Ctrl-C handler the first SIGINT asks, the second stops; an ignored SIGINT stays
+    ignored; the handlers come back."""
     from hopper_sim.scene.discharge import stop_on_signals
 
-    before = signal.getsignal(signal.SIGINT)
+    inherited = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with stop_on_signals():
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        _ask_then_stop_at_once()
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+
+
+def _ask_then_stop_at_once():
+    from hopper_sim.scene.discharge import stop_on_signals
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     with pytest.raises(KeyboardInterrupt):
         with stop_on_signals() as request:
             os.kill(os.getpid(), signal.SIGINT)
@@ -134,8 +151,7 @@ def test_stop_on_signals_asks_once_a_second_ctrl_c_stops_at_once_and_handlers_co
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.01)
             pytest.fail("a second Ctrl-C must stop at once")
-    assert signal.getsignal(signal.SIGINT) is before
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
 
 
 def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp_path, monkeypatch):
@@ -155,6 +171,7 @@ def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp
             return super().after_check(t, *args)
 
     monkeypatch.setattr(discharge, "DischargeRules", SignalAtFifthCheck)
+    inherited = signal.signal(signal.SIGTERM, signal.SIG_DFL)  # whatever this process was given
     cfg = config.load(TINY, SETS + ["output.checkpoint_interval=null"])
     out = tmp_path / "run.nc"
     with pytest.raises(RunStopped) as stop:
@@ -164,6 +181,7 @@ def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp
     assert stop.value.t == pytest.approx(5 * cfg["time"]["check_interval"], rel=0.05)
     assert stop.value.checkpoint == checkpoint_dir(out) / "checkpoint.pkl" and stop.value.checkpoint.exists()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    signal.signal(signal.SIGTERM, inherited)
     monkeypatch.undo()
     simulate_to_file(cfg, out, resume=True, progress=False)
     assert comparable(out).identical(comparable(reference))
