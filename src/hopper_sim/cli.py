@@ -65,6 +65,42 @@ def _movie(args):
 BENCH_MIN_PARTICLES = 12
 
 
+def _open_runs(paths):
+    """Every run file opened, or one ParameterError naming the first that does not open."""
+    from .io.run_checks import RunFileError, open_run
+
+    try:
+        return [open_run(p) for p in paths]
+    except RunFileError as exc:
+        raise ParameterError(str(exc)) from exc
+
+
+def _scene_less(scene, keys):
+    """``scene`` without ``keys`` (top-level names or head.tail pairs)."""
+    scene = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scene.items()}
+    for key in keys:
+        head, _, tail = key.partition(".")
+        if tail and isinstance(scene.get(head), dict):
+            scene[head].pop(tail, None)
+        elif not tail:
+            scene.pop(head, None)
+    return scene
+
+
+def _check_one_model(paths, datasets, allowed, same, purpose):
+    """ParameterError naming the first run whose scene, less the ``allowed`` keys, differs from
+    the first run's, and the keys it differs in."""
+    from .io.netcdf import scene_of
+
+    first = _scene_less(scene_of(datasets[0]), allowed)
+    for path, ds in zip(paths, datasets):
+        model = _scene_less(scene_of(ds), allowed)
+        if model != first:
+            diff = sorted(k for k in set(first) | set(model) if first.get(k) != model.get(k))
+            raise ParameterError(f"{path}: not the same {same} as {paths[0]} (differs in "
+                                 f"{', '.join(diff)}); {purpose} (allowed to differ: {', '.join(allowed)})")
+
+
 # Scene keys a box correction may differ in: the container and what scales with it, and how a
 # run is recorded. Anything else (the model, the case) must be the same on both sides.
 BOX_KEYS = ("container", "particles.count", "time", "output", "seed")
@@ -72,25 +108,10 @@ BOX_KEYS = ("container", "particles.count", "time", "output", "seed")
 
 def _flux_ratio(args):
     from .analysis.calibration import box_flux_ratio
-    from .io.netcdf import scene_of
-    from .io.run_checks import RunFileError, open_run
 
-    try:
-        full = [open_run(p) for p in args.full]
-        small = [open_run(p) for p in args.small]
-    except RunFileError as exc:
-        raise ParameterError(str(exc)) from exc
-
-    def model(ds):
-        return _scene_less(scene_of(ds), BOX_KEYS)
-
-    first = model(full[0])
-    for path, ds in zip(args.full + args.small, full + small):
-        if model(ds) != first:
-            diff = sorted(k for k in set(first) | set(model(ds)) if first.get(k) != model(ds).get(k))
-            raise ParameterError(f"{path}: not the same model and case as {args.full[0]} (differs in "
-                                 f"{', '.join(diff)}); a box correction compares one model's runs in "
-                                 f"two containers (allowed to differ: {', '.join(BOX_KEYS)})")
+    full, small = _open_runs(args.full), _open_runs(args.small)
+    _check_one_model(args.full + args.small, full + small, BOX_KEYS, "model and case",
+                     "a box correction compares one model's runs in two containers")
     try:
         out = box_flux_ratio(full, small)
     except ValueError as exc:
@@ -101,19 +122,17 @@ def _flux_ratio(args):
 
 def _flux_parts(args):
     from .analysis.flux import check_fractions, part_mass_rates
-    from .io.run_checks import RunFileError, open_run
 
     try:
         check_fractions(args.at)
     except ValueError as exc:
         raise ParameterError(f"--at: {exc}") from exc
     results = []  # every file is read and cut before anything is printed
-    for path in args.runs:
+    for path, ds in zip(args.runs, _open_runs(args.runs)):
         try:
-            ds = open_run(path)
             parts = part_mass_rates(ds, args.at)
-        except (RunFileError, ValueError) as exc:
-            raise ParameterError(str(exc) if isinstance(exc, RunFileError) else f"{path}: {exc}") from exc
+        except ValueError as exc:
+            raise ParameterError(f"{path}: {exc}") from exc
         out = {"run": path, "angle": float(ds.attrs["angle_deg"]), "opening": float(ds.attrs["opening_m"]),
                "emptied": bool(ds.emptied), "empty_time_s": float(ds.empty_time) if bool(ds.emptied) else None,
                "jams": int(ds.n_jams), "mass_discharged_g": float(ds.exit_mass.sum()) * 1e3}
@@ -130,41 +149,15 @@ def _flux_parts(args):
 FIT_KEYS = ("hopper.angle", "hopper.opening", "seed", "time", "output")
 
 
-def _scene_less(scene, keys):
-    """``scene`` without ``keys`` (top-level names or head.tail pairs)."""
-    scene = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scene.items()}
-    for key in keys:
-        head, _, tail = key.partition(".")
-        if tail and isinstance(scene.get(head), dict):
-            scene[head].pop(tail, None)
-        elif not tail:
-            scene.pop(head, None)
-    return scene
-
-
 def _beverloo(args):
     import pandas as pd
 
     from .analysis.calibration import runs_beverloo
     from .analysis.tables import run_row
-    from .io.netcdf import scene_of
-    from .io.run_checks import RunFileError, open_run
 
-    rows, first = [], None
-    for path in args.runs:
-        try:
-            ds = open_run(path)
-        except RunFileError as exc:
-            raise ParameterError(str(exc)) from exc
-        model = _scene_less(scene_of(ds), FIT_KEYS)
-        if first is None:
-            first = model
-        elif model != first:
-            diff = sorted(k for k in set(first) | set(model) if first.get(k) != model.get(k))
-            raise ParameterError(f"{path}: not the same model and container as {args.runs[0]} (differs "
-                                 f"in {', '.join(diff)}); one Beverloo fit takes one model's runs "
-                                 f"(allowed to differ: {', '.join(FIT_KEYS)})")
-        rows.append(dict(run_row(ds), path=path))
+    datasets = _open_runs(args.runs)
+    _check_one_model(args.runs, datasets, FIT_KEYS, "model and container", "one Beverloo fit takes one model's runs")
+    rows = [dict(run_row(ds), path=path) for path, ds in zip(args.runs, datasets)]
     try:
         res = runs_beverloo(pd.DataFrame(rows), args.observable)
     except ValueError as exc:
