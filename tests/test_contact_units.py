@@ -2,6 +2,7 @@
 new law against its closed form (constant restitution, disks, rolling resistance, face friction)."""
 
 import math
+from decimal import Decimal, getcontext
 from importlib import resources
 
 import numpy as np
@@ -12,7 +13,8 @@ from scipy.special import lambertw
 from hopper_sim import materials as mat
 from hopper_sim.cli import build_parser
 from hopper_sim.collide import calibrated, collide
-from hopper_sim.contact.laws import line_contact_compression
+from hopper_sim.contact.laws import (LINE_L_FIRST, LINE_L_PER_UNIT, LINE_LOG_STARTS,
+                                     line_contact_compression, line_contact_force)
 from hopper_sim.contact.units import (NORMAL_LAWS, ROLLING_LAWS, TANGENTIAL_LAWS, ContactModel,
                                       head_on, reference_pair)
 from hopper_sim.engine.contacts import contact_forces
@@ -165,6 +167,43 @@ def test_line_contact_inversion_matches_lambert_w():
         for alpha in np.geomspace(1e-9, 0.54, 400) * r_sum:
             q = line_contact_compression(alpha, r_sum)
             assert mat.line_contact_approach(q, r_sum) == pytest.approx(alpha, rel=2e-14)
+
+
+def _line_compression_40_digits(alpha, r_sum):
+    """q / (4 r_sum) = e^-t of the line contact, t - ln(t - 1) = ln(4 r_sum / alpha) solved by
+    Newton's method in 40-digit decimal arithmetic."""
+    getcontext().prec = 40
+    big_l = -(Decimal(alpha) / (4 * Decimal(r_sum))).ln()
+    t = big_l + big_l.ln()
+    for _ in range(80):
+        t -= (t - (t - 1).ln() - big_l) / (1 - 1 / (t - 1))
+    return (-t).exp(), t
+
+
+def test_line_contact_force_and_stiffness_to_round_off_over_every_overlap():
+    # below, inside and above the table of starting points (L = 3 ... 36), to the fold
+    e_star, thickness = 3.2e6, 0.0032
+    scale = math.pi * e_star * thickness
+    for r_sum in (0.003, 0.0077):
+        for alpha in np.geomspace(1e-20, 0.54, 700) * r_sum:
+            u, t = _line_compression_40_digits(alpha, r_sum)
+            f, k = line_contact_force(alpha, e_star, thickness, r_sum)
+            assert f == pytest.approx(scale * 4 * r_sum * float(u), rel=2e-15, abs=0)
+            # k = scale / (t - 2) amplifies t's round-off by t / (t - 2) towards the fold
+            assert k == pytest.approx(scale / float(t - 2), rel=2e-15 * float(t / (t - 2)), abs=0)
+
+
+def test_line_contact_table_starts_within_reach_of_one_halley_step():
+    # Halley's step leaves about the cube of the start's error: 3e-6 leaves under 1e-16
+    starts, first, per_unit = LINE_LOG_STARTS, LINE_L_FIRST, LINE_L_PER_UNIT
+    big_l = np.linspace(first, first + (starts.size - 1) / per_unit, 20 * starts.size)[:-1]
+    x = (big_l - first) * per_unit
+    k = x.astype(int)
+    start = starts[k] + (x - k) * (starts[k + 1] - starts[k])
+    for bl, t0 in zip(big_l[::37], start[::37]):
+        alpha = 4.0 * 0.006 * math.exp(-bl)
+        t = float(_line_compression_40_digits(alpha, 0.006)[1])
+        assert abs(t0 - t) < 3e-6 and abs(t0 - t) ** 3 < 1e-16 * t
 
 
 @pytest.mark.parametrize("wall", [False, True])

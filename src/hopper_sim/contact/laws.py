@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 ELASTIC = 0
@@ -88,29 +89,14 @@ DISK = 1
 
 
 FOLD_T = 2.0  # t = ln(4 r_sum / q) where alpha(q) folds back: alpha = 4 r_sum e^-2
+FOLD_S = math.exp(-FOLD_T)  # alpha / (4 r_sum) at the fold
 
 
-@njit(cache=True)
-def line_contact_log(alpha, r_sum):
-    """t = ln(4 r_sum / q) of a line contact pressed by ``alpha`` (Johnson, Contact Mechanics,
-    eq. 5.36, two bodies of one material: alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a
-    flat wall: r_sum = R of the disk, see README "Disks").
-
-    The logarithm's length scale is each body's own radius: the approach is that of the
-    centres. With t, alpha / (4 r_sum) = e^-t (t - 1): the root of f(t) = t - ln(t - 1) - L,
-    L = ln(4 r_sum / alpha), convex and increasing for t > 2. Halley's method (cubic: each
-    step's error is about the cube of the last step) starts at L + ln L, the root
-    t* = L + ln(t* - 1) to first order (within 0.15 of it up to alpha = 0.4 r_sum, and above 2
-    for every L > 2, so the step never meets f' = 0 at t = 2), and stops once the error left after a step,
-    below |step|^3, is under 1e-15 t: two steps at every overlap a run meets, four logarithms
-    in all where Newton from L + ln(L + ln L) took six or seven. Past t = 2 (alpha > 0.54 r_sum,
-    far beyond any overlap a run accepts) the relation folds back: t is held at the fold.
-    """
-    s = alpha / (4.0 * r_sum)
-    if s >= 0.1353352832366127:  # e^-2, the fold
-        return FOLD_T
-    big_l = -math.log(s)
-    t = big_l + math.log(big_l)
+@njit(cache=True, inline="always")
+def _halley_line_log(t, big_l):
+    """The root of f(t) = t - ln(t - 1) - L (convex and increasing for t > 2) by Halley's
+    method from t: each step's error is about the cube of the last step's, so it stops once
+    the error left after a step, below |step|^3, is under 1e-15 t."""
     for _ in range(40):
         u = 1.0 / (t - 1.0)
         f = t - math.log(t - 1.0) - big_l
@@ -122,20 +108,71 @@ def line_contact_log(alpha, r_sum):
     return t
 
 
-@njit(cache=True)
+def _line_log_starts(first, per_unit, count):
+    """t at L = first + k / per_unit, k < count, solved to round-off from L + ln L. Pure Python
+    (math.log, the C library's, as the compiled code calls it): the same table on every
+    machine, built in milliseconds at import, with nothing to compile."""
+    solve = _halley_line_log.py_func
+    return np.array([solve(big_l + math.log(big_l), big_l)
+                     for big_l in (first + k / per_unit for k in range(count))])
+
+
+# Starting points of the solve below: t(L) on L = 3 ... 36 every 1/128. Linear interpolation
+# between them is within 3e-6 of the root (t'' = -(t - 1) / (t - 2)^3 is largest at L = 3), so
+# one Halley step lands within round-off. L = 3 is alpha = 0.2 r_sum, deeper than a run's
+# contacts reach; L = 36 an approach of 1e-15 r_sum, a contact's first touch.
+LINE_L_FIRST, LINE_L_PER_UNIT = 3.0, 128.0
+LINE_LOG_STARTS = _line_log_starts(LINE_L_FIRST, LINE_L_PER_UNIT, 33 * 128 + 1)
+
+
+@njit(cache=True, inline="always")
+def line_contact_log(alpha, r_sum):
+    """t = ln(4 r_sum / q) of a line contact pressed by ``alpha`` (Johnson, Contact Mechanics,
+    eq. 5.36, two bodies of one material: alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a
+    flat wall: r_sum = R of the disk, see README "Disks").
+
+    The logarithm's length scale is each body's own radius: the approach is that of the
+    centres. With t, alpha / (4 r_sum) = e^-t (t - 1): the root of f(t) = t - ln(t - 1) - L,
+    L = ln(4 r_sum / alpha). Halley's method (``_halley_line_log``) starts from the table of
+    roots interpolated at L (one step to round-off: two logarithms in all), or outside the
+    table at L + ln L, the root t* = L + ln(t* - 1) to first order (within 0.15 of it up to
+    alpha = 0.4 r_sum, and above 2 for every L > 2, so the step never meets f' = 0 at t = 2;
+    two or three steps). Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run
+    accepts) the relation folds back: t is held at the fold.
+    """
+    s = alpha / (4.0 * r_sum)
+    if s >= FOLD_S:
+        return FOLD_T
+    big_l = -math.log(s)
+    x = (big_l - LINE_L_FIRST) * LINE_L_PER_UNIT
+    if 0.0 <= x < LINE_LOG_STARTS.size - 1:
+        k = int(x)
+        t0 = LINE_LOG_STARTS[k]
+        t = t0 + (x - k) * (LINE_LOG_STARTS[k + 1] - t0)
+    else:
+        t = big_l + math.log(big_l)
+    return _halley_line_log(t, big_l)
+
+
+@njit(cache=True, inline="always")
 def line_contact_compression(alpha, r_sum):
-    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (``line_contact_log``)."""
-    return 4.0 * r_sum * math.exp(-line_contact_log(alpha, r_sum))
+    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (``line_contact_log``):
+    q = 4 r_sum e^-t = alpha / (t - 1) by the relation itself, which saves the exponential."""
+    t = line_contact_log(alpha, r_sum)
+    if t == FOLD_T:  # held at the fold
+        return 4.0 * r_sum * FOLD_S
+    return alpha / (t - 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def line_contact_force(alpha, e_star, thickness, r_sum):
     """Elastic force and incremental stiffness dF/dalpha of a disk line contact, from one solve:
     F = pi E* L q and dalpha/dq = ln(4 r_sum / q) - 2 = t - 2."""
     t = line_contact_log(alpha, r_sum)
     scale = math.pi * e_star * thickness
     slope = t - 2.0
-    return scale * 4.0 * r_sum * math.exp(-t), scale / slope if slope > 1e-12 else scale * 1e12
+    q = 4.0 * r_sum * FOLD_S if t == FOLD_T else alpha / (t - 1.0)
+    return scale * q, scale / slope if slope > 1e-12 else scale * 1e12
 
 
 @njit(cache=True)
