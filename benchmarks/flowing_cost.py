@@ -1,0 +1,112 @@
+"""What a particle-step of the thesis hopper costs as it goes from the settled fill to flow.
+
+    python benchmarks/flowing_cost.py [--times 0 0.5 1 3] [--threads 1] [--set KEY=VALUE ...]
+
+The thesis case (theta = 60 deg, D = 4.5 cm, plastic, 8750 particles, seed 0) is filled and
+measured at rest with its plate still in, then the plate is removed and it discharges; at each
+of ``--times`` (s after the plate went) the lists are rebuilt and two figures are taken, each
+twice: the force pass alone on the frozen state
+(``Engine.compute_forces``, 300 passes: the rows' cost, whatever the motion) and 800 steps of
+the compiled loop (forces, integration and the motion's effect on the contacts: contacts that
+open, close, slide or yield). Both in ns per alive particle. Beside them the rows (list
+entries per particle), the contacts among them, and how the fixed work split shares the work
+between two threads (entries + particles of the chunks each thread takes, thread 0 over 1).
+A first row measures the same on ``hopper-sim bench``'s bed (``--no-bench-bed``: not).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from hopper_sim.engine.kernel import _dealt
+from hopper_sim.scene.config import resolve
+from hopper_sim.scene.discharge import Discharge
+
+
+def frozen_ns(eng, passes=300):
+    eng.compute_forces()
+    t0 = time.perf_counter()
+    for _ in range(passes):
+        eng.compute_forces()
+    return 1e9 * (time.perf_counter() - t0) / passes / eng.alive.size
+
+
+def stepping_ns(eng, steps=800):
+    before, n = eng.time_kernel, eng.alive.size
+    eng.run(steps)
+    return 1e9 * (eng.time_kernel - before) / steps / n
+
+
+def rows(eng):
+    """(list entries, touching pairs among them) per alive particle, and per chunk the entries."""
+    start, partner = eng.nb[0], eng.nb[1]
+    alive = eng.alive
+    touching = 0
+    per_particle = start[alive + 1] - start[alive]
+    for i in alive:
+        js = partner[start[i]:start[i + 1]]
+        gap = np.hypot(*(eng.pos[js] - eng.pos[i]).T) - eng.radius[js] - eng.radius[i]
+        touching += np.count_nonzero(gap < 0.0)
+    n, c = alive.size, eng.chunks
+    work = [int(per_particle[k * n // c:(k + 1) * n // c].sum()) + (k + 1) * n // c - k * n // c
+            for k in range(c)]
+    return per_particle.sum() / n, touching / n, work
+
+
+def two_thread_share(work):
+    """Numba gives each of two threads a contiguous half of the chunk loop's iterations."""
+    c = len(work)
+    order = [_dealt(q, c) for q in range(c)]
+    first = sum(work[k] for k in order[:(c + 1) // 2])
+    return first / (sum(work) - first)
+
+
+def row(label, eng):
+    entries, touching, work = rows(eng)
+    print(json.dumps({"state": label, "alive": int(eng.alive.size),
+                      "entries_per_particle": round(entries, 3),
+                      "touching_per_particle": round(touching, 3),
+                      "frozen_pass_ns": [round(frozen_ns(eng), 1) for _ in range(2)],
+                      "step_ns": [round(stepping_ns(eng), 1) for _ in range(2)],
+                      "two_thread_work_ratio": round(two_thread_share(work), 3)}), flush=True)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--times", nargs="+", type=float, default=[0.0, 0.5, 1.0, 3.0])
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--no-bench-bed", action="store_true", help="leave out the bench bed's row")
+    args = p.parse_args()
+    if not args.no_bench_bed:
+        from hopper_sim.bench import bed
+        row("bench bed", bed(8750, threads=args.threads))
+    cfg = resolve({}, ["hopper.angle=60", "hopper.opening=0.045", "output.frames_per_second=0",
+                       f"threads={args.threads}", *args.set])
+    run = Discharge(cfg, progress=False)
+    eng = run.eng
+    plate = run.scene.wall_ids["plate"]
+    eng.walls.active[plate] = True  # back in: the settled fill at rest
+    eng.invalidate()
+    row("settled, plate in", eng)
+    eng.walls.active[plate] = False
+    eng.invalidate()
+    opened = eng.t  # the plate goes now, after the steps taken at rest
+    y_exit = -cfg["empty"]["exit_margin"]
+    for t in sorted(args.times):
+        while eng.t - opened < t:
+            eng.run(40)
+            gone = eng.alive[eng.pos[eng.alive, 1] < y_exit]
+            if gone.size:
+                eng.remove(gone)
+        eng.rebuild()
+        row(f"t = {eng.t - opened:.3f} s", eng)
+
+
+if __name__ == "__main__":
+    main()
