@@ -204,7 +204,7 @@ def test_without_a_bar_each_checkpoint_logs_one_line(reference, tmp_path, capfd)
 def test_checkpoints_and_run_files_record_the_code_that_ran_not_the_files_on_disk(tmp_path, monkeypatch):
     """Code edited (or pulled) while a run goes on must not relabel it: the fingerprint a
     checkpoint and a run file record is the one hashed when the run's code was loaded, whatever
-    the files on disk hash to when they are written."""
+    the files on disk hash to when they are written, and so is the commit a run file names."""
     from hopper_sim import fingerprint
     from hopper_sim.io import netcdf
     from hopper_sim.io.netcdf import to_dataset
@@ -218,8 +218,14 @@ def test_checkpoints_and_run_files_record_the_code_that_ran_not_the_files_on_dis
     d = Discharge(cfg, progress=False, workdir=work)
     d.save_checkpoint()
     assert checkpoint.load(work, cfg)["physics_code"] == fingerprint.LOADED_PHYSICS_CODE != "edited-on-disk"
+    # and a commit or pull meanwhile: git would now name another commit
+    import subprocess
+    monkeypatch.setattr(netcdf.subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(
+        a, 0, stdout="0123456789abcdef0123456789abcdef01234567\n", stderr=""))
     rec = Discharge(cfg, progress=False, workdir=work, resume=True).run()
-    assert to_dataset(rec, frames=False).attrs["physics_code"] == fingerprint.LOADED_PHYSICS_CODE
+    attrs = to_dataset(rec, frames=False).attrs
+    assert attrs["physics_code"] == fingerprint.LOADED_PHYSICS_CODE
+    assert attrs["git_commit"] == netcdf.LOADED_COMMIT and not attrs["git_commit"].startswith("0123456789")
 
 
 def _umask():

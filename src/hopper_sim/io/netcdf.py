@@ -66,23 +66,32 @@ def _var(dims, data, units, long_name, **attrs):
     return xr.Variable(dims, data, {"units": units, "long_name": long_name, **attrs})
 
 
-def provenance():
-    import netCDF4
-    import numba
-    import scipy
-
+def _git_commit():
+    """The checkout's commit (``+dirty`` with uncommitted edits of tracked files), or unknown."""
     here = Path(__file__).resolve().parent
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
                                 text=True, timeout=5).stdout.strip() or "unknown"
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
                                capture_output=True, text=True, timeout=5).stdout.strip()
-        commit += "+dirty" if dirty and commit != "unknown" else ""
+        return commit + ("+dirty" if dirty and commit != "unknown" else "")
     except (OSError, subprocess.SubprocessError):
-        commit = "unknown"
+        return "unknown"
+
+
+# Read when the code is loaded, as LOADED_PHYSICS_CODE is: a run that outlives a commit or a
+# pull is labelled with the commit it ran, not the one checked out when its file is written.
+LOADED_COMMIT = _git_commit()
+
+
+def provenance():
+    import netCDF4
+    import numba
+    import scipy
+
     return {
         "hopper_sim_version": __version__,
-        "git_commit": commit,
+        "git_commit": LOADED_COMMIT,
         "versions": json.dumps({"numpy": np.__version__, "numba": numba.__version__,
                                 "scipy": scipy.__version__, "xarray": xr.__version__,
                                 "netCDF4": netCDF4.__version__}),
