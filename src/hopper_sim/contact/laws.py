@@ -126,8 +126,9 @@ LINE_LOG_STARTS = _line_log_starts(LINE_L_FIRST, LINE_L_PER_UNIT, 33 * 128 + 1)
 
 
 @njit(cache=True, inline="always")
-def line_contact_log(alpha, r_sum):
-    """t = ln(4 r_sum / q) of a line contact pressed by ``alpha`` (Johnson, Contact Mechanics,
+def line_contact_solve(alpha, r_sum):
+    """(t, q): t = ln(4 r_sum / q) and q = P / (pi E* L) of a line contact pressed by ``alpha``
+    (Johnson, Contact Mechanics,
     eq. 5.36, two bodies of one material: alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a
     flat wall: r_sum = R of the disk, see README "Disks").
 
@@ -137,12 +138,13 @@ def line_contact_log(alpha, r_sum):
     roots interpolated at L (one step to round-off: two logarithms in all), or outside the
     table at L + ln L, the root t* = L + ln(t* - 1) to first order (within 0.15 of it up to
     alpha = 0.4 r_sum, and above 2 for every L > 2, so the step never meets f' = 0 at t = 2;
-    two or three steps). Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run
-    accepts) the relation folds back: t is held at the fold.
+    two or three steps). Then q = 4 r_sum e^-t = alpha / (t - 1) by the relation itself, which
+    saves the exponential. Past t = 2 (alpha > 0.54 r_sum, far beyond any overlap a run accepts)
+    the relation folds back: t and q are held at the fold.
     """
     s = alpha / (4.0 * r_sum)
     if s >= FOLD_S:
-        return FOLD_T
+        return FOLD_T, 4.0 * r_sum * FOLD_S
     big_l = -math.log(s)
     x = (big_l - LINE_L_FIRST) * LINE_L_PER_UNIT
     if 0.0 <= x < LINE_LOG_STARTS.size - 1:
@@ -151,27 +153,23 @@ def line_contact_log(alpha, r_sum):
         t = t0 + (x - k) * (LINE_LOG_STARTS[k + 1] - t0)
     else:
         t = big_l + math.log(big_l)
-    return _halley_line_log(t, big_l)
+    t = _halley_line_log(t, big_l)
+    return t, alpha / (t - 1.0)
 
 
 @njit(cache=True, inline="always")
 def line_contact_compression(alpha, r_sum):
-    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (``line_contact_log``):
-    q = 4 r_sum e^-t = alpha / (t - 1) by the relation itself, which saves the exponential."""
-    t = line_contact_log(alpha, r_sum)
-    if t == FOLD_T:  # held at the fold
-        return 4.0 * r_sum * FOLD_S
-    return alpha / (t - 1.0)
+    """q = P / (pi E* L) of two parallel cylinders pressed by ``alpha`` (``line_contact_solve``)."""
+    return line_contact_solve(alpha, r_sum)[1]
 
 
 @njit(cache=True, inline="always")
 def line_contact_force(alpha, e_star, thickness, r_sum):
     """Elastic force and incremental stiffness dF/dalpha of a disk line contact, from one solve:
     F = pi E* L q and dalpha/dq = ln(4 r_sum / q) - 2 = t - 2."""
-    t = line_contact_log(alpha, r_sum)
+    t, q = line_contact_solve(alpha, r_sum)
     scale = math.pi * e_star * thickness
     slope = t - 2.0
-    q = 4.0 * r_sum * FOLD_S if t == FOLD_T else alpha / (t - 1.0)
     return scale * q, scale / slope if slope > 1e-12 else scale * 1e12
 
 
