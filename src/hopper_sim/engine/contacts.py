@@ -53,7 +53,8 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, wa
             w = wn_idx[i, s]
             if w < 0:
                 break
-            d, qx, qy = segment_contact(pos[i, 0], pos[i, 1], walls[w], corners[w])
+            d, qx, qy = segment_contact(pos[i, 0], pos[i, 1], walls[w, 0], walls[w, 1], walls[w, 2],
+                                        walls[w, 3], corners[w, 0], corners[w, 1])
             if d >= radius[i] or d <= 0.0:
                 continue
             alpha = radius[i] - d

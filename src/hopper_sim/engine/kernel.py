@@ -239,7 +239,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                     w = wn_idx[i, s]
                     if w < 0:
                         break
-                    d, qx, qy = segment_contact(xi_, yi_, walls[w], corners[w])
+                    d, qx, qy = segment_contact(xi_, yi_, walls[w, 0], walls[w, 1], walls[w, 2],
+                                                walls[w, 3], corners[w, 0], corners[w, 1])
                     if d >= ri or d <= 0.0:
                         wn_xi[i, s] = 0.0
                         for h in range(n_hist):
@@ -313,63 +314,72 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                         f_contacts += fbuf[b, i, 3]
                         fbuf[b, i, 3] = 0.0
             if plates is not None:
-                fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates)
+                fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates[0],
+                                        plates[1], plates[2])
                 fx += fpx
                 fy += fpy
             force[i, 0] = fx
             force[i, 1] = fy
             torque[i] = tq
             if step_on:
-                v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, half_dt, gx,
-                               gy, drag, rotate)
+                im, ii = inv_mass[i], inv_inertia[i]
+                vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], fx, fy, tq, im, ii, half_dt,
+                                    gx, gy, drag, rotate)
+                v2 = vx * vx + vy * vy
                 if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
                     first = i_s if math.isfinite(v2) else -2 - i_s
-                _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, half_dt, gx, gy,
-                          drag, rotate)
-                m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
+                vx, vy, w = _kicked(vx, vy, w, fx, fy, tq, im, ii, half_dt, gx, gy, drag, rotate)
+                x, y, excess = _drifted(pos[i, 0], pos[i, 1], vx, vy, pos_ref[i, 0], pos_ref[i, 1],
+                                        half_skin[i], dt)
+                vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
+                pos[i, 0], pos[i, 1] = x, y
+                m = max(m, excess)
         if step_on:
             bad_end[c] = first
             disp[c] = m
 
 
 @njit(cache=True, inline="always")
-def _plate_force(vx, vy, m, f_contacts, plates):
-    """Face friction of one particle: load = plates[0] m (a share of its weight, times mu_p)
-    + plates[1] f_contacts (a share of its normal contact forces, times mu_p). Below the slip
-    speed load * plates[2] / m (plates[2] = the step over the fraction of the velocity the drag
-    may take in one step) it is a viscous drag, the same whether or not this call advances."""
-    load = plates[0] * m + plates[1] * f_contacts
+def _plate_force(vx, vy, m, f_contacts, accel, wedge, slip_step):
+    """Face friction of one particle (``plates`` = (accel, wedge, slip_step), see ``Engine``):
+    load = accel m (a share of its weight, times mu_p) + wedge f_contacts (a share of its normal
+    contact forces, times mu_p). Below the slip speed load * slip_step / m (slip_step = the step
+    over the fraction of the velocity the drag may take in one step) it is a viscous drag, the
+    same whether or not this call advances."""
+    load = accel * m + wedge * f_contacts
     if load <= 0.0:
         return 0.0, 0.0
-    return plate_friction(vx, vy, load, load * plates[2] / m)
+    return plate_friction(vx, vy, load, load * slip_step / m)
 
 
 @njit(cache=True, inline="always")
-def _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate):
-    """v += h a for particle i; returns its new v^2."""
+def _kicked(vx, vy, w, fx, fy, tq, inv_m, inv_i, h, gx, gy, drag, rotate):
+    """One particle's (vx, vy, omega) after v += h a. Scalars in and out: inlined into a loop,
+    a helper that takes the arrays makes numba count references to each of them at every
+    particle (a pass over the particles ran five times slower so)."""
     # drag: background viscosity used only to settle a fill (0 during measurements)
-    vel[i, 0] += h * (force[i, 0] * inv_mass[i] + gx - drag * vel[i, 0])
-    vel[i, 1] += h * (force[i, 1] * inv_mass[i] + gy - drag * vel[i, 1])
+    vx = vx + h * (fx * inv_m + gx - drag * vx)
+    vy = vy + h * (fy * inv_m + gy - drag * vy)
     if rotate:
-        omega[i] += h * torque[i] * inv_inertia[i]
-    return vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]
+        w = w + h * tq * inv_i
+    return vx, vy, w
 
 
 @njit(cache=True, inline="always")
-def _drift_one(pos, vel, pos_ref, half_skin, i, dt):
-    """x += dt v for particle i; returns its squared displacement since the last rebuild less
-    its squared half skin (> 0: the lists must be rebuilt)."""
-    pos[i, 0] += dt * vel[i, 0]
-    pos[i, 1] += dt * vel[i, 1]
-    ddx = pos[i, 0] - pos_ref[i, 0]
-    ddy = pos[i, 1] - pos_ref[i, 1]
-    return ddx * ddx + ddy * ddy - half_skin[i] * half_skin[i]
+def _drifted(x, y, vx, vy, x_ref, y_ref, half_skin, dt):
+    """One particle's (x, y) after x += dt v, and its squared displacement since the last
+    rebuild (from ``x_ref``, ``y_ref``) less its squared half skin (> 0: rebuild the lists)."""
+    x = x + dt * vx
+    y = y + dt * vy
+    ddx = x - x_ref
+    ddy = y - y_ref
+    return x, y, ddx * ddx + ddy * ddy - half_skin * half_skin
 
 
 # The passes below run outside the force reduction: with velocity Verlet only at a call's first
 # and last step (the reduction does every other step's), with the other integrators at every
-# step. They are serial: a pass over 8750 particles takes about 20 us, and each parallel
-# function costs about 2 s of compile per fresh cache; the per-chunk maxima stay per chunk.
+# step. They are serial: a pass over 8000 particles takes 35-55 us, and each parallel function
+# costs about 2 s of compile per fresh cache; the per-chunk maxima stay per chunk.
 @njit(cache=True)
 def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate, vmax2):
     """v += h a for the alive particles; vmax2[c] = the largest v^2 of chunk c after it (NaN or
@@ -380,8 +390,11 @@ def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchun
         lo, hi = _chunk(c, nchunk, n)
         m = 0.0
         for k in range(lo, hi):
-            v2 = _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, alive[k], h, gx, gy,
-                           drag, rotate)
+            i = alive[k]
+            vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], force[i, 0], force[i, 1],
+                                torque[i], inv_mass[i], inv_inertia[i], h, gx, gy, drag, rotate)
+            vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
+            v2 = vx * vx + vy * vy
             if v2 > m or v2 != v2:
                 m = v2
         vmax2[c] = m
@@ -400,8 +413,13 @@ def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, 
         m = -np.inf
         for k in range(lo, hi):
             i = alive[k]
-            _kick_one(vel, omega, force, torque, inv_mass, inv_inertia, i, h, gx, gy, drag, rotate)
-            m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
+            vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], force[i, 0], force[i, 1],
+                                torque[i], inv_mass[i], inv_inertia[i], h, gx, gy, drag, rotate)
+            x, y, excess = _drifted(pos[i, 0], pos[i, 1], vx, vy, pos_ref[i, 0], pos_ref[i, 1],
+                                    half_skin[i], dt)
+            vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
+            pos[i, 0], pos[i, 1] = x, y
+            m = max(m, excess)
         disp[c] = m
 
 
@@ -414,7 +432,10 @@ def _drift(pos, vel, pos_ref, half_skin, alive, dt, nchunk, disp):
         m = -np.inf
         for k in range(lo, hi):
             i = alive[k]
-            m = max(m, _drift_one(pos, vel, pos_ref, half_skin, i, dt))
+            x, y, excess = _drifted(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], pos_ref[i, 0],
+                                    pos_ref[i, 1], half_skin[i], dt)
+            pos[i, 0], pos[i, 1] = x, y
+            m = max(m, excess)
         disp[c] = m
 
 

@@ -196,18 +196,19 @@ def empty_scratch_rows(n, width):
 
 
 @njit(cache=True, inline="always")
-def segment_contact(px, py, seg, corner):
-    """Closest point of a wall segment to (px, py): (distance, qx, qy), or distance inf where the
-    closest point is an end that is not a corner (it belongs to the neighbouring segment)."""
-    x0, y0, x1, y1 = seg[0], seg[1], seg[2], seg[3]
+def segment_contact(px, py, x0, y0, x1, y1, corner0, corner1):
+    """Closest point of the wall segment (x0, y0)-(x1, y1) to (px, py): (distance, qx, qy), or
+    distance inf where the closest point is an end that is not a corner (``corner0``,
+    ``corner1``: it belongs to the neighbouring segment). Scalars, not the wall's row: inlined
+    into a loop, a helper that takes arrays makes numba count references at every call."""
     ex, ey = x1 - x0, y1 - y0
     s = ((px - x0) * ex + (py - y0) * ey) / (ex * ex + ey * ey)
     if s <= 0.0:
-        if not corner[0]:
+        if not corner0:
             return np.inf, x0, y0
         s = 0.0
     elif s >= 1.0:
-        if not corner[1]:
+        if not corner1:
             return np.inf, x1, y1
         s = 1.0
     qx, qy = x0 + s * ex, y0 + s * ey
@@ -241,7 +242,8 @@ def build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_i
         for w in range(nw):
             if not active[w] or abs(line[w, 0] * px + line[w, 1] * py - line[w, 2]) >= reach:
                 continue
-            d, qx, qy = segment_contact(px, py, walls[w], corners[w])
+            d, qx, qy = segment_contact(px, py, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3],
+                                        corners[w, 0], corners[w, 1])
             if d < reach:
                 if m == slots:
                     bad[0] = i
