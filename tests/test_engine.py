@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hopper_sim.engine.simulation import ContactModel, Engine, ParameterError, SimulationError, Walls
+from hopper_sim.engine.neighbors import bulk_reach
 
 
 def random_gas(n=60, seed=1, box=0.08, speed=0.3):
@@ -242,6 +243,39 @@ def test_a_row_filled_to_the_lists_width_exactly_keeps_its_last_partner():
     eng = Engine(pos, radius, c, gravity=(0, 0), threads=1, skin=0.5 * small)
     assert eng._rows[1].size // eng.n == 8
     assert list(eng.pair_row(0)) == list(range(1, 9))
+
+
+def test_cells_sized_by_the_bulk_still_list_every_pair_of_the_few_fast_particles():
+    # 900 particles, 8 of them fast: their skins, grown with their speed, reach past half a cell
+    # sized by the bulk's reach, so their pairs of a longer cut come from the wider search of
+    # the few (_add_far_pairs), the rest from the cells. The lists must hold exactly the pairs
+    # closer than reach_i + reach_j, in sorted rows, and a run must be bit for bit the run with
+    # one skin for all.
+    pos, radius, vel = random_gas(n=900, seed=11, box=0.26, speed=0.02)
+    vel[::120] *= 40.0  # 8 of them: under the hundredth that the cells leave out
+    c = ContactModel(model="plastic", yield_force=0.2, friction=0.5, wall_friction=0.3)
+    runs = {}
+    for horizon in (0, 40):
+        runs[horizon] = Engine(pos, radius, c, walls=box_walls(0.26), vel=vel, gravity=(0, -9.81),
+                               threads=1, skin=0.1 * radius.min(), skin_horizon=horizon)
+    b = runs[40]
+    reach = radius + b.half_skin
+    cell = 2.0 * bulk_reach(reach, b.alive)
+    assert cell < 2.0 * reach.max()
+    d = np.hypot(*(b.pos[:, None] - b.pos[None]).transpose(2, 0, 1))
+    listed = set()
+    for i in range(b.n):
+        row = b.pair_row(i)
+        assert list(row) == sorted(set(row)) and (row > i).all()
+        listed |= {(i, int(j)) for j in row}
+    assert listed == {(i, j) for i in range(b.n) for j in range(i + 1, b.n)
+                      if d[i, j] < reach[i] + reach[j]}
+    far = [(i, j) for i, j in listed if reach[i] + reach[j] > cell]
+    assert len(far) >= 8, len(far)
+    for eng in runs.values():
+        eng.run(300)
+    for name in ("pos", "vel", "omega"):
+        np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[40], name))
 
 
 def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():

@@ -12,10 +12,11 @@ start[i + 1]``, and every entry owns the history of its contact. Rows follow eac
 particle order with no padding, so the force loop streams through memory that holds only
 entries (a padded row as wide as the longest one spread a flowing hopper's 2.5 entries per
 particle over 16 slots, and the force pass slowed with it). A rebuild scans the cell grid into a
-padded scratch row per particle (in parallel), lays the rows out by a prefix sum, and copies
-them into the spare set of buffers (in parallel), each new entry either inheriting its
-contact's history from the old sorted row by a merge or set to zero: no allocation, no
-zero-fill. The two sets then swap. A row longer than the scratch width, or more entries than
+padded scratch row per particle (in parallel; the cells sized by the reach of all but the
+farthest-reaching hundredth, whose longer pairs a serial pass adds), lays the rows out by a
+prefix sum, and copies them into the spare set of buffers (in parallel), each new entry either
+inheriting its contact's history from the old sorted row by a merge or set to zero: no
+allocation, no zero-fill. The two sets then swap. A row longer than the scratch width, or more entries than
 the spare set holds, is detected and returned; the caller grows that buffer and builds again.
 """
 
@@ -40,9 +41,9 @@ def half_skins(vel, alive, skin, horizon, cap, out):
 @njit(cache=True)
 def _bin_particles(pos, reach, alive, cell):
     """Counting sort of alive particles into square cells, row by row: returns the grid, the
-    cell of each particle, and the members with their coordinates and reaches (radius + half
-    skin) in cell order (so that a row of three cells is one contiguous stretch of memory to
-    scan)."""
+    cell of each particle, the members with their coordinates and reaches (radius + half skin)
+    in cell order (so that a row of three cells is one contiguous stretch of memory to scan),
+    and the cell's side (``cell``, or more where a stray particle would make the grid huge)."""
     n = alive.size
     xmin = ymin = np.inf
     xmax = ymax = -np.inf
@@ -73,15 +74,17 @@ def _bin_particles(pos, reach, alive, cell):
         members[q] = i
         mxyr[q, 0], mxyr[q, 1], mxyr[q, 2] = pos[i, 0], pos[i, 1], reach[i]
         fill[cell_of[i]] += 1
-    return ncx, ncy, counts, members, mxyr, cell_of
+    return ncx, ncy, counts, members, mxyr, cell_of, cell
 
 
 @njit(cache=True, parallel=True)
 def _scan_rows(pos, reach, alive, geom, row_count, row_j):
     """Each alive particle's partners in reach into its padded scratch row (``row_j``, width
     ``row_j.size // n``), sorted; ``row_count[i]`` = their number, which may exceed the width
-    (the row is then incomplete and the caller widens the scratch)."""
-    ncx, ncy, counts, members, mxyr, cell_of = geom
+    (the row is then incomplete and the caller widens the scratch). Only the pairs whose
+    reaches add up to a cell at most: the neighbouring cells hold all of those (the others are
+    ``_add_far_pairs``')."""
+    ncx, ncy, counts, members, mxyr, cell_of, cell = geom
     width = row_j.size // max(reach.size, 1)
     for k in prange(alive.size):
         i = alive[k]
@@ -103,7 +106,7 @@ def _scan_rows(pos, reach, alive, geom, row_count, row_j):
                 # taken; m goes on counting so that the caller sees the overflow.
                 if m < width:
                     row_j[lo + m] = j
-                m += (dx * dx + dy * dy < cut * cut) & (j > i)
+                m += (dx * dx + dy * dy < cut * cut) & (j > i) & (cut <= cell)
         row_count[i] = m
         if m > width:
             continue
@@ -115,6 +118,69 @@ def _scan_rows(pos, reach, alive, geom, row_count, row_j):
                 row_j[b + 1] = row_j[b]
                 b -= 1
             row_j[b + 1] = v
+
+
+@njit(cache=True)
+def _add_far_pairs(pos, reach, alive, geom, longest_reach, row_count, row_j):
+    """The pairs ``_scan_rows`` leaves out, those whose reaches add up to more than a cell, into
+    the sorted scratch row of their lower index. Only a particle that reaches farther than half
+    a cell has any: it searches as many cells around it as its reach and the longest one need.
+    Serial, because the rows it adds to are other particles' (the cells are sized so that such
+    particles are a hundredth of the alive ones at most, see ``bulk_reach``)."""
+    ncx, ncy, counts, members, mxyr, cell_of, cell = geom
+    width = row_j.size // max(reach.size, 1)
+    half = 0.5 * cell
+    for k in range(alive.size):
+        b = alive[k]
+        rb = reach[b]
+        if rb <= half:
+            continue
+        xb, yb = pos[b, 0], pos[b, 1]
+        span = int((rb + longest_reach) / cell) + 1
+        cy, cx = cell_of[b] // ncx, cell_of[b] % ncx
+        x_lo, x_hi = max(cx - span, 0), min(cx + span, ncx - 1)
+        for oy in range(max(cy - span, 0), min(cy + span + 1, ncy)):
+            for q in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
+                j = members[q]
+                rj = mxyr[q, 2]
+                cut = rb + rj
+                if j == b or cut <= cell or (rj > half and j < b):
+                    continue  # its own, the scan's, or the other far-reaching particle's pair
+                # the same test as the scan's from the lower index (the sign of dx, dy and the
+                # order of the sum do not change a bit of it)
+                dx = mxyr[q, 0] - xb
+                dy = mxyr[q, 1] - yb
+                if dx * dx + dy * dy < cut * cut:
+                    lo, hi = min(b, j), max(b, j)
+                    m = row_count[lo]
+                    row_count[lo] = m + 1  # past the width: the caller widens the scratch
+                    if m < width:
+                        e = lo * width + m
+                        while e > lo * width and row_j[e - 1] > hi:
+                            row_j[e] = row_j[e - 1]
+                            e -= 1
+                        row_j[e] = hi
+
+
+# The cells are sized by the reach of all but the farthest-reaching hundredth of the particles.
+BULK_SHARE = 0.99
+
+
+@njit(cache=True)
+def bulk_reach(reach, alive):
+    """The reach that all alive particles but the farthest-reaching hundredth stay within. A few
+    fast particles (falling below an outlet, their skins grown with their speed) then cost only
+    their own wider search (``_add_far_pairs``) instead of widening every particle's cells: on
+    the flowing thesis hopper the longest reach is 1.5 times the bulk's, and twice the cell
+    side would mean 2.2 times the candidates."""
+    n = alive.size
+    if n == 0:
+        return 0.0
+    r = np.empty(n)
+    for k in range(n):
+        r[k] = reach[alive[k]]
+    kth = min(n - 1, int(BULK_SHARE * n))
+    return np.partition(r, kth)[kth]
 
 
 @njit(cache=True, parallel=True)
@@ -162,10 +228,11 @@ def rebuild_lists(pos, vel, radius, alive, skin, horizon, cap, half_skin, reach,
         i = alive[k]
         reach[i] = radius[i] + half_skin[i]
         longest_reach = max(longest_reach, reach[i])
-    geom = _bin_particles(pos, reach, alive, 2.0 * longest_reach)
+    geom = _bin_particles(pos, reach, alive, 2.0 * bulk_reach(reach, alive))
     row_count, row_j = rows
     row_count[:] = 0  # the departed particles' rows: empty
     _scan_rows(pos, reach, alive, geom, row_count, row_j)
+    _add_far_pairs(pos, reach, alive, geom, longest_reach, row_count, row_j)
     start = new_nb[0]
     longest = 0
     start[0] = 0
