@@ -16,8 +16,9 @@ padded scratch row per particle (in parallel; the cells sized by the reach of al
 farthest-reaching hundredth, whose longer pairs a serial pass adds), lays the rows out by a
 prefix sum, and copies them into the spare set of buffers (in parallel), each new entry either
 inheriting its contact's history from the old sorted row by a merge or set to zero: no
-allocation, no zero-fill. The two sets then swap. A row longer than the scratch width, or more entries than
-the spare set holds, is detected and returned; the caller grows that buffer and builds again.
+allocation, no zero-fill. The two sets then swap. A row longer than the scratch width, or more
+entries than the spare set holds, is detected and returned; the caller grows that buffer and
+builds again.
 """
 
 from __future__ import annotations
