@@ -128,9 +128,9 @@ LINE_LOG_STARTS = _line_log_starts(LINE_L_FIRST, LINE_L_PER_UNIT, 33 * 128 + 1)
 @njit(cache=True, inline="always")
 def line_contact_solve(alpha, r_sum):
     """(t, q): t = ln(4 r_sum / q) and q = P / (pi E* L) of a line contact pressed by ``alpha``
-    (Johnson, Contact Mechanics,
-    eq. 5.36, two bodies of one material: alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a
-    flat wall: r_sum = R of the disk, see README "Disks").
+    (Johnson, Contact Mechanics, eq. 5.36, two bodies of one material:
+    alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a flat wall: r_sum = R of the disk, see
+    README "Disks").
 
     The logarithm's length scale is each body's own radius: the approach is that of the
     centres. With t, alpha / (4 r_sum) = e^-t (t - 1): the root of f(t) = t - ln(t - 1) - L,
