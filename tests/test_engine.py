@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hopper_sim.engine.simulation import ContactModel, Engine, ParameterError, SimulationError, Walls
+from hopper_sim.engine import kernel, team
 from hopper_sim.engine.neighbors import bulk_reach
 
 
@@ -396,6 +397,81 @@ def test_a_steps_closing_half_kick_riding_on_the_next_pass_changes_nothing():
                 eng.run(steps_per_call)
         messages.append(str(err.value))
     assert messages[0] == messages[1]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_team_of_workers_in_one_parallel_region_gives_the_bits_of_a_loop_per_phase(threads):
+    # kernel.advance_team (one parallel region a call, the workers meeting at barriers) against
+    # kernel.advance (two parallel loops a step): the same chunks and arithmetic, so the same
+    # bits through rebuilds (calls that stop mid-step) and removals, and a blow-up reported at
+    # the same step and particle.
+    pos, radius, vel = random_gas(seed=5)
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4)
+    states = []
+    for team in (False, True):
+        eng = Engine(pos, radius, c, walls=box_walls(0.08), vel=vel, gravity=(0, -9.81),
+                     threads=threads, skin=0.1 * radius.min())
+        eng.team = team
+        for k in range(7):
+            eng.run(100)
+            if k == 3:
+                eng.remove([5, 17])
+        assert eng.team == team and eng.rebuilds > 10  # the team never gave up
+        states.append(np.concatenate([eng.pos.ravel(), eng.vel.ravel(), eng.omega, eng.nb[2]]))
+    np.testing.assert_array_equal(states[0], states[1])
+    messages = []
+    for team in (False, True):
+        eng = Engine([[0.0, 0.0], [0.1, 0.0]], [0.003, 0.003], c, gravity=(0, -9.81),
+                     threads=threads, speed_limit=0.5)
+        eng.team = team
+        eng.vel[1] = [0.0, 0.2]
+        with pytest.raises(SimulationError, match=r"particle 0 has a runaway speed") as err:
+            eng.run(5000)
+        messages.append(str(err.value))
+        fast = random_gas(seed=4, speed=5.0)
+        with pytest.warns(UserWarning, match="more than twice the automatic"):
+            eng = Engine(*fast[:2], ContactModel(model="elastic", friction=0.0, wall_friction=0.0),
+                         vel=fast[2], gravity=(0, 0), threads=threads, dt=1.1e-4,
+                         overlap_check=0.1)
+        eng.team = team
+        with pytest.raises(SimulationError, match=r"step \d+.*particle \d+") as err:
+            eng.run(2000)
+        messages.append(str(err.value))
+    assert messages[:2] == messages[2:]
+
+
+def test_a_rendezvous_gives_up_on_a_worker_that_never_comes_and_tells_a_late_one():
+    sync = np.zeros(team.SYNC_SLOTS, np.int64)
+    assert not team.rendezvous(sync, 2, 50)  # alone of two: the other never arrives
+    assert sync[team.RENDEZVOUS] < 0
+    assert not team.rendezvous(sync, 2, 50)  # the other, late, finds the team given up
+    sync[:] = 0
+    sync[team.RENDEZVOUS] = 1  # the other is there already
+    assert team.rendezvous(sync, 2, 50)
+    assert team.rendezvous(np.zeros(team.SYNC_SLOTS, np.int64), 1, 0)
+
+
+def test_an_engine_whose_team_gives_up_goes_on_with_a_loop_per_phase(monkeypatch):
+    # A threading layer that runs two workers' iterations in turn would leave the first
+    # waiting: the kernel then returns TEAM_GAVE_UP having done nothing, and the engine runs
+    # that call and the rest with kernel.advance, to the same bits.
+    pos, radius, vel = random_gas(seed=3)
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5)
+    make = lambda: Engine(pos, radius, c, walls=box_walls(0.08), vel=vel, gravity=(0, -9.81),
+                          threads=1)
+    reference = make()
+    reference.team = False
+    reference.run(300)
+    calls = []
+    def gives_up(*args):
+        calls.append(1)
+        return 0, kernel.TEAM_GAVE_UP, -1, 0.0, -1, 0, 0
+    monkeypatch.setattr(kernel, "advance_team", gives_up)
+    eng = make()
+    eng.run(300)
+    assert len(calls) == 1 and not eng.team
+    np.testing.assert_array_equal(eng.pos, reference.pos)
+    np.testing.assert_array_equal(eng.vel, reference.vel)
 
 
 def test_user_dt_above_the_stability_limit_is_refused_before_running():

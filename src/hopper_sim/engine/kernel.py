@@ -10,8 +10,11 @@ One call advances up to ``nsteps`` steps and returns early when the neighbour li
 rebuilt (resume mid-step after the rebuild) or when the run blows up. Work is split into
 ``nchunk`` fixed slices of the alive particles (a scene setting, never the thread count), each
 with its own force buffer, reduced in a fixed order: the result is bit-identical for a given
-chunk count on any number of threads. Sub-models a scene does not use cost a predictable branch
-and no memory (SPEC 2); their forces come from ``contact.dispatch``.
+chunk count on any number of threads. Velocity Verlet runs a call in one parallel region, its
+workers meeting at barriers between the phases of a step (``advance_team``, ``team``); the
+other integrators start a parallel loop per phase (``advance``). Both run the same per-chunk
+functions. Sub-models a scene does not use cost a predictable branch and no memory (SPEC 2);
+their forces come from ``contact.dispatch``.
 
 Deep overlaps are told from numerical runaway. A contact deeper than ``OVERLAP_RECORD`` of the
 smaller radius is counted; one deeper than ``OVERLAP_CHECK`` that is still closing fast enough
@@ -30,6 +33,7 @@ from numba import njit, prange
 
 from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiffness
 from ..contact.laws import DISK, RESTITUTION, SPHERE, cundall_strack_force, plate_friction, rolling_torque
+from . import team
 from .neighbors import segment_contact
 
 # Float parameters, prm[...]
@@ -47,7 +51,7 @@ VERLET, EXPLICIT_EULER, VERLET_PREDICTED = 0, 1, 2
 LOOSE = 1.0 - 1e-9
 
 # Status codes
-OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY, OVERLAP_RUNAWAY = range(6)
+OK, NEED_REBUILD, NON_FINITE, OVERLAP, RUNAWAY, OVERLAP_RUNAWAY, TEAM_GAVE_UP = range(7)
 # Per-chunk diagnostics, worst[c, ...]: deepest overlap ratio, its particle and where it was,
 # contacts deeper than OVERLAP_RECORD, and the first particle of a contact past the limit or
 # running away.
@@ -101,6 +105,224 @@ def _record_overlap(alpha, r_min, closing_speed, i, x, y, deepest, n_deep, bad, 
     return deepest, n_deep, bad, bad_kind
 
 
+@njit(cache=True)
+def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, walls,
+                  corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, worst, disks, rolling,
+                  plates):
+    """Chunk c's share of the force pass (see ``compute_forces``): its particles' contacts into
+    fbuf[c], the range of particle indices it wrote into ftouch[c], its overlaps into worst[c]."""
+    nchunk = fbuf.shape[0]
+    n = alive.size
+    dt = prm[DT]
+    law, tmodel = iprm[NORMAL_MODEL], iprm[TANGENTIAL_MODEL]
+    if disks is not None:
+        shape, thick = DISK, disks[0]
+    else:
+        shape, thick = SPHERE, 0.0
+    uses_mass = law == RESTITUTION
+    roll = iprm[ROLL_COLUMN]
+    n_hist = nb_pl.shape[1]
+    beta, gamma, f_yield = prm[BETA], prm[GAMMA], prm[FYIELD]
+    e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
+    mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
+    kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
+    kn_pp0 = 4.0 / 3.0 * e_pp
+    kn_pw0 = 4.0 / 3.0 * e_pw
+    rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
+        prm[OVERLAP_LIMIT], prm[OVERLAP_RATE]
+    has_walls = walls.shape[0] > 0
+    wedge = plates is not None and fbuf.shape[2] > 3
+    buf = fbuf[c]
+    lo, hi = _chunk(c, nchunk, n)
+    t_lo, t_hi = pos.shape[0], -1
+    deepest = (0.0, -1, 0.0, 0.0)
+    n_deep = 0
+    bad, bad_kind = -1, 0
+    for k in range(lo, hi):
+        # Indices loaded from memory index as unsigned: numba then leaves out the
+        # negative-index wraparound it adds to every access (identical results). The
+        # signed copies serve arithmetic: numba takes int64 with uint64 to a float.
+        i_s = alive[k]
+        i = np.uint64(i_s)
+        xi_, yi_, ri, mi = pos[i, 0], pos[i, 1], radius[i], mass[i]
+        vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
+        fxi = fyi = ti = fni = 0.0
+        t_lo, t_hi = min(t_lo, i_s), max(t_hi, i_s)
+        for es in range(nb_start[i], nb_start[i_s + 1]):
+            e = np.uint64(es)
+            js = nb_j[e]
+            j = np.uint64(js)
+            rj = radius[j]
+            dx = pos[j, 0] - xi_
+            dy = pos[j, 1] - yi_
+            rsum = ri + rj
+            d2 = dx * dx + dy * dy
+            if d2 >= rsum * rsum:
+                # Contact open (or never formed): its history is forgotten. Most such
+                # entries hold zeros already; reading them is cheaper than writing them.
+                if nb_xi[e] != 0.0:
+                    nb_xi[e] = 0.0
+                for h in range(n_hist):
+                    if nb_pl[e, h] != 0.0:
+                        nb_pl[e, h] = 0.0
+                continue
+            d = math.sqrt(d2)
+            alpha = rsum - d
+            # one division each for the normal and the radii's ratios: divisions are the
+            # slowest of the contact's operations and their unit is shared by every one
+            inv_d = 1.0 / d
+            nx, ny = dx * inv_d, dy * inv_d
+            dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
+            t_lo, t_hi = min(t_lo, js), max(t_hi, js)
+            share_i = ri / rsum  # particle i's share of the centre distance
+            r_star = rj * share_i
+            kn = kn_pp0 * math.sqrt(r_star)
+            # the partner's mass only where the law reads it: one memory load less per contact
+            fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
+                                    rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
+                                    f_yield, nb_pl, e)
+            deepest, n_deep, bad, bad_kind = _record_overlap(
+                alpha, min(ri, rj), dvx * nx + dvy * ny, i_s, xi_, yi_, deepest, n_deep, bad,
+                bad_kind, rec_thr, check_thr, limit_thr, rate)
+            fx, fy = -fn * nx, -fn * ny
+            if wedge:
+                fni += fn
+                buf[j, 3] += fn
+            if mu_pp > 0.0:
+                # t = z x n. Lever arms to the contact point split the centre distance in
+                # the ratio of the radii, so that they add up to d: angular momentum is
+                # then conserved exactly.
+                li = d * share_i
+                lj = d - li
+                vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
+                kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * r_star,
+                                          e_pp, thick, rsum, k_el)
+                ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
+                fx -= ft * ny
+                fy += ft * nx
+                ti += li * ft
+                buf[j, 2] += lj * ft
+            if rolling is not None:
+                mu_roll = rolling[0]
+                kr = rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_pp, thick, rsum)
+                m_r = rolling_torque(nb_pl[e, roll], wi - omega[j], dt, kr,
+                                     mu_roll * r_star * fn)
+                nb_pl[e, roll] = m_r
+                ti += m_r
+                buf[j, 2] -= m_r
+            fxi += fx
+            fyi += fy
+            buf[j, 0] -= fx
+            buf[j, 1] -= fy
+        if has_walls:
+            for s in range(wn_idx.shape[1]):
+                w = wn_idx[i, s]
+                if w < 0:
+                    break
+                d, qx, qy = segment_contact(xi_, yi_, walls[w, 0], walls[w, 1], walls[w, 2],
+                                            walls[w, 3], corners[w, 0], corners[w, 1])
+                if d >= ri or d <= 0.0:
+                    wn_xi[i, s] = 0.0
+                    for h in range(n_hist):
+                        wn_pl[i, s, h] = 0.0
+                    continue
+                alpha = ri - d
+                inv_d = 1.0 / d
+                nx, ny = (qx - xi_) * inv_d, (qy - yi_) * inv_d
+                kn = kn_pw0 * math.sqrt(ri)
+                fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
+                                        ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
+                deepest, n_deep, bad, bad_kind = _record_overlap(
+                    alpha, ri, vxi * nx + vyi * ny, i_s, xi_, yi_, deepest, n_deep, bad,
+                    bad_kind, rec_thr, check_thr, limit_thr, rate)
+                fxi -= fn * nx
+                fyi -= fn * ny
+                if wedge:
+                    fni += fn
+                if mu_pw > 0.0:
+                    vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
+                    kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * ri,
+                                              e_pw, thick, ri, k_el)
+                    ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
+                    fxi -= ft * ny
+                    fyi += ft * nx
+                    ti += d * ft
+                if rolling is not None:
+                    mu_roll = rolling[0]
+                    kr = rolling_stiffness(shape, mu_roll, ri, kn, alpha, e_pw, thick, ri)
+                    m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
+                    wn_pl[i, s, roll] = m_r
+                    ti += m_r
+        buf[i, 0] += fxi
+        buf[i, 1] += fyi
+        buf[i, 2] += ti
+        if wedge:
+            buf[i, 3] += fni
+    worst[c, W_RATIO] = deepest[0]
+    worst[c, W_PART] = deepest[1]
+    worst[c, W_X] = deepest[2]
+    worst[c, W_Y] = deepest[3]
+    worst[c, W_DEEP] = n_deep
+    worst[c, W_BAD] = bad
+    worst[c, W_BAD_KIND] = bad_kind
+    ftouch[c, 0] = t_lo
+    ftouch[c, 1] = t_hi
+
+
+@njit(cache=True)
+def _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass, inv_mass,
+                  inv_inertia, pos_ref, half_skin, prm, plates, v2lim, rotate, step_on):
+    """Chunk c's share of the reduction (see ``compute_forces``): its particles' forces summed
+    over the chunks' buffers (zeroed again), and with ``step_on`` the step closed and the next
+    opened for them. Returns (the first particle whose closing velocity is unhealthy: -1, i
+    running away, -2 - i non-finite; the largest displacement excess, > 0: rebuild)."""
+    nchunk = fbuf.shape[0]
+    n = alive.size
+    dt = prm[DT]
+    wedge = plates is not None and fbuf.shape[2] > 3
+    gx, gy, drag, half_dt = prm[GX], prm[GY], prm[DRAG], 0.5 * dt
+    lo, hi = _chunk(c, nchunk, n)
+    m = -np.inf
+    first = -1
+    for k in range(lo, hi):
+        i_s = alive[k]
+        i = np.uint64(i_s)  # (unsigned to index, as above)
+        fx = fy = tq = f_contacts = 0.0
+        for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
+            if ftouch[b, 0] <= i_s <= ftouch[b, 1]:
+                fx += fbuf[b, i, 0]
+                fy += fbuf[b, i, 1]
+                tq += fbuf[b, i, 2]
+                fbuf[b, i, 0] = 0.0
+                fbuf[b, i, 1] = 0.0
+                fbuf[b, i, 2] = 0.0
+                if wedge:
+                    f_contacts += fbuf[b, i, 3]
+                    fbuf[b, i, 3] = 0.0
+        if plates is not None:
+            fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates[0],
+                                    plates[1], plates[2])
+            fx += fpx
+            fy += fpy
+        force[i, 0] = fx
+        force[i, 1] = fy
+        torque[i] = tq
+        if step_on:
+            im, ii = inv_mass[i], inv_inertia[i]
+            vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], fx, fy, tq, im, ii, half_dt,
+                                gx, gy, drag, rotate)
+            v2 = vx * vx + vy * vy
+            if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
+                first = i_s if math.isfinite(v2) else -2 - i_s
+            vx, vy, w = _kicked(vx, vy, w, fx, fy, tq, im, ii, half_dt, gx, gy, drag, rotate)
+            x, y, excess = _drifted(pos[i, 0], pos[i, 1], vx, vy, pos_ref[i, 0], pos_ref[i, 1],
+                                    half_skin[i], dt)
+            vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
+            pos[i, 0], pos[i, 1] = x, y
+            m = max(m, excess)
+    return first, m
+
+
 @njit(cache=True, parallel=True)
 def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
@@ -130,210 +352,20 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     which leaves the state at the forces.
     """
     nchunk = fbuf.shape[0]
-    n = alive.size
-    dt = prm[DT]
-    law, tmodel = iprm[NORMAL_MODEL], iprm[TANGENTIAL_MODEL]
-    if disks is not None:
-        shape, thick = DISK, disks[0]
-    else:
-        shape, thick = SPHERE, 0.0
-    uses_mass = law == RESTITUTION
-    roll = iprm[ROLL_COLUMN]
-    n_hist = nb_pl.shape[1]
-    beta, gamma, f_yield = prm[BETA], prm[GAMMA], prm[FYIELD]
-    e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
-    mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
-    kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
-    kn_pp0 = 4.0 / 3.0 * e_pp
-    kn_pw0 = 4.0 / 3.0 * e_pw
-    rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
-        prm[OVERLAP_LIMIT], prm[OVERLAP_RATE]
-    has_walls = walls.shape[0] > 0
-    wedge = plates is not None and fbuf.shape[2] > 3
     for q in prange(nchunk):
-        c = _dealt(q, nchunk)
-        buf = fbuf[c]
-        lo, hi = _chunk(c, nchunk, n)
-        t_lo, t_hi = pos.shape[0], -1
-        deepest = (0.0, -1, 0.0, 0.0)
-        n_deep = 0
-        bad, bad_kind = -1, 0
-        for k in range(lo, hi):
-            # Indices loaded from memory index as unsigned: numba then leaves out the
-            # negative-index wraparound it adds to every access (identical results). The
-            # signed copies serve arithmetic: numba takes int64 with uint64 to a float.
-            i_s = alive[k]
-            i = np.uint64(i_s)
-            xi_, yi_, ri, mi = pos[i, 0], pos[i, 1], radius[i], mass[i]
-            vxi, vyi, wi = vel[i, 0], vel[i, 1], omega[i]
-            fxi = fyi = ti = fni = 0.0
-            t_lo, t_hi = min(t_lo, i_s), max(t_hi, i_s)
-            for es in range(nb_start[i], nb_start[i_s + 1]):
-                e = np.uint64(es)
-                js = nb_j[e]
-                j = np.uint64(js)
-                rj = radius[j]
-                dx = pos[j, 0] - xi_
-                dy = pos[j, 1] - yi_
-                rsum = ri + rj
-                d2 = dx * dx + dy * dy
-                if d2 >= rsum * rsum:
-                    # Contact open (or never formed): its history is forgotten. Most such
-                    # entries hold zeros already; reading them is cheaper than writing them.
-                    if nb_xi[e] != 0.0:
-                        nb_xi[e] = 0.0
-                    for h in range(n_hist):
-                        if nb_pl[e, h] != 0.0:
-                            nb_pl[e, h] = 0.0
-                    continue
-                d = math.sqrt(d2)
-                alpha = rsum - d
-                # one division each for the normal and the radii's ratios: divisions are the
-                # slowest of the contact's operations and their unit is shared by every one
-                inv_d = 1.0 / d
-                nx, ny = dx * inv_d, dy * inv_d
-                dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
-                t_lo, t_hi = min(t_lo, js), max(t_hi, js)
-                share_i = ri / rsum  # particle i's share of the centre distance
-                r_star = rj * share_i
-                kn = kn_pp0 * math.sqrt(r_star)
-                # the partner's mass only where the law reads it: one memory load less per contact
-                fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
-                                        rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
-                                        f_yield, nb_pl, e)
-                deepest, n_deep, bad, bad_kind = _record_overlap(
-                    alpha, min(ri, rj), dvx * nx + dvy * ny, i_s, xi_, yi_, deepest, n_deep, bad,
-                    bad_kind, rec_thr, check_thr, limit_thr, rate)
-                fx, fy = -fn * nx, -fn * ny
-                if wedge:
-                    fni += fn
-                    buf[j, 3] += fn
-                if mu_pp > 0.0:
-                    # t = z x n. Lever arms to the contact point split the centre distance in
-                    # the ratio of the radii, so that they add up to d: angular momentum is
-                    # then conserved exactly.
-                    li = d * share_i
-                    lj = d - li
-                    vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
-                    kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * r_star,
-                                              e_pp, thick, rsum, k_el)
-                    ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
-                    fx -= ft * ny
-                    fy += ft * nx
-                    ti += li * ft
-                    buf[j, 2] += lj * ft
-                if rolling is not None:
-                    mu_roll = rolling[0]
-                    kr = rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_pp, thick, rsum)
-                    m_r = rolling_torque(nb_pl[e, roll], wi - omega[j], dt, kr,
-                                         mu_roll * r_star * fn)
-                    nb_pl[e, roll] = m_r
-                    ti += m_r
-                    buf[j, 2] -= m_r
-                fxi += fx
-                fyi += fy
-                buf[j, 0] -= fx
-                buf[j, 1] -= fy
-            if has_walls:
-                for s in range(wn_idx.shape[1]):
-                    w = wn_idx[i, s]
-                    if w < 0:
-                        break
-                    d, qx, qy = segment_contact(xi_, yi_, walls[w, 0], walls[w, 1], walls[w, 2],
-                                                walls[w, 3], corners[w, 0], corners[w, 1])
-                    if d >= ri or d <= 0.0:
-                        wn_xi[i, s] = 0.0
-                        for h in range(n_hist):
-                            wn_pl[i, s, h] = 0.0
-                        continue
-                    alpha = ri - d
-                    inv_d = 1.0 / d
-                    nx, ny = (qx - xi_) * inv_d, (qy - yi_) * inv_d
-                    kn = kn_pw0 * math.sqrt(ri)
-                    fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
-                                            ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
-                    deepest, n_deep, bad, bad_kind = _record_overlap(
-                        alpha, ri, vxi * nx + vyi * ny, i_s, xi_, yi_, deepest, n_deep, bad,
-                        bad_kind, rec_thr, check_thr, limit_thr, rate)
-                    fxi -= fn * nx
-                    fyi -= fn * ny
-                    if wedge:
-                        fni += fn
-                    if mu_pw > 0.0:
-                        vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
-                        kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * ri,
-                                                  e_pw, thick, ri, k_el)
-                        ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
-                        fxi -= ft * ny
-                        fyi += ft * nx
-                        ti += d * ft
-                    if rolling is not None:
-                        mu_roll = rolling[0]
-                        kr = rolling_stiffness(shape, mu_roll, ri, kn, alpha, e_pw, thick, ri)
-                        m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
-                        wn_pl[i, s, roll] = m_r
-                        ti += m_r
-            buf[i, 0] += fxi
-            buf[i, 1] += fyi
-            buf[i, 2] += ti
-            if wedge:
-                buf[i, 3] += fni
-        worst[c, W_RATIO] = deepest[0]
-        worst[c, W_PART] = deepest[1]
-        worst[c, W_X] = deepest[2]
-        worst[c, W_Y] = deepest[3]
-        worst[c, W_DEEP] = n_deep
-        worst[c, W_BAD] = bad
-        worst[c, W_BAD_KIND] = bad_kind
-        ftouch[c, 0] = t_lo
-        ftouch[c, 1] = t_hi
+        _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
+                      nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm,
+                      worst, disks, rolling, plates)
     # (bad_end and disp are arguments of their own: numba's parallel loops lose writes to
     # arrays unpacked from a tuple argument)
     for c in range(nchunk):  # a bad contact ends the call at these forces: no step on them
         if worst[c, W_BAD] >= 0.0:
             step_on = False
-    gx, gy, drag, half_dt = prm[GX], prm[GY], prm[DRAG], 0.5 * dt
     for q in prange(nchunk):
         c = _dealt(q, nchunk)
-        lo, hi = _chunk(c, nchunk, n)
-        m = -np.inf
-        first = -1
-        for k in range(lo, hi):
-            i_s = alive[k]
-            i = np.uint64(i_s)  # (unsigned to index, as above)
-            fx = fy = tq = f_contacts = 0.0
-            for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
-                if ftouch[b, 0] <= i_s <= ftouch[b, 1]:
-                    fx += fbuf[b, i, 0]
-                    fy += fbuf[b, i, 1]
-                    tq += fbuf[b, i, 2]
-                    fbuf[b, i, 0] = 0.0
-                    fbuf[b, i, 1] = 0.0
-                    fbuf[b, i, 2] = 0.0
-                    if wedge:
-                        f_contacts += fbuf[b, i, 3]
-                        fbuf[b, i, 3] = 0.0
-            if plates is not None:
-                fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates[0],
-                                        plates[1], plates[2])
-                fx += fpx
-                fy += fpy
-            force[i, 0] = fx
-            force[i, 1] = fy
-            torque[i] = tq
-            if step_on:
-                im, ii = inv_mass[i], inv_inertia[i]
-                vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], fx, fy, tq, im, ii, half_dt,
-                                    gx, gy, drag, rotate)
-                v2 = vx * vx + vy * vy
-                if not v2 <= v2lim and first == -1:  # NaN fails the comparison too
-                    first = i_s if math.isfinite(v2) else -2 - i_s
-                vx, vy, w = _kicked(vx, vy, w, fx, fy, tq, im, ii, half_dt, gx, gy, drag, rotate)
-                x, y, excess = _drifted(pos[i, 0], pos[i, 1], vx, vy, pos_ref[i, 0], pos_ref[i, 1],
-                                        half_skin[i], dt)
-                vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
-                pos[i, 0], pos[i, 1] = x, y
-                m = max(m, excess)
+        first, m = _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass,
+                                 inv_mass, inv_inertia, pos_ref, half_skin, prm, plates, v2lim,
+                                 rotate, step_on)
         if step_on:
             bad_end[c] = first
             disp[c] = m
@@ -377,50 +409,63 @@ def _drifted(x, y, vx, vy, x_ref, y_ref, half_skin, dt):
 
 
 # The passes below run outside the force reduction: with velocity Verlet only at a call's first
-# and last step (the reduction does every other step's), with the other integrators at every
-# step. They are serial: a pass over 8000 particles takes 35-55 us, and each parallel function
-# costs about 2 s of compile per fresh cache; the per-chunk maxima stay per chunk.
+# and last step (the reduction does every other step's), each worker of the team over its own
+# chunks; with the other integrators at every step, serial (a pass over 8000 particles takes
+# 35-55 us, and each parallel function costs about 2 s of compile per fresh cache).
+@njit(cache=True, inline="always")
+def _chunk_kick(c, vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate):
+    """v += h a for chunk c's alive particles; returns the largest v^2 after it (NaN or inf if
+    any is not finite), so that the step's health check costs no pass of its own."""
+    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
+    lo, hi = _chunk(c, nchunk, alive.size)
+    m = 0.0
+    for k in range(lo, hi):
+        i = alive[k]
+        vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], force[i, 0], force[i, 1],
+                            torque[i], inv_mass[i], inv_inertia[i], h, gx, gy, drag, rotate)
+        vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
+        v2 = vx * vx + vy * vy
+        if v2 > m or v2 != v2:
+            m = v2
+    return m
+
+
 @njit(cache=True)
 def _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h, nchunk, rotate, vmax2):
-    """v += h a for the alive particles; vmax2[c] = the largest v^2 of chunk c after it (NaN or
-    inf if any is not finite), so that the step's health check costs no pass of its own."""
-    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
-    n = alive.size
+    """``_chunk_kick`` of every chunk, vmax2[c] = its largest v^2."""
     for c in range(nchunk):
-        lo, hi = _chunk(c, nchunk, n)
-        m = 0.0
-        for k in range(lo, hi):
-            i = alive[k]
-            vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], force[i, 0], force[i, 1],
-                                torque[i], inv_mass[i], inv_inertia[i], h, gx, gy, drag, rotate)
-            vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
-            v2 = vx * vx + vy * vy
-            if v2 > m or v2 != v2:
-                m = v2
-        vmax2[c] = m
+        vmax2[c] = _chunk_kick(c, vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, h,
+                               nchunk, rotate)
+
+
+@njit(cache=True, inline="always")
+def _chunk_kick_drift(c, pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, half_skin,
+                      alive, prm, h, dt, nchunk, rotate):
+    """The first half of a Verlet step for chunk c in one pass: v += h a, then x += dt v;
+    returns the largest squared displacement since the last rebuild less the squared half
+    skin among its particles (> 0: one has moved farther than its half skin)."""
+    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
+    lo, hi = _chunk(c, nchunk, alive.size)
+    m = -np.inf
+    for k in range(lo, hi):
+        i = alive[k]
+        vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], force[i, 0], force[i, 1],
+                            torque[i], inv_mass[i], inv_inertia[i], h, gx, gy, drag, rotate)
+        x, y, excess = _drifted(pos[i, 0], pos[i, 1], vx, vy, pos_ref[i, 0], pos_ref[i, 1],
+                                half_skin[i], dt)
+        vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
+        pos[i, 0], pos[i, 1] = x, y
+        m = max(m, excess)
+    return m
 
 
 @njit(cache=True)
 def _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref, half_skin, alive,
                 prm, h, dt, nchunk, rotate, disp):
-    """The first half of a Verlet step in one pass: v += h a, then x += dt v; disp[c] > 0 where
-    a particle of chunk c has moved farther than its half skin since the last rebuild (the
-    largest squared displacement less the squared half skin)."""
-    gx, gy, drag = prm[GX], prm[GY], prm[DRAG]
-    n = alive.size
+    """``_chunk_kick_drift`` of every chunk, disp[c] = its displacement excess."""
     for c in range(nchunk):
-        lo, hi = _chunk(c, nchunk, n)
-        m = -np.inf
-        for k in range(lo, hi):
-            i = alive[k]
-            vx, vy, w = _kicked(vel[i, 0], vel[i, 1], omega[i], force[i, 0], force[i, 1],
-                                torque[i], inv_mass[i], inv_inertia[i], h, gx, gy, drag, rotate)
-            x, y, excess = _drifted(pos[i, 0], pos[i, 1], vx, vy, pos_ref[i, 0], pos_ref[i, 1],
-                                    half_skin[i], dt)
-            vel[i, 0], vel[i, 1], omega[i] = vx, vy, w
-            pos[i, 0], pos[i, 1] = x, y
-            m = max(m, excess)
-        disp[c] = m
+        disp[c] = _chunk_kick_drift(c, pos, vel, omega, force, torque, inv_mass, inv_inertia,
+                                    pos_ref, half_skin, alive, prm, h, dt, nchunk, rotate)
 
 
 @njit(cache=True)
@@ -475,6 +520,8 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
     its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
     ``where`` gets (step within the call, x, y) of the deepest overlap when it is reached.
+    A parallel loop per phase: for every integrator, and for velocity Verlet where the team of
+    ``advance_team`` could not run.
 
     The first half of a step is kick + drift; a particle's drift past its half skin (since the
     last rebuild, at ``pos_ref``) returns NEED_REBUILD with the step half done, and the caller
@@ -560,3 +607,154 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
             if status != OK:
                 return s, status, bad, worst_ratio, worst_part, deep_max, deep
     return nsteps, OK, -1, worst_ratio, worst_part, deep_max, deep
+
+
+@njit(cache=True)
+def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive,
+                 pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi,
+                 wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, where, disks, rolling,
+                 plates, threads):
+    """``advance`` for velocity Verlet with the threads kept in one parallel region for the
+    whole call (``team``): each worker takes a fixed share of the chunks through every phase of
+    every step and meets the others at a barrier after each phase, in place of the two parallel
+    loops a step of ``advance`` starts. The arithmetic of each chunk is ``advance``'s, so the
+    result is the same to the last bit. Returns ``advance``'s tuple, or status TEAM_GAVE_UP
+    (nothing done) if the workers did not all run at once. ``threads``: numba's thread count
+    (``numba.get_num_threads()``, which compiled code cannot ask for and still be cached); a
+    worker per thread, up to one per chunk."""
+    nchunk = fbuf.shape[0]
+    workers = max(1, min(threads, nchunk))
+    # Shared by the workers, so made here: numba's parallel loop would not see writes to
+    # arrays made in its own function.
+    sync = np.zeros(team.SYNC_SLOTS, np.int64)
+    disp = np.zeros(nchunk)
+    vmax2 = np.zeros(nchunk)
+    bad_end = np.full(nchunk, -1, np.int64)
+    # The chunks' diagnostics by the parity of the step: a worker may write the next step's
+    # while another still reads this one's (there is no barrier between them).
+    worst = np.zeros((2, nchunk, N_WORST))
+    out = np.zeros(7)
+    out[1] = TEAM_GAVE_UP
+    _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
+                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
+                 corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
+                 worst, where, disks, rolling, plates, disp, vmax2, bad_end, out)
+    return (int(out[0]), int(out[1]), int(out[2]), out[3], int(out[4]), int(out[5]),
+            int(out[6]))
+
+
+@njit(cache=True, parallel=True)
+def _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
+                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
+                 corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
+                 worst, where, disks, rolling, plates, disp, vmax2, bad_end, out):
+    """The one parallel region of ``advance_team``: one iteration per worker."""
+    for w in prange(workers):
+        if team.rendezvous(sync, workers, team.RENDEZVOUS_POLLS):
+            _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
+                         inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl,
+                         walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
+                         resume_mid_step, worst, where, disks, rolling, plates, disp, vmax2,
+                         bad_end, out)
+
+
+@njit(cache=True)
+def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
+                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
+                 corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
+                 worst, where, disks, rolling, plates, disp, vmax2, bad_end, out):
+    """Worker w of ``advance_team``: the steps of ``advance`` (velocity Verlet) for its chunks.
+    Every decision to stop is taken by every worker from the same shared numbers read after
+    the same barrier, so all stop at the same step; worker 0 writes the result into ``out``."""
+    nchunk = fbuf.shape[0]
+    q_lo, q_hi = _chunk(w, workers, nchunk)  # its share of the chunks, in _dealt's order
+    dt = prm[DT]
+    rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0 or iprm[ROLL_COLUMN] >= 0
+    v2lim = prm[V_LIMIT] * prm[V_LIMIT]
+    passed = 0  # barriers passed
+    worst_ratio, worst_part = 0.0, -1
+    deep_max, deep = 0, 0
+    done, status, bad = nsteps, OK, -1
+    opened = False  # the last reduction closed its step and opened this one
+    for s in range(nsteps):
+        if not (resume_mid_step and s == 0):
+            if opened:
+                opened = False
+                b = -1
+                for c in range(nchunk):
+                    if bad_end[c] != -1:  # the last step ended unhealthy: it is the one reported
+                        b = bad_end[c]
+                        break
+                if b != -1:
+                    done, status, bad = s - 1, NON_FINITE if b < -1 else RUNAWAY, \
+                        b if b >= 0 else -2 - b
+                    break
+            else:
+                for q in range(q_lo, q_hi):
+                    c = _dealt(q, nchunk)
+                    disp[c] = _chunk_kick_drift(c, pos, vel, omega, force, torque, inv_mass,
+                                                inv_inertia, pos_ref, half_skin, alive, prm,
+                                                0.5 * dt, dt, nchunk, rotate)
+                passed = team.barrier(sync, workers, passed)
+            if disp.max() > 0.0:
+                done, status = s, NEED_REBUILD
+                break
+        fused = s < nsteps - 1
+        wst = worst[s & 1]
+        for q in range(q_lo, q_hi):
+            _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
+                          nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm,
+                          iprm, wst, disks, rolling, plates)
+        passed = team.barrier(sync, workers, passed)
+        step_on = fused
+        for c in range(nchunk):  # a bad contact ends the call at these forces: no step on them
+            if wst[c, W_BAD] >= 0.0:
+                step_on = False
+        for q in range(q_lo, q_hi):
+            c = _dealt(q, nchunk)
+            first, m = _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass,
+                                     inv_mass, inv_inertia, pos_ref, half_skin, prm, plates, v2lim,
+                                     rotate, step_on)
+            if step_on:
+                bad_end[c] = first
+                disp[c] = m
+        passed = team.barrier(sync, workers, passed)
+        deep = 0
+        for c in range(nchunk):
+            deep += int(wst[c, W_DEEP])
+            if wst[c, W_RATIO] > worst_ratio:
+                worst_ratio = wst[c, W_RATIO]
+                worst_part = int(wst[c, W_PART])
+                if w == 0:
+                    where[0] = s
+                    where[1] = wst[c, W_X]
+                    where[2] = wst[c, W_Y]
+        deep_max = max(deep_max, deep)
+        b = -1
+        for c in range(nchunk):
+            if wst[c, W_BAD] >= 0.0:
+                b = c
+                break
+        if b >= 0:
+            done, status, bad = s, int(wst[b, W_BAD_KIND]), int(wst[b, W_BAD])
+            break
+        if fused:
+            opened = True
+            continue
+        for q in range(q_lo, q_hi):
+            c = _dealt(q, nchunk)
+            vmax2[c] = _chunk_kick(c, vel, omega, force, torque, inv_mass, inv_inertia, alive, prm,
+                                   0.5 * dt, nchunk, rotate)
+        passed = team.barrier(sync, workers, passed)
+        healthy = True
+        for c in range(nchunk):
+            healthy = healthy and vmax2[c] <= v2lim  # False for NaN too
+        if not healthy:
+            status, bad = _health(vel, alive, prm[V_LIMIT])
+            if status != OK:
+                done = s
+                break
+            bad = -1
+    if w == 0:
+        out[0], out[1], out[2], out[3] = done, status, bad, worst_ratio
+        out[4], out[5], out[6] = worst_part, deep_max, deep

@@ -138,6 +138,9 @@ class Engine:
         self.deep_contacts_max = 0       # most contacts beyond overlap_record at one step
         self.deep_contacts = 0           # that count at the last step
         self._resume = False
+        # Velocity Verlet runs a call's steps in one parallel region (``kernel.advance_team``);
+        # False: a parallel loop per phase (``kernel.advance``), as the other integrators do.
+        self.team = integrator == "verlet"
         self.rebuild()
         self._forces_valid = False
 
@@ -278,11 +281,19 @@ class Engine:
         left = nsteps
         while left > 0:
             started = _time.perf_counter()
-            done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance(
-                self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, inv_m,
-                inv_i, self.alive, self.pos_ref, self.half_skin, *self.nb, self.walls.segments,
-                self.walls.corners, *self.wn, self.fbuf, self.ftouch, self.prm, self.iprm, left,
-                self._resume, self.worst, self._where, *self.units)
+            state = (self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass,
+                     inv_m, inv_i, self.alive, self.pos_ref, self.half_skin, *self.nb,
+                     self.walls.segments, self.walls.corners, *self.wn, self.fbuf, self.ftouch,
+                     self.prm, self.iprm, left, self._resume)
+            status = kernel.TEAM_GAVE_UP
+            if self.team:
+                done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance_team(
+                    *state, self._where, *self.units, numba.get_num_threads())
+                if status == kernel.TEAM_GAVE_UP:
+                    self.team = False  # this threading layer cannot run them at once: for good
+            if status == kernel.TEAM_GAVE_UP:
+                done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance(
+                    *state, self.worst, self._where, *self.units)
             self.time_kernel += _time.perf_counter() - started
             if ratio > self.max_overlap_seen:
                 self.max_overlap_seen = ratio
