@@ -408,22 +408,22 @@ def test_a_team_of_workers_in_one_parallel_region_gives_the_bits_of_a_loop_per_p
     pos, radius, vel = random_gas(seed=5)
     c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4)
     states = []
-    for team in (False, True):
+    for use_team in (False, True):
         eng = Engine(pos, radius, c, walls=box_walls(0.08), vel=vel, gravity=(0, -9.81),
                      threads=threads, skin=0.1 * radius.min())
-        eng.team = team
+        eng.team = use_team
         for k in range(7):
             eng.run(100)
             if k == 3:
                 eng.remove([5, 17])
-        assert eng.team == team and eng.rebuilds > 10  # the team never gave up
+        assert eng.team == use_team and eng.rebuilds > 10  # the team never gave up
         states.append(np.concatenate([eng.pos.ravel(), eng.vel.ravel(), eng.omega, eng.nb[2]]))
     np.testing.assert_array_equal(states[0], states[1])
     messages = []
-    for team in (False, True):
+    for use_team in (False, True):
         eng = Engine([[0.0, 0.0], [0.1, 0.0]], [0.003, 0.003], c, gravity=(0, -9.81),
                      threads=threads, speed_limit=0.5)
-        eng.team = team
+        eng.team = use_team
         eng.vel[1] = [0.0, 0.2]
         with pytest.raises(SimulationError, match=r"particle 0 has a runaway speed") as err:
             eng.run(5000)
@@ -433,7 +433,7 @@ def test_a_team_of_workers_in_one_parallel_region_gives_the_bits_of_a_loop_per_p
             eng = Engine(*fast[:2], ContactModel(model="elastic", friction=0.0, wall_friction=0.0),
                          vel=fast[2], gravity=(0, 0), threads=threads, dt=1.1e-4,
                          overlap_check=0.1)
-        eng.team = team
+        eng.team = use_team
         with pytest.raises(SimulationError, match=r"step \d+.*particle \d+") as err:
             eng.run(2000)
         messages.append(str(err.value))
