@@ -105,6 +105,53 @@ def _record_overlap(alpha, r_min, closing_speed, i, x, y, deepest, n_deep, bad, 
     return deepest, n_deep, bad, bad_kind
 
 
+@njit(cache=True, inline="always")
+def _first_bad(worst):
+    """The first chunk with a contact past the limit or running away (``worst``), or -1."""
+    for c in range(worst.shape[0]):
+        if worst[c, W_BAD] >= 0.0:
+            return c
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _unhealthy_end(bad_end):
+    """(status, particle) of the first chunk whose step closed on an unhealthy velocity
+    (``bad_end``, see ``compute_forces``), or (OK, -1)."""
+    for c in range(bad_end.size):
+        b = bad_end[c]
+        if b != -1:
+            return (NON_FINITE if b < -1 else RUNAWAY), (b if b >= 0 else -2 - b)
+    return OK, -1
+
+
+@njit(cache=True, inline="always")
+def _tally(worst, s, worst_ratio, worst_part, where, record):
+    """Step s's chunk diagnostics: returns (the deepest overlap ratio so far, its particle, the
+    step's contacts deeper than OVERLAP_RECORD); where ``record``, ``where`` gets (s, x, y) of a
+    new deepest (at the forces: a fused pass has moved on since)."""
+    deep = 0
+    for c in range(worst.shape[0]):
+        deep += int(worst[c, W_DEEP])
+        if worst[c, W_RATIO] > worst_ratio:
+            worst_ratio = worst[c, W_RATIO]
+            worst_part = int(worst[c, W_PART])
+            if record:
+                where[0] = s
+                where[1] = worst[c, W_X]
+                where[2] = worst[c, W_Y]
+    return worst_ratio, worst_part, deep
+
+
+@njit(cache=True, inline="always")
+def _all_below(vmax2, v2lim):
+    """Every chunk's largest v^2 within the limit (False for NaN too)."""
+    for c in range(vmax2.size):
+        if not vmax2[c] <= v2lim:
+            return False
+    return True
+
+
 @njit(cache=True)
 def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, walls,
                   corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, worst, disks, rolling,
@@ -358,9 +405,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
                       worst, disks, rolling, plates)
     # (bad_end and disp are arguments of their own: numba's parallel loops lose writes to
     # arrays unpacked from a tuple argument)
-    for c in range(nchunk):  # a bad contact ends the call at these forces: no step on them
-        if worst[c, W_BAD] >= 0.0:
-            step_on = False
+    if _first_bad(worst) >= 0:  # a bad contact ends the call at these forces: no step on them
+        step_on = False
     for q in prange(nchunk):
         c = _dealt(q, nchunk)
         first, m = _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass,
@@ -549,11 +595,9 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
         if not (resume_mid_step and s == 0):
             if opened:
                 opened = False
-                for c in range(nchunk):
-                    if bad_end[c] != -1:  # the last step ended unhealthy: it is the one reported
-                        b = bad_end[c]
-                        return (s - 1, NON_FINITE if b < -1 else RUNAWAY, b if b >= 0 else -2 - b,
-                                worst_ratio, worst_part, deep_max, deep)
+                status, bad = _unhealthy_end(bad_end)
+                if status != OK:  # the last step ended unhealthy: it is the one reported
+                    return s - 1, status, bad, worst_ratio, worst_part, deep_max, deep
             elif verlet:
                 _kick_drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, pos_ref,
                             half_skin, alive, prm, 0.5 * dt, dt, nchunk, rotate, disp)
@@ -577,29 +621,19 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
             # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
             _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,
                          alive, 0.5 * dt, nchunk, rotate)
-        deep = 0
-        for c in range(nchunk):
-            deep += int(worst[c, W_DEEP])
-            if worst[c, W_RATIO] > worst_ratio:
-                worst_ratio = worst[c, W_RATIO]
-                worst_part = int(worst[c, W_PART])
-                where[0] = s
-                where[1] = worst[c, W_X]  # at the forces: the fused pass has moved on since
-                where[2] = worst[c, W_Y]
+        worst_ratio, worst_part, deep = _tally(worst, s, worst_ratio, worst_part, where, True)
         deep_max = max(deep_max, deep)
-        for c in range(nchunk):
-            if worst[c, W_BAD] >= 0.0:
-                return (s, int(worst[c, W_BAD_KIND]), int(worst[c, W_BAD]), worst_ratio, worst_part,
-                        deep_max, deep)
+        c = _first_bad(worst)
+        if c >= 0:
+            return (s, int(worst[c, W_BAD_KIND]), int(worst[c, W_BAD]), worst_ratio, worst_part,
+                    deep_max, deep)
         if fused:
             opened = True
             continue
         if verlet and not predicted:
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt,
                   nchunk, rotate, vmax2)
-            healthy = True
-            for c in range(nchunk):
-                healthy = healthy and vmax2[c] <= v2lim  # False for NaN too
+            healthy = _all_below(vmax2, v2lim)
         else:
             healthy = False  # the other integrators end on another update: look at every one
         if not healthy:
@@ -680,14 +714,9 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
         if not (resume_mid_step and s == 0):
             if opened:
                 opened = False
-                b = -1
-                for c in range(nchunk):
-                    if bad_end[c] != -1:  # the last step ended unhealthy: it is the one reported
-                        b = bad_end[c]
-                        break
-                if b != -1:
-                    done, status, bad = s - 1, NON_FINITE if b < -1 else RUNAWAY, \
-                        b if b >= 0 else -2 - b
+                status, bad = _unhealthy_end(bad_end)
+                if status != OK:  # the last step ended unhealthy: it is the one reported
+                    done = s - 1
                     break
             else:
                 for q in range(q_lo, q_hi):
@@ -706,10 +735,7 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
                           nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm,
                           iprm, wst, disks, rolling, plates)
         passed = team.barrier(sync, workers, passed)
-        step_on = fused
-        for c in range(nchunk):  # a bad contact ends the call at these forces: no step on them
-            if wst[c, W_BAD] >= 0.0:
-                step_on = False
+        step_on = fused and _first_bad(wst) < 0  # a bad contact: no step on these forces
         for q in range(q_lo, q_hi):
             c = _dealt(q, nchunk)
             first, m = _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass,
@@ -719,22 +745,9 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
                 bad_end[c] = first
                 disp[c] = m
         passed = team.barrier(sync, workers, passed)
-        deep = 0
-        for c in range(nchunk):
-            deep += int(wst[c, W_DEEP])
-            if wst[c, W_RATIO] > worst_ratio:
-                worst_ratio = wst[c, W_RATIO]
-                worst_part = int(wst[c, W_PART])
-                if w == 0:
-                    where[0] = s
-                    where[1] = wst[c, W_X]
-                    where[2] = wst[c, W_Y]
+        worst_ratio, worst_part, deep = _tally(wst, s, worst_ratio, worst_part, where, w == 0)
         deep_max = max(deep_max, deep)
-        b = -1
-        for c in range(nchunk):
-            if wst[c, W_BAD] >= 0.0:
-                b = c
-                break
+        b = _first_bad(wst)
         if b >= 0:
             done, status, bad = s, int(wst[b, W_BAD_KIND]), int(wst[b, W_BAD])
             break
@@ -746,10 +759,7 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
             vmax2[c] = _chunk_kick(c, vel, omega, force, torque, inv_mass, inv_inertia, alive, prm,
                                    0.5 * dt, nchunk, rotate)
         passed = team.barrier(sync, workers, passed)
-        healthy = True
-        for c in range(nchunk):
-            healthy = healthy and vmax2[c] <= v2lim  # False for NaN too
-        if not healthy:
+        if not _all_below(vmax2, v2lim):
             status, bad = _health(vel, alive, prm[V_LIMIT])
             if status != OK:
                 done = s
