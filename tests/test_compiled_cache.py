@@ -51,13 +51,16 @@ def test_kernel_variant_names_the_sub_models_the_engine_compiles_in():
     from hopper_sim.scene.build import build
 
     cases = {
-        (): "sphere",
-        ("particles.shape=disk", "material.model=elastic"): "disk",
-        ("rolling.model=epsd2", "rolling.friction=0.05"): "sphere+rolling",
-        ("plates.friction=0.2", "plates.load=0.1"): "sphere+plates",
+        (): "sphere+plastic",
+        ("material.model=elastic",): "sphere+elastic",
+        ("particles.shape=disk", "material.model=elastic"): "disk+elastic",
+        ("particles.shape=disk", "material.model=restitution"): "disk+restitution",
+        ("material.tangential=constant",): "sphere+plastic+constant-kt",
+        ("rolling.model=epsd2", "rolling.friction=0.05"): "sphere+plastic+rolling",
+        ("plates.friction=0.2", "plates.load=0.1"): "sphere+plastic+plates",
         ("plates.friction=0.2", "plates.wedge=0.5", "particles.shape=disk",
-         "material.model=elastic"): "disk+plates",
-        ("plates.friction=0.2",): "sphere",  # no load, no wedge: no plate force
+         "material.model=elastic"): "disk+elastic+plates",
+        ("plates.friction=0.2",): "sphere+plastic",  # no load, no wedge: no plate force
     }
     small = ["particles.count=20", "container.width=0.1", "container.height=0.1"]
     for overrides, name in cases.items():

@@ -56,23 +56,25 @@ def use_keyed_cache() -> str:
 
 
 def kernel_variant(scene: dict) -> str:
-    """The compiled version of the kernel a resolved scene runs on: its shape, and the optional
-    sub-models it uses ("sphere", "disk+rolling", "sphere+plates", ...). Every normal and
-    tangential law, integrator and parameter value shares one version (they are numbers the
-    kernel reads); these three are compiled in or left out."""
+    """The compiled version of the kernel a resolved scene runs on: its shape, its normal law,
+    and the optional sub-models it uses ("sphere+plastic", "disk+elastic+rolling",
+    "sphere+restitution+constant-kt+plates", ...). Every integrator and parameter value shares
+    one version (they are numbers the kernel reads); the laws and sub-models are compiled in."""
     from .contact.units import ContactModel
     from .engine.simulation import sub_models
 
-    shape = scene["particles"]["shape"]
-    plates = scene["plates"]
-    contact = ContactModel(rolling=scene["rolling"]["model"], plate_friction=plates["friction"],
+    shape, material, plates = scene["particles"]["shape"], scene["material"], scene["plates"]
+    contact = ContactModel(model=material["model"], tangential=material["tangential"],
+                           rolling=scene["rolling"]["model"], plate_friction=plates["friction"],
                            plate_load=plates["load"], plate_wedge=plates["wedge"])
     return variant_name(*sub_models(shape, contact))
 
 
-def variant_name(disks, rolling, plates) -> str:
-    """The name of the kernel version with these optional sub-models compiled in."""
-    return "+".join(["disk" if disks else "sphere"] + ["rolling"] * rolling + ["plates"] * plates)
+def variant_name(disks, rolling, plates, plastic, restitution, constant_kt) -> str:
+    """The name of the kernel version with these laws and optional sub-models compiled in."""
+    law = "plastic" if plastic else "restitution" if restitution else "elastic"
+    return "+".join(["disk" if disks else "sphere", law] + ["constant-kt"] * constant_kt
+                    + ["rolling"] * rolling + ["plates"] * plates)
 
 
 def warm_kernels(scene: dict) -> float:

@@ -13,8 +13,8 @@ with its own force buffer, reduced in a fixed order: the result is bit-identical
 chunk count on any number of threads. Velocity Verlet runs a call in one parallel region, its
 workers meeting at barriers between the phases of a step (``advance_team``, ``team``); the
 other integrators start a parallel loop per phase (``advance``). Both run the same per-chunk
-functions. Sub-models a scene does not use cost a predictable branch and no memory (SPEC 2);
-their forces come from ``contact.dispatch``.
+functions. A scene's laws and sub-models are compiled in, those it does not use left out
+(SPEC 2); their forces come from ``contact.dispatch``.
 
 Deep overlaps are told from numerical runaway. A contact deeper than ``OVERLAP_RECORD`` of the
 smaller radius is counted; one deeper than ``OVERLAP_CHECK`` that is still closing fast enough
@@ -32,7 +32,9 @@ import numpy as np
 from numba import njit, prange
 
 from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiffness
-from ..contact.laws import DISK, RESTITUTION, SPHERE, cundall_strack_force, plate_friction, rolling_torque
+from ..contact.laws import (
+    DISK, ELASTIC, PLASTIC, RESTITUTION, SPHERE, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN,
+    cundall_strack_force, plate_friction, rolling_torque)
 from . import team
 from .neighbors import segment_contact
 
@@ -155,13 +157,28 @@ def _all_below(vmax2, v2lim):
 @njit(cache=True)
 def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, walls,
                   corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, worst, disks, rolling,
-                  plates):
+                  plates, plastic, restitution, constant_kt):
     """Chunk c's share of the force pass (see ``compute_forces``): its particles' contacts into
-    fbuf[c], the range of particle indices it wrote into ftouch[c], its overlaps into worst[c]."""
+    fbuf[c], the range of particle indices it wrote into ftouch[c], its overlaps into worst[c].
+
+    The normal and tangential laws are known when this is compiled (``plastic``,
+    ``restitution``, ``constant_kt``: see ``Engine``), so the contact loop holds only the
+    scene's own branches: the values it carries then stay in registers (the static bed 6 %
+    faster than with the laws read from ``iprm`` at run time)."""
     nchunk = fbuf.shape[0]
     n = alive.size
     dt = prm[DT]
-    law, tmodel = iprm[NORMAL_MODEL], iprm[TANGENTIAL_MODEL]
+    beta, gamma, f_yield = prm[BETA], 0.0, math.inf
+    if plastic is not None:
+        law, f_yield = PLASTIC, plastic[0]
+    elif restitution is not None:
+        law, gamma = RESTITUTION, restitution[0]
+    else:
+        law = ELASTIC
+    if constant_kt is not None:
+        tmodel, kt_ref = TANGENTIAL_CONSTANT, constant_kt[0]
+    else:
+        tmodel, kt_ref = TANGENTIAL_MINDLIN, 0.0
     if disks is not None:
         shape, thick = DISK, disks[0]
     else:
@@ -169,10 +186,9 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
     uses_mass = law == RESTITUTION
     roll = iprm[ROLL_COLUMN]
     n_hist = nb_pl.shape[1]
-    beta, gamma, f_yield = prm[BETA], prm[GAMMA], prm[FYIELD]
     e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
     mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
-    kt_ratio, kt_ref = prm[KT_RATIO], prm[KT_REF]
+    kt_ratio = prm[KT_RATIO]
     kn_pp0 = 4.0 / 3.0 * e_pp
     kn_pw0 = 4.0 / 3.0 * e_pw
     rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
@@ -373,8 +389,8 @@ def _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass, 
 @njit(cache=True, parallel=True)
 def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
-                   worst, disks, rolling, plates, inv_mass, inv_inertia, pos_ref, half_skin, v2lim,
-                   rotate, bad_end, disp, step_on):
+                   worst, disks, rolling, plates, plastic, restitution, constant_kt, inv_mass,
+                   inv_inertia, pos_ref, half_skin, v2lim, rotate, bad_end, disp, step_on):
     """Contact forces and torques of all alive particles; per-chunk overlap diagnostics in worst.
 
     Chunk c accumulates into fbuf[c] and records in ftouch[c] the range of particle indices it
@@ -384,8 +400,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     ``nb_pl``/``wn_pl`` are the contacts' history rows (plastic state, rolling torque).
 
     ``disks``, ``rolling`` and ``plates`` are None where the scene does not use that sub-model
-    (else a small array, see ``Engine``): numba compiles a version per combination with the
-    unused ones pruned, so the thesis' spheres pay nothing for them.
+    (else a small array, see ``Engine``), and so are ``plastic``, ``restitution`` (neither: the
+    elastic law) and ``constant_kt`` (None: Mindlin's k_t): numba compiles a version per
+    combination with the unused ones pruned, so the thesis' spheres pay nothing for them.
 
     The plates' friction is applied in the reduction, where each particle's forces are whole:
     its load may include a share of the normal contact forces on it (``plates[1]`` > 0, the
@@ -402,7 +419,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     for q in prange(nchunk):
         _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
                       nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm,
-                      worst, disks, rolling, plates)
+                      worst, disks, rolling, plates, plastic, restitution, constant_kt)
     # (bad_end and disp are arguments of their own: numba's parallel loops lose writes to
     # arrays unpacked from a tuple argument)
     if _first_bad(worst) >= 0:  # a bad contact ends the call at these forces: no step on them
@@ -562,7 +579,8 @@ def _health(vel, alive, v_limit):
 @njit(cache=True)
 def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive, pos_ref,
             half_skin, nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
-            fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where, disks, rolling, plates):
+            fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where, disks, rolling, plates,
+            plastic, restitution, constant_kt):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
     its particle, most contacts deeper than OVERLAP_RECORD at one step, that count at the last).
     ``where`` gets (step within the call, x, y) of the deepest overlap when it is reached.
@@ -615,8 +633,9 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
         fused = verlet and not predicted and s < nsteps - 1
         compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
-                       iprm, worst, disks, rolling, plates, inv_mass, inv_inertia, pos_ref,
-                       half_skin, v2lim, rotate, bad_end, disp, fused)
+                       iprm, worst, disks, rolling, plates, plastic, restitution, constant_kt,
+                       inv_mass, inv_inertia, pos_ref, half_skin, v2lim, rotate, bad_end, disp,
+                       fused)
         if predicted:
             # v_pred + dt/2 (a_new - a_old) = v(n+1/2) + dt/2 a_new: the step's end velocity
             _kick_change(vel, omega, force, torque, force_old, torque_old, inv_mass, inv_inertia,
@@ -647,7 +666,7 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
 def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive,
                  pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi,
                  wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, where, disks, rolling,
-                 plates, threads):
+                 plates, plastic, restitution, constant_kt, threads):
     """``advance`` for velocity Verlet with the threads kept in one parallel region for the
     whole call (``team``): each worker takes a fixed share of the chunks through every phase of
     every step and meets the others at a barrier after each phase, in place of the two parallel
@@ -672,7 +691,8 @@ def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_ine
     _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
                  inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
                  corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
-                 worst, where, disks, rolling, plates, disp, vmax2, bad_end, out)
+                 worst, where, disks, rolling, plates, plastic, restitution, constant_kt, disp,
+                 vmax2, bad_end, out)
     return (int(out[0]), int(out[1]), int(out[2]), out[3], int(out[4]), int(out[5]),
             int(out[6]))
 
@@ -681,22 +701,24 @@ def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_ine
 def _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
                  inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
                  corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
-                 worst, where, disks, rolling, plates, disp, vmax2, bad_end, out):
+                 worst, where, disks, rolling, plates, plastic, restitution, constant_kt, disp,
+                 vmax2, bad_end, out):
     """The one parallel region of ``advance_team``: one iteration per worker."""
     for w in prange(workers):
         if team.rendezvous(sync, workers, team.RENDEZVOUS_POLLS):
             _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
                          inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl,
                          walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
-                         resume_mid_step, worst, where, disks, rolling, plates, disp, vmax2,
-                         bad_end, out)
+                         resume_mid_step, worst, where, disks, rolling, plates, plastic,
+                         restitution, constant_kt, disp, vmax2, bad_end, out)
 
 
 @njit(cache=True)
 def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
                  inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
                  corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
-                 worst, where, disks, rolling, plates, disp, vmax2, bad_end, out):
+                 worst, where, disks, rolling, plates, plastic, restitution, constant_kt, disp,
+                 vmax2, bad_end, out):
     """Worker w of ``advance_team``: the steps of ``advance`` (velocity Verlet) for its chunks.
     Every decision to stop is taken by every worker from the same shared numbers read after
     the same barrier, so all stop at the same step; worker 0 writes the result into ``out``."""
@@ -733,7 +755,7 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
         for q in range(q_lo, q_hi):
             _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
                           nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm,
-                          iprm, wst, disks, rolling, plates)
+                          iprm, wst, disks, rolling, plates, plastic, restitution, constant_kt)
         passed = team.barrier(sync, workers, passed)
         step_on = fused and _first_bad(wst) < 0  # a bad contact: no step on these forces
         for q in range(q_lo, q_hi):

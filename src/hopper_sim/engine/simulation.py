@@ -28,12 +28,14 @@ PLATE_SLIP_FRACTION = 0.05
 
 
 def sub_models(shape, contact: ContactModel, gravity=STANDARD_GRAVITY) -> tuple:
-    """(disks, rolling resistance, plate friction): the optional sub-models a scene's kernel is
-    compiled with (``gravity``: its magnitude, which the plates' load is a fraction of). Each
-    combination is its own compiled version of the kernel."""
+    """(disks, rolling resistance, plate friction, the plastic law, the restitution law, the
+    constant tangential stiffness): what a scene's kernel is compiled with (``gravity``: its
+    magnitude, which the plates' load is a fraction of). Each combination is its own compiled
+    version of the kernel; neither law flagged is the elastic one, no constant k_t Mindlin's."""
     plates = (contact.plate_friction * contact.plate_load * gravity > 0.0
               or contact.plate_friction * contact.plate_wedge > 0.0)
-    return shape == "disk", contact.rolling_column >= 0, plates
+    return (shape == "disk", contact.rolling_column >= 0, plates, contact.model == "plastic",
+            contact.model == "restitution", contact.tangential == "constant")
 
 
 @dataclass
@@ -174,12 +176,17 @@ class Engine:
         iprm[kernel.SHAPE] = SHAPES[self.shape]
         iprm[kernel.ROLL_COLUMN] = c.rolling_column
         self.prm, self.iprm = prm, iprm
-        # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled in).
-        disks, rolling, plates = sub_models(self.shape, c, math.hypot(*self.gravity))
+        # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled
+        # in), each with its parameters.
+        disks, rolling, plates, plastic, restitution, constant_kt = sub_models(
+            self.shape, c, math.hypot(*self.gravity))
         self.units = (np.array([prm[kernel.THICKNESS]]) if disks else None,
                       np.array([prm[kernel.MU_ROLL]]) if rolling else None,
                       np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_WEDGE],
-                                self.dt / PLATE_SLIP_FRACTION]) if plates else None)
+                                self.dt / PLATE_SLIP_FRACTION]) if plates else None,
+                      np.array([prm[kernel.FYIELD]]) if plastic else None,
+                      np.array([prm[kernel.GAMMA]]) if restitution else None,
+                      np.array([prm[kernel.KT_REF]]) if constant_kt else None)
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
