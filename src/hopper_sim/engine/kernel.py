@@ -185,7 +185,7 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
         shape, thick = SPHERE, 0.0
     uses_mass = law == RESTITUTION
     roll = iprm[ROLL_COLUMN]
-    n_hist = nb_pl.shape[1]
+    n_hist = np.uint64(nb_pl.shape[1])  # (unsigned, as the indices below)
     e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
     mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
     kt_ratio = prm[KT_RATIO]
@@ -278,10 +278,12 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
             buf[j, 0] -= fx
             buf[j, 1] -= fy
         if has_walls:
-            for s in range(wn_idx.shape[1]):
-                w = wn_idx[i, s]
-                if w < 0:
+            for ss in range(wn_idx.shape[1]):
+                s = np.uint64(ss)
+                w_s = wn_idx[i, s]
+                if w_s < 0:
                     break
+                w = np.uint64(w_s)
                 d, qx, qy = segment_contact(xi_, yi_, walls[w, 0], walls[w, 1], walls[w, 2],
                                             walls[w, 3], corners[w, 0], corners[w, 1])
                 if d >= ri or d <= 0.0:
@@ -351,7 +353,8 @@ def _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass, 
         i_s = alive[k]
         i = np.uint64(i_s)  # (unsigned to index, as above)
         fx = fy = tq = f_contacts = 0.0
-        for b in range(nchunk):  # in a fixed order; untouched buffers hold zeros
+        for bs in range(nchunk):  # in a fixed order; untouched buffers hold zeros
+            b = np.uint64(bs)
             if ftouch[b, 0] <= i_s <= ftouch[b, 1]:
                 fx += fbuf[b, i, 0]
                 fy += fbuf[b, i, 1]

@@ -87,16 +87,20 @@ def _scan_rows(pos, reach, alive, geom, row_count, row_j):
     ``_add_far_pairs``')."""
     ncx, ncy, counts, members, mxyr, cell_of, cell = geom
     width = row_j.size // max(reach.size, 1)
+    u_width = np.uint64(width)
     for k in prange(alive.size):
         i = alive[k]
         xi_, yi_, ri = pos[i, 0], pos[i, 1], reach[i]
         cy, cx = cell_of[i] // ncx, cell_of[i] % ncx
         x_lo, x_hi = max(cx - 1, 0), min(cx + 1, ncx - 1)
-        lo = i * width
-        m = 0
+        # Unsigned indices, as in the force loop: numba then leaves out the negative-index
+        # wraparound of every access (a quarter of the scan's time on the flowing hopper).
+        lo = np.uint64(i * width)
+        m = np.uint64(0)
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             # the three cells of a row are adjacent in the sorted members
-            for q in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
+            for qs in range(counts[oy * ncx + x_lo], counts[oy * ncx + x_hi + 1]):
+                q = np.uint64(qs)
                 dx = mxyr[q, 0] - xi_
                 dy = mxyr[q, 1] - yi_
                 cut = ri + mxyr[q, 2]
@@ -105,20 +109,21 @@ def _scan_rows(pos, reach, alive, geom, row_count, row_j):
                 # is no branch: every candidate is written to the next free slot and kept (m
                 # advances) only if it counts. The only branch, a full row, is almost never
                 # taken; m goes on counting so that the caller sees the overflow.
-                if m < width:
+                if m < u_width:
                     row_j[lo + m] = j
-                m += (dx * dx + dy * dy < cut * cut) & (j > i) & (cut <= cell)
+                m += np.uint64((dx * dx + dy * dy < cut * cut) & (j > i) & (cut <= cell))
         row_count[i] = m
-        if m > width:
+        if m > u_width:
             continue
         # Sorted rows let the history be carried by a merge (insertion sort: rows are short).
-        for a in range(lo + 1, lo + m):
+        one = np.uint64(1)  # (a literal 1 is signed, and numba takes int64 with uint64 to a float)
+        for a in range(lo + one, lo + m):
             v = row_j[a]
-            b = a - 1
-            while b >= lo and row_j[b] > v:
-                row_j[b + 1] = row_j[b]
-                b -= 1
-            row_j[b + 1] = v
+            b = a
+            while b > lo and row_j[b - one] > v:
+                row_j[b] = row_j[b - one]
+                b -= one
+            row_j[b] = v
 
 
 @njit(cache=True)
@@ -193,14 +198,15 @@ def _fill_rows(alive, row_count, row_j, old_start, old_j, old_xi, old_pl, start,
     keep_pl = has_history and old_pl.shape[0] > 0
     for k in prange(alive.size):
         i = alive[k]
-        src = i * width
-        lo = start[i]
-        a, a_end = old_start[i], old_start[i + 1]
-        for e in range(lo, lo + row_count[i]):
+        # (unsigned indices, as in ``_scan_rows``)
+        src = np.uint64(i * width)
+        lo = np.uint64(start[i])
+        a, a_end = np.uint64(old_start[i]), np.uint64(old_start[i + 1])
+        for e in range(lo, lo + np.uint64(row_count[i])):
             j = row_j[src + e - lo]
             nj[e] = j
             while a < a_end and old_j[a] < j:
-                a += 1
+                a += np.uint64(1)
             if a < a_end and old_j[a] == j:
                 xi[e] = old_xi[a]
                 if keep_pl:
@@ -304,7 +310,8 @@ def build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_i
         line[w, 0], line[w, 1] = -ey / el, ex / el
         line[w, 2] = line[w, 0] * walls[w, 0] + line[w, 1] * walls[w, 1]
     for k in prange(alive.size):
-        i = alive[k]
+        i_s = alive[k]
+        i = np.uint64(i_s)  # (unsigned to index, as in ``_scan_rows``)
         px, py, reach = pos[i, 0], pos[i, 1], radius[i] + 2.0 * half_skin[i]
         m = 0
         for w in range(nw):
@@ -314,7 +321,7 @@ def build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_i
                                         corners[w, 0], corners[w, 1])
             if d < reach:
                 if m == slots:
-                    bad[0] = i
+                    bad[0] = i_s
                     break
                 idx[i, m] = w
                 xi[i, m] = 0.0
