@@ -163,7 +163,7 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
 
     The normal and tangential laws are known when this is compiled (``plastic``,
     ``restitution``, ``constant_kt``: see ``Engine``), so the contact loop holds only the
-    scene's own branches: the values it carries then stay in registers (the static bed 6 %
+    scene's own branches: the values it carries then stay in registers (the static bed 6-9 %
     faster than with the laws read from ``iprm`` at run time)."""
     nchunk = fbuf.shape[0]
     n = alive.size
