@@ -12,6 +12,14 @@ open, close, slide or yield). Both in ns per alive particle. Beside them the row
 entries per particle), the contacts among them, and how the fixed work split shares the work
 between two threads (entries + particles of the chunks each thread takes, thread 0 over 1).
 A first row measures the same on ``hopper-sim bench``'s bed (``--no-bench-bed``: not).
+
+And which way the contact loop's data-dependent branches went at the last step (``branches``),
+since a resting bed takes the same way at every step and a flow does not: the share of list
+entries that are open contacts, of contacts (walls included) sliding at the Coulomb cap, and,
+for the plastic law, of pair contacts that were loading (past their largest overlap) and
+loading past yield (a power each); beside them, how many chunks' force buffers the reduction
+reads per particle (the chunks' ranges of written indices, which widen as the flow mixes the
+fill's numbering).
 """
 
 from __future__ import annotations
@@ -22,6 +30,9 @@ import time
 
 import numpy as np
 
+from hopper_sim.contact.laws import PL_ALPHA_MAX, PL_K_UNLOAD, PLASTIC
+from hopper_sim.engine import kernel
+from hopper_sim.engine.contacts import contact_forces
 from hopper_sim.engine.kernel import _dealt
 from hopper_sim.scene.config import resolve
 from hopper_sim.scene.discharge import Discharge
@@ -57,6 +68,37 @@ def rows(eng):
     return per_particle.sum() / n, touching / n, work
 
 
+def branches(eng):
+    """Shares of the ways the contact loop's branches went at the state's last force pass (see
+    the module's docstring); the loading shares are None unless the law is plastic."""
+    start, partner, _, hist = eng.nb
+    alive = eng.alive
+    owner = np.repeat(alive, start[alive + 1] - start[alive])
+    entry = np.concatenate([np.arange(start[i], start[i + 1]) for i in alive]) if alive.size else []
+    j = partner[entry]
+    alpha = eng.radius[owner] + eng.radius[j] - np.hypot(*(eng.pos[j] - eng.pos[owner]).T)
+    touching = alpha > 0.0
+    contacts = contact_forces(eng)  # the kernel's own laws: |F_t| = mu F_n where a contact slides
+    mu = np.where(contacts["j"] >= 0, eng.prm[kernel.MU_PP], eng.prm[kernel.MU_PW])
+    cap = mu * contacts["fn"]
+    sliding = (cap > 0.0) & (np.abs(contacts["ft"]) >= (1.0 - 1e-9) * cap)
+    out = {"open_share": round(1.0 - touching.mean(), 3) if touching.size else None,
+           "sliding_share": round(sliding.mean(), 4) if sliding.size else None,
+           "loading_share": None, "past_yield_share": None}
+    if eng.iprm[kernel.NORMAL_MODEL] == PLASTIC and touching.any():
+        e = entry[touching]
+        # after a pass a loading contact holds its overlap as the largest one
+        loading = hist[e, PL_ALPHA_MAX] == alpha[touching]
+        out["loading_share"] = round(loading.mean(), 4)
+        out["past_yield_share"] = round((loading & (hist[e, PL_K_UNLOAD] > 0.0)).mean(), 4)
+    eng.compute_forces()
+    covered = np.zeros(eng.n, int)
+    for lo, hi in eng.ftouch:
+        covered[lo:hi + 1] += 1
+    out["buffers_per_particle"] = round(covered[alive].mean(), 3)
+    return out
+
+
 def two_thread_share(work):
     """Numba gives each of two threads a contiguous half of the chunk loop's iterations."""
     c = len(work)
@@ -72,7 +114,8 @@ def row(label, eng):
                       "touching_per_particle": round(touching, 3),
                       "frozen_pass_ns": [round(frozen_ns(eng), 1) for _ in range(2)],
                       "step_ns": [round(stepping_ns(eng), 1) for _ in range(2)],
-                      "two_thread_work_ratio": round(two_thread_share(work), 3)}), flush=True)
+                      "two_thread_work_ratio": round(two_thread_share(work), 3),
+                      **branches(eng)}), flush=True)
 
 
 def main():
