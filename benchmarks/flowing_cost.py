@@ -52,16 +52,22 @@ def stepping_ns(eng, steps=800):
     return 1e9 * (eng.time_kernel - before) / steps / n
 
 
-def rows(eng):
-    """(list entries, touching pairs among them) per alive particle, and per chunk the entries."""
+def pair_overlaps(eng):
+    """The alive particles' pair-list entries and each one's overlap r_i + r_j - d (> 0: the
+    two touch)."""
     start, partner = eng.nb[0], eng.nb[1]
     alive = eng.alive
-    touching = 0
+    owner = np.repeat(alive, start[alive + 1] - start[alive])
+    entry = np.concatenate([np.arange(start[i], start[i + 1]) for i in alive]) if alive.size else []
+    j = partner[entry]
+    return entry, eng.radius[owner] + eng.radius[j] - np.hypot(*(eng.pos[j] - eng.pos[owner]).T)
+
+
+def rows(eng):
+    """(list entries, touching pairs among them) per alive particle, and per chunk the entries."""
+    start, alive = eng.nb[0], eng.alive
     per_particle = start[alive + 1] - start[alive]
-    for i in alive:
-        js = partner[start[i]:start[i + 1]]
-        gap = np.hypot(*(eng.pos[js] - eng.pos[i]).T) - eng.radius[js] - eng.radius[i]
-        touching += np.count_nonzero(gap < 0.0)
+    touching = np.count_nonzero(pair_overlaps(eng)[1] > 0.0)
     n, c = alive.size, eng.chunks
     work = [int(per_particle[k * n // c:(k + 1) * n // c].sum()) + (k + 1) * n // c - k * n // c
             for k in range(c)]
@@ -71,12 +77,8 @@ def rows(eng):
 def branches(eng):
     """Shares of the ways the contact loop's branches went at the state's last force pass (see
     the module's docstring); the loading shares are None unless the law is plastic."""
-    start, partner, _, hist = eng.nb
-    alive = eng.alive
-    owner = np.repeat(alive, start[alive + 1] - start[alive])
-    entry = np.concatenate([np.arange(start[i], start[i + 1]) for i in alive]) if alive.size else []
-    j = partner[entry]
-    alpha = eng.radius[owner] + eng.radius[j] - np.hypot(*(eng.pos[j] - eng.pos[owner]).T)
+    hist, alive = eng.nb[3], eng.alive
+    entry, alpha = pair_overlaps(eng)
     touching = alpha > 0.0
     contacts = contact_forces(eng)  # the kernel's own laws: |F_t| = mu F_n where a contact slides
     mu = np.where(contacts["j"] >= 0, eng.prm[kernel.MU_PP], eng.prm[kernel.MU_PW])
@@ -91,8 +93,7 @@ def branches(eng):
         loading = hist[e, PL_ALPHA_MAX] == alpha[touching]
         out["loading_share"] = round(loading.mean(), 4)
         out["past_yield_share"] = round((loading & (hist[e, PL_K_UNLOAD] > 0.0)).mean(), 4)
-    eng.compute_forces()
-    covered = np.zeros(eng.n, int)
+    covered = np.zeros(eng.n, int)  # ftouch as the last step's force pass left it
     for lo, hi in eng.ftouch:
         covered[lo:hi + 1] += 1
     out["buffers_per_particle"] = round(covered[alive].mean(), 3)
