@@ -163,6 +163,32 @@ def test_neighbour_list_forces_equal_brute_force():
     np.testing.assert_allclose(eng.force, brute, rtol=1e-9, atol=1e-12)
 
 
+def test_every_list_entry_carries_its_own_pairs_geometry_through_rebuilds_and_removals():
+    # The force loop reads each pair's r_i / (r_i + r_j) and sqrt(R*) from its list entry. A
+    # polydisperse gas that rebuilds many times and loses particles on the way: every entry
+    # must hold its own pair's values, bit for bit those worked out from the radii (a merge that
+    # carried them from the wrong old entry would give another pair's).
+    pos, _, vel = random_gas(n=150, seed=7, speed=0.5)
+    radius = np.random.default_rng(7).uniform(0.0022, 0.0030, 150)
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.3)
+    eng = Engine(pos, radius, c, walls=box_walls(0.08), vel=vel, gravity=(0, -9.81), threads=1,
+                 skin=0.5 * radius.min())
+    for removed in ([3, 40], [11]):
+        eng.run(400)
+        eng.remove(removed)
+    eng.run(400)
+    assert eng.rebuilds > 20
+    start, partner, geo = eng.nb[0], eng.nb[1], eng.nb[4]
+    checked = 0
+    for i in eng.alive:
+        for e in range(start[i], start[i + 1]):
+            j = partner[e]
+            share = radius[i] / (radius[i] + radius[j])
+            assert geo[e, 0] == share and geo[e, 1] == math.sqrt(radius[j] * share)
+            checked += 1
+    assert checked == eng.pair_entries() > 100
+
+
 def test_a_row_longer_than_the_scratch_width_grows_it_and_keeps_every_pair_and_its_history():
     # A large particle (index 0) in a ring of 24 small ones: its row of partners j > 0 is three
     # times the rebuild's starting scratch width of 8. Every pair within reach must be listed

@@ -13,7 +13,7 @@ from .neighbors import segment_contact
 
 
 @njit(cache=True)
-def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, walls, corners,
+def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, nb_geo, walls, corners,
                  wn_idx, wn_xi, wn_pl, prm, iprm):
     """The kernel's forces (``contact.dispatch``), on a copy of each contact's history."""
     law, shape, tmodel = iprm[kernel.NORMAL_MODEL], iprm[kernel.SHAPE], iprm[kernel.TANGENTIAL_MODEL]
@@ -35,8 +35,9 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, wa
                 continue
             alpha = rsum - d
             nx, ny = dx / d, dy / d
-            r_star = radius[i] * radius[j] / rsum
-            kn = 4.0 / 3.0 * prm[kernel.ESTAR_PP] * math.sqrt(r_star)
+            share_i = nb_geo[e, 0]  # the pair's geometry as the kernel reads it
+            r_star = radius[j] * share_i
+            kn = 4.0 / 3.0 * prm[kernel.ESTAR_PP] * nb_geo[e, 1]
             hist[0, :] = nb_pl[e, :]
             adot = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
             fn, k_el = normal_force(law, shape, alpha, adot, kn, prm[kernel.ESTAR_PP], thick, rsum,
@@ -44,7 +45,7 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, wa
             kt = tangential_stiffness(tmodel, shape, prm[kernel.KT_RATIO], kn,
                                       prm[kernel.KT_REF] * r_star, prm[kernel.ESTAR_PP], thick, rsum,
                                       k_el)
-            li = d * radius[i] / rsum
+            li = d * share_i
             out_i[m], out_j[m] = i, j
             out[m, 0], out[m, 1] = fn, -kt * nb_xi[e]
             out[m, 2], out[m, 3] = pos[i, 0] + li * nx, pos[i, 1] + li * ny

@@ -155,9 +155,9 @@ def _all_below(vmax2, v2lim):
 
 
 @njit(cache=True)
-def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, walls,
-                  corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, worst, disks, rolling,
-                  plates, plastic, restitution, constant_kt):
+def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
+                  walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, worst, disks,
+                  rolling, plates, plastic, restitution, constant_kt):
     """Chunk c's share of the force pass (see ``compute_forces``): its particles' contacts into
     fbuf[c], the range of particle indices it wrote into ftouch[c], its overlaps into worst[c].
 
@@ -231,15 +231,16 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
                 continue
             d = math.sqrt(d2)
             alpha = rsum - d
-            # one division each for the normal and the radii's ratios: divisions are the
-            # slowest of the contact's operations and their unit is shared by every one
+            # one division for the normal: divisions and square roots are the slowest of the
+            # contact's operations and share one unit, so the pair's fixed geometry (the
+            # radii's ratio, sqrt R*) is read from its list entry rather than worked out
             inv_d = 1.0 / d
             nx, ny = dx * inv_d, dy * inv_d
             dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
             t_lo, t_hi = min(t_lo, js), max(t_hi, js)
-            share_i = ri / rsum  # particle i's share of the centre distance
+            share_i = nb_geo[e, 0]  # particle i's share of the centre distance, r_i / r_sum
             r_star = rj * share_i
-            kn = kn_pp0 * math.sqrt(r_star)
+            kn = kn_pp0 * nb_geo[e, 1]  # nb_geo[e, 1] = sqrt(r_star)
             # the partner's mass only where the law reads it: one memory load less per contact
             fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
                                     rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
@@ -390,7 +391,7 @@ def _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass, 
 
 
 @njit(cache=True, parallel=True)
-def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
+def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
                    walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm, iprm,
                    worst, disks, rolling, plates, plastic, restitution, constant_kt, inv_mass,
                    inv_inertia, pos_ref, half_skin, v2lim, rotate, bad_end, disp, step_on):
@@ -421,8 +422,8 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     nchunk = fbuf.shape[0]
     for q in prange(nchunk):
         _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
-                      nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm,
-                      worst, disks, rolling, plates, plastic, restitution, constant_kt)
+                      nb_xi, nb_pl, nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm,
+                      iprm, worst, disks, rolling, plates, plastic, restitution, constant_kt)
     # (bad_end and disp are arguments of their own: numba's parallel loops lose writes to
     # arrays unpacked from a tuple argument)
     if _first_bad(worst) >= 0:  # a bad contact ends the call at these forces: no step on them
@@ -581,7 +582,7 @@ def _health(vel, alive, v_limit):
 
 @njit(cache=True)
 def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive, pos_ref,
-            half_skin, nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl,
+            half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo, walls, corners, wn_idx, wn_xi, wn_pl,
             fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, worst, where, disks, rolling, plates,
             plastic, restitution, constant_kt):
     """Advance up to nsteps; returns (steps completed, status, particle, deepest overlap ratio,
@@ -634,7 +635,7 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
             _kick(vel, omega, force, torque, inv_mass, inv_inertia, alive, prm, 0.5 * dt, nchunk,
                   rotate, vmax2)
         fused = verlet and not predicted and s < nsteps - 1
-        compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
+        compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
                        walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, force, torque, prm,
                        iprm, worst, disks, rolling, plates, plastic, restitution, constant_kt,
                        inv_mass, inv_inertia, pos_ref, half_skin, v2lim, rotate, bad_end, disp,
@@ -667,9 +668,9 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
 
 @njit(cache=True)
 def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive,
-                 pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls, corners, wn_idx, wn_xi,
-                 wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, where, disks, rolling,
-                 plates, plastic, restitution, constant_kt, threads):
+                 pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo, walls, corners, wn_idx,
+                 wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, where, disks,
+                 rolling, plates, plastic, restitution, constant_kt, threads):
     """``advance`` for velocity Verlet with the threads kept in one parallel region for the
     whole call (``team``): each worker takes a fixed share of the chunks through every phase of
     every step and meets the others at a barrier after each phase, in place of the two parallel
@@ -692,36 +693,36 @@ def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_ine
     out = np.zeros(7)
     out[1] = TEAM_GAVE_UP
     _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
-                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
-                 corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
-                 worst, where, disks, rolling, plates, plastic, restitution, constant_kt, disp,
-                 vmax2, bad_end, out)
+                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
+                 walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
+                 resume_mid_step, worst, where, disks, rolling, plates, plastic, restitution,
+                 constant_kt, disp, vmax2, bad_end, out)
     return (int(out[0]), int(out[1]), int(out[2]), out[3], int(out[4]), int(out[5]),
             int(out[6]))
 
 
 @njit(cache=True, parallel=True)
 def _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
-                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
-                 corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
-                 worst, where, disks, rolling, plates, plastic, restitution, constant_kt, disp,
-                 vmax2, bad_end, out):
+                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
+                 walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
+                 resume_mid_step, worst, where, disks, rolling, plates, plastic, restitution,
+                 constant_kt, disp, vmax2, bad_end, out):
     """The one parallel region of ``advance_team``: one iteration per worker."""
     for w in prange(workers):
         if team.rendezvous(sync, workers, team.RENDEZVOUS_POLLS):
             _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
                          inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl,
-                         walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
-                         resume_mid_step, worst, where, disks, rolling, plates, plastic,
+                         nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm,
+                         nsteps, resume_mid_step, worst, where, disks, rolling, plates, plastic,
                          restitution, constant_kt, disp, vmax2, bad_end, out)
 
 
 @njit(cache=True)
 def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass, inv_mass,
-                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, walls,
-                 corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step,
-                 worst, where, disks, rolling, plates, plastic, restitution, constant_kt, disp,
-                 vmax2, bad_end, out):
+                 inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
+                 walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
+                 resume_mid_step, worst, where, disks, rolling, plates, plastic, restitution,
+                 constant_kt, disp, vmax2, bad_end, out):
     """Worker w of ``advance_team``: the steps of ``advance`` (velocity Verlet) for its chunks.
     Every decision to stop is taken by every worker from the same shared numbers read after
     the same barrier, so all stop at the same step; worker 0 writes the result into ``out``."""
@@ -757,8 +758,8 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
         wst = worst[s & 1]
         for q in range(q_lo, q_hi):
             _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
-                          nb_xi, nb_pl, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm,
-                          iprm, wst, disks, rolling, plates, plastic, restitution, constant_kt)
+                          nb_xi, nb_pl, nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch,
+                          prm, iprm, wst, disks, rolling, plates, plastic, restitution, constant_kt)
         passed = team.barrier(sync, workers, passed)
         step_on = fused and _first_bad(wst) < 0  # a bad contact: no step on these forces
         for q in range(q_lo, q_hi):
