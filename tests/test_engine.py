@@ -144,6 +144,38 @@ def test_history_survives_rebuilds_exactly_once():
     assert b.pair_entries() == 1 and b.wall_entries() == 1
 
 
+@pytest.mark.parametrize("rolling", ["none", "epsd2"])
+def test_a_plastic_contact_that_opens_forgets_all_its_history_and_closes_again_as_new(rolling):
+    # Two spinning plastic spheres hit hard enough to yield and part: once apart, their list
+    # entry's spring and every history column (the rolling torque's too) must be zero, and
+    # the same collision run again from the start, the entry carried through, must give the
+    # first one's result to the last bit.
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.0,
+                     rolling=rolling, rolling_friction=0.1 if rolling != "none" else 0.0)
+    r = 0.003
+    pos, vel = np.array([[0.0, 0.0], [2 * r + 1e-5, 0.0]]), np.array([[0.3, 0.05], [-0.3, -0.05]])
+    eng = Engine(pos, [r, r], c, gravity=(0, 0), vel=vel, threads=1, skin=4 * r)
+    outcomes = []
+    for _ in range(2):
+        eng.pos[:], eng.vel[:], eng.omega[:] = pos, vel, [30.0, -10.0]
+        eng.invalidate()
+        row = eng.nb[0][0]
+        closed = yielded = False
+        for _ in range(2000):
+            eng.run(1)
+            apart = np.hypot(*(eng.pos[1] - eng.pos[0])) >= 2 * r
+            if not apart:
+                closed = True
+                yielded |= eng.nb[3][row, 2] != 0.0  # the unloading stiffness: past yield
+            elif closed:
+                break
+        eng.run(5)
+        assert closed and yielded and eng.pair_entries() == 1 and eng.nb[1][row] == 1
+        assert eng.tangential_spring(0, 1) == 0.0 and not eng.nb[3][row].any()
+        outcomes.append(np.concatenate([eng.pos.ravel(), eng.vel.ravel(), eng.omega]))
+    np.testing.assert_array_equal(outcomes[0], outcomes[1])
+
+
 def test_neighbour_list_forces_equal_brute_force():
     pos, radius, _ = random_gas(n=200, seed=5, box=0.1)
     pos *= 0.93  # compress so that many pairs overlap

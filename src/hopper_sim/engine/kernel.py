@@ -33,7 +33,8 @@ from numba import njit, prange
 
 from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiffness
 from ..contact.laws import (
-    DISK, ELASTIC, PLASTIC, RESTITUTION, SPHERE, TANGENTIAL_CONSTANT, TANGENTIAL_MINDLIN,
+    DISK, ELASTIC, PL_ALPHA_MAX, PLASTIC, RESTITUTION, SPHERE, TANGENTIAL_CONSTANT,
+    TANGENTIAL_MINDLIN,
     cundall_strack_force, plate_friction, rolling_torque)
 from . import team
 from .neighbors import segment_contact
@@ -225,9 +226,17 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
                 # entries hold zeros already; reading them is cheaper than writing them.
                 if nb_xi[e] != 0.0:
                     nb_xi[e] = 0.0
-                for h in range(n_hist):
-                    if nb_pl[e, h] != 0.0:
-                        nb_pl[e, h] = 0.0
+                if plastic is not None:
+                    # A plastic contact's largest overlap is set at its first closed step, and
+                    # every column (the rolling torque's too) is written only while it is
+                    # closed: the whole row is zero while that one is, and one test does.
+                    if nb_pl[e, PL_ALPHA_MAX] != 0.0:
+                        for h in range(n_hist):
+                            nb_pl[e, h] = 0.0
+                else:
+                    for h in range(n_hist):
+                        if nb_pl[e, h] != 0.0:
+                            nb_pl[e, h] = 0.0
                 continue
             d = math.sqrt(d2)
             alpha = rsum - d
