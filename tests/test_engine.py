@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from hopper_sim.contact.laws import PL_K_UNLOAD
 from hopper_sim.engine.simulation import ContactModel, Engine, ParameterError, SimulationError, Walls
 from hopper_sim.engine import kernel, team
 from hopper_sim.engine.neighbors import bulk_reach
@@ -166,7 +167,7 @@ def test_a_plastic_contact_that_opens_forgets_all_its_history_and_closes_again_a
             apart = np.hypot(*(eng.pos[1] - eng.pos[0])) >= 2 * r
             if not apart:
                 closed = True
-                yielded |= eng.nb[3][row, 2] != 0.0  # the unloading stiffness: past yield
+                yielded |= eng.nb[3][row, PL_K_UNLOAD] != 0.0  # set only past yield
             elif closed:
                 break
         eng.run(5)
