@@ -54,13 +54,16 @@ def stepping_ns(eng, steps=800):
 
 def pair_overlaps(eng):
     """The alive particles' pair-list entries and each one's overlap r_i + r_j - d (> 0: the
-    two touch)."""
+    two touch), in the kernel's arithmetic: the census compares it with the largest overlap the
+    kernel stored, and ``np.hypot`` differs from sqrt(dx^2 + dy^2) in the last bit for about
+    one distance in six."""
     start, partner = eng.nb[0], eng.nb[1]
     alive = eng.alive
     owner = np.repeat(alive, start[alive + 1] - start[alive])
     entry = np.concatenate([np.arange(start[i], start[i + 1]) for i in alive]) if alive.size else []
     j = partner[entry]
-    return entry, eng.radius[owner] + eng.radius[j] - np.hypot(*(eng.pos[j] - eng.pos[owner]).T)
+    dx, dy = (eng.pos[j] - eng.pos[owner]).T
+    return entry, eng.radius[owner] + eng.radius[j] - np.sqrt(dx * dx + dy * dy)
 
 
 def rows(eng):
