@@ -352,6 +352,83 @@ def test_threads_and_repeats_do_not_change_the_result_for_a_fixed_chunk_count():
     np.testing.assert_array_equal(runs[2][0], runs[2][1])
 
 
+
+@pytest.mark.parametrize("numbering", ["rows", "scrambled"])
+def test_the_reduction_sums_every_chunks_buffer_that_holds_a_share_of_a_particles_force(numbering):
+    # Each chunk writes its pairs' forces into a buffer of its own and the reduction reads, for
+    # a chunk's particles, only the buffers whose touched range meets them. Against one chunk
+    # (one buffer, nothing to skip) eight chunks give the same forces to round-off: the order
+    # of the sums differs, a skipped share would be a whole contact's force. Rows: the numbering
+    # a fill has (a chunk meets its own buffer and the one below); scrambled: every buffer.
+    pos, radius, vel = random_gas(n=200, seed=11, box=0.1)  # most larger pairs touch
+    if numbering == "scrambled":
+        order = np.random.default_rng(2).permutation(pos.shape[0])
+        pos, radius, vel = pos[order], radius[order], vel[order]
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4)
+    engines = {}
+    for chunks in (1, 8):
+        eng = Engine(pos, radius, c, walls=box_walls(0.1), vel=vel, gravity=(0, -9.81), threads=1,
+                     chunks=chunks)
+        eng.omega[:] = np.random.default_rng(3).normal(0.0, 20.0, pos.shape[0])
+        eng.compute_forces()
+        engines[chunks] = eng
+    one, eight = engines[1], engines[8]
+    touched = eight.ftouch
+    assert np.all(touched[:, 1] >= touched[:, 0])
+    if numbering == "rows":  # the case the window is for: some buffers meet only their neighbours
+        assert touched[0, 1] < touched[-1, 0]
+    closed = np.abs(one.force).sum(axis=1) > 0
+    assert closed.sum() > 100
+    np.testing.assert_allclose(eight.force, one.force, rtol=1e-12, atol=1e-12 * np.abs(one.force).max())
+    np.testing.assert_allclose(eight.torque, one.torque, rtol=1e-12, atol=1e-12 * np.abs(one.torque).max())
+
+
+def test_any_share_of_the_chunks_among_the_workers_gives_the_same_bits(monkeypatch):
+    # The team re-shares the chunks by their measured costs as it goes; which worker takes a
+    # chunk must change no bit. Shares forced in turn, lopsided ones too, against one thread.
+    pos, radius, vel = random_gas(seed=7)
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4)
+    make = lambda threads: Engine(pos, radius, c, walls=box_walls(0.08), vel=vel,
+                                  gravity=(0, -9.81), threads=threads, chunks=4)
+    reference = make(1).run(1200)
+    shares = [np.array(s, np.int64) for s in ([0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 1, 0], [1, 1, 0, 1])]
+    calls = []
+    def forced(cost, owner, workers):
+        assert workers == 2 and cost.shape == (4,) and (cost > 0).all()
+        calls.append(1)
+        return shares[len(calls) % len(shares)]
+    monkeypatch.setattr(team, "plan", forced)
+    eng = make(2).run(1200)
+    assert len(calls) > 20 and eng.team
+    for name in ("pos", "vel", "omega"):
+        np.testing.assert_array_equal(getattr(eng, name), getattr(reference, name))
+
+
+def test_the_chunks_are_shared_out_by_the_longest_processing_time_rule():
+    # The fill's chunk costs at t = 0.6 s (force pass, us): even against odd chunks is 1.56 to
+    # one; the rule's {0, 3} against {1, 2} is 1.05, and the group holding chunk 1 stays on the
+    # worker that has chunk 1 now.
+    cost = np.array([157.6, 118.4, 88.5, 39.2])
+    share = team.plan(cost, team.round_robin(4, 2), 2)
+    np.testing.assert_array_equal(share, [0, 1, 1, 0])
+    # Near balance already: no chunk moves for less than PLAN_GAIN.
+    even = team.round_robin(4, 2)
+    assert team.plan(np.array([100.0, 100.0, 100.0, 97.5]), even, 2) is even
+    assert team.plan(cost, even, 1) is even and team.plan(np.zeros(4), even, 2) is even
+    # Graham's bound: the rule's busiest worker is within 4/3 - 1/(3m) of the best share
+    # (found by trying all of them), and every worker gets a chunk.
+    import itertools
+    rng = np.random.default_rng(0)
+    for workers, nchunk in ((2, 4), (2, 7), (3, 6), (3, 8)):
+        for _ in range(20):
+            cost = rng.lognormal(0.0, 1.0, nchunk)
+            share = team.plan(cost, np.zeros(nchunk, np.int64), workers)  # from all on one
+            busiest = np.bincount(share, weights=cost, minlength=workers).max()
+            best = min(np.bincount(np.array(s), weights=cost, minlength=workers).max()
+                       for s in itertools.product(range(workers), repeat=nchunk))
+            assert busiest <= (4 / 3 - 1 / (3 * workers)) * best * (1 + 1e-12)
+            assert np.unique(share).size == workers
+
 def box_walls(side):
     walls = Walls()
     corners = [(0.0, 0.0), (side, 0.0), (side, side), (0.0, side)]

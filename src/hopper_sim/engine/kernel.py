@@ -359,11 +359,20 @@ def _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass, 
     lo, hi = _chunk(c, nchunk, n)
     m = -np.inf
     first = -1
+    if hi <= lo:
+        return first, m
+    # The buffers whose touched range meets this chunk's particles (alive is ascending): with
+    # the fill's row-wise numbering its own and the one below, so each particle tests about two
+    # ranges, not nchunk. Any between that miss are still tested: the sum's order is unchanged.
+    b_lo, b_hi = nchunk, 0
+    for bs in range(nchunk):
+        if ftouch[bs, 0] <= alive[hi - 1] and ftouch[bs, 1] >= alive[lo]:
+            b_lo, b_hi = min(b_lo, bs), bs + 1
     for k in range(lo, hi):
         i_s = alive[k]
         i = np.uint64(i_s)  # (unsigned to index, as above)
         fx = fy = tq = f_contacts = 0.0
-        for bs in range(nchunk):  # in a fixed order; untouched buffers hold zeros
+        for bs in range(b_lo, b_hi):  # in a fixed order; untouched buffers hold zeros
             b = np.uint64(bs)
             if ftouch[b, 0] <= i_s <= ftouch[b, 1]:
                 fx += fbuf[b, i, 0]
@@ -679,15 +688,18 @@ def advance(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia,
 def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_inertia, alive,
                  pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo, walls, corners, wn_idx,
                  wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps, resume_mid_step, where, disks,
-                 rolling, plates, plastic, restitution, constant_kt, threads):
+                 rolling, plates, plastic, restitution, constant_kt, threads, owner, cost):
     """``advance`` for velocity Verlet with the threads kept in one parallel region for the
-    whole call (``team``): each worker takes a fixed share of the chunks through every phase of
-    every step and meets the others at a barrier after each phase, in place of the two parallel
-    loops a step of ``advance`` starts. The arithmetic of each chunk is ``advance``'s, so the
-    result is the same to the last bit. Returns ``advance``'s tuple, or status TEAM_GAVE_UP
-    (nothing done) if the workers did not all run at once. ``threads``: numba's thread count
-    (``numba.get_num_threads()``, which compiled code cannot ask for and still be cached); a
-    worker per thread, up to one per chunk."""
+    whole call (``team``): each worker takes its share of the chunks (chunk c is worker
+    owner[c]'s) through every phase of every step and meets the others at a barrier after each
+    phase, in place of the two parallel loops a step of ``advance`` starts. The arithmetic of
+    each chunk is ``advance``'s, so the result is the same to the last bit whoever takes which
+    chunk. Returns ``advance``'s tuple, or status TEAM_GAVE_UP (nothing done) if the workers did
+    not all run at once. ``threads``: numba's thread count (``numba.get_num_threads()``, which
+    compiled code cannot ask for and still be cached); a worker per thread, up to one per chunk.
+    cost[c, 0] gains the time-stamp cycles chunk c's force passes and reductions took (a row of
+    eight per chunk: one cache line, so that workers do not write into each other's), by which
+    ``team.plan`` shares the chunks out for the next call."""
     nchunk = fbuf.shape[0]
     workers = max(1, min(threads, nchunk))
     # Shared by the workers, so made here: numba's parallel loop would not see writes to
@@ -705,7 +717,7 @@ def advance_team(pos, vel, omega, force, torque, radius, mass, inv_mass, inv_ine
                  inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
                  walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
                  resume_mid_step, worst, where, disks, rolling, plates, plastic, restitution,
-                 constant_kt, disp, vmax2, bad_end, out)
+                 constant_kt, disp, vmax2, bad_end, out, owner, cost)
     return (int(out[0]), int(out[1]), int(out[2]), out[3], int(out[4]), int(out[5]),
             int(out[6]))
 
@@ -715,7 +727,7 @@ def _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, in
                  inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
                  walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
                  resume_mid_step, worst, where, disks, rolling, plates, plastic, restitution,
-                 constant_kt, disp, vmax2, bad_end, out):
+                 constant_kt, disp, vmax2, bad_end, out, owner, cost):
     """The one parallel region of ``advance_team``: one iteration per worker."""
     for w in prange(workers):
         if team.rendezvous(sync, workers, team.RENDEZVOUS_POLLS):
@@ -723,7 +735,7 @@ def _team_region(workers, sync, pos, vel, omega, force, torque, radius, mass, in
                          inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl,
                          nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm,
                          nsteps, resume_mid_step, worst, where, disks, rolling, plates, plastic,
-                         restitution, constant_kt, disp, vmax2, bad_end, out)
+                         restitution, constant_kt, disp, vmax2, bad_end, out, owner, cost)
 
 
 @njit(cache=True)
@@ -731,12 +743,11 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
                  inv_inertia, alive, pos_ref, half_skin, nb_start, nb_j, nb_xi, nb_pl, nb_geo,
                  walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm, nsteps,
                  resume_mid_step, worst, where, disks, rolling, plates, plastic, restitution,
-                 constant_kt, disp, vmax2, bad_end, out):
+                 constant_kt, disp, vmax2, bad_end, out, owner, cost):
     """Worker w of ``advance_team``: the steps of ``advance`` (velocity Verlet) for its chunks.
     Every decision to stop is taken by every worker from the same shared numbers read after
     the same barrier, so all stop at the same step; worker 0 writes the result into ``out``."""
     nchunk = fbuf.shape[0]
-    q_lo, q_hi = _chunk(w, workers, nchunk)  # its share of the chunks, in _dealt's order
     dt = prm[DT]
     rotate = prm[MU_PP] > 0.0 or prm[MU_PW] > 0.0 or iprm[ROLL_COLUMN] >= 0
     v2lim = prm[V_LIMIT] * prm[V_LIMIT]
@@ -754,8 +765,9 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
                     done = s - 1
                     break
             else:
-                for q in range(q_lo, q_hi):
-                    c = _dealt(q, nchunk)
+                for c in range(nchunk):
+                    if owner[c] != w:
+                        continue
                     disp[c] = _chunk_kick_drift(c, pos, vel, omega, force, torque, inv_mass,
                                                 inv_inertia, pos_ref, half_skin, alive, prm,
                                                 0.5 * dt, dt, nchunk, rotate)
@@ -765,17 +777,24 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
                 break
         fused = s < nsteps - 1
         wst = worst[s & 1]
-        for q in range(q_lo, q_hi):
-            _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
-                          nb_xi, nb_pl, nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch,
-                          prm, iprm, wst, disks, rolling, plates, plastic, restitution, constant_kt)
+        for c in range(nchunk):
+            if owner[c] != w:
+                continue
+            t0 = team.cycles()
+            _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl,
+                          nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm, iprm,
+                          wst, disks, rolling, plates, plastic, restitution, constant_kt)
+            cost[c, 0] += team.cycles() - t0
         passed = team.barrier(sync, workers, passed)
         step_on = fused and _first_bad(wst) < 0  # a bad contact: no step on these forces
-        for q in range(q_lo, q_hi):
-            c = _dealt(q, nchunk)
+        for c in range(nchunk):
+            if owner[c] != w:
+                continue
+            t0 = team.cycles()
             first, m = _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass,
                                      inv_mass, inv_inertia, pos_ref, half_skin, prm, plates, v2lim,
                                      rotate, step_on)
+            cost[c, 0] += team.cycles() - t0
             if step_on:
                 bad_end[c] = first
                 disp[c] = m
@@ -789,8 +808,9 @@ def _team_worker(w, workers, sync, pos, vel, omega, force, torque, radius, mass,
         if fused:
             opened = True
             continue
-        for q in range(q_lo, q_hi):
-            c = _dealt(q, nchunk)
+        for c in range(nchunk):
+            if owner[c] != w:
+                continue
             vmax2[c] = _chunk_kick(c, vel, omega, force, torque, inv_mass, inv_inertia, alive, prm,
                                    0.5 * dt, nchunk, rotate)
         passed = team.barrier(sync, workers, passed)

@@ -15,7 +15,7 @@ from ..contact.units import NORMAL_LAWS, SHAPES, TANGENTIAL_LAWS, ContactModel, 
 from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 (re-exported)
 from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
-from . import kernel
+from . import kernel, team
 from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists
 from .timestep import auto_time_step, check_user_dt
 
@@ -114,6 +114,12 @@ class Engine:
         self.ftouch = np.zeros((self.chunks, 2), np.int64)
         self._where = np.zeros(3)  # step, x, y of the deepest overlap within one kernel call
         self.worst = np.zeros((self.chunks, kernel.N_WORST))
+        # The team's share of the chunks, by their measured costs (``team.plan``); no result
+        # depends on it.
+        self._owner = team.round_robin(self.chunks, 1)
+        self._owner_workers = 1
+        self._chunk_cost = np.zeros((self.chunks, team.COST_COLUMNS), np.int64)
+        self._cost_steps = 0
         self.history = contact.history_width  # floats of history per contact
         self.overlap_record = check_range("overlap.record", overlap_record, 0.0, 1.0)
         self.overlap_check = check_range("overlap.check", overlap_check, 0.0, 1.0)
@@ -294,10 +300,13 @@ class Engine:
                      self.prm, self.iprm, left, self._resume)
             status = kernel.TEAM_GAVE_UP
             if self.team:
+                threads = numba.get_num_threads()
+                self._share_chunks(min(threads, self.chunks))
                 done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance_team(
-                    *state, self._where, *self.units, numba.get_num_threads())
+                    *state, self._where, *self.units, threads, self._owner, self._chunk_cost)
                 if status == kernel.TEAM_GAVE_UP:
                     self.team = False  # this threading layer cannot run them at once: for good
+                self._cost_steps += done
             if status == kernel.TEAM_GAVE_UP:
                 done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance(
                     *state, self.worst, self._where, *self.units)
@@ -320,6 +329,19 @@ class Engine:
             if status != kernel.OK:
                 self._blow_up(status, bad, ratio)
         return self
+
+    def _share_chunks(self, workers):
+        """Share the chunks out among ``workers`` anew once PLAN_STEPS steps' costs are in (or
+        at once, round robin, if the thread count has changed)."""
+        if workers != self._owner_workers:
+            self._owner = team.round_robin(self.chunks, workers)
+            self._owner_workers = workers
+            self._chunk_cost[:] = 0
+            self._cost_steps = 0
+        elif self._cost_steps >= team.PLAN_STEPS:
+            self._owner = team.plan(self._chunk_cost[:, 0], self._owner, workers)
+            self._chunk_cost[:] = 0
+            self._cost_steps = 0
 
     def _blow_up(self, status, particle, ratio):
         safe = min(0.5 * self.dt, self.dt_report.dt)

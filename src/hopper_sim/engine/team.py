@@ -20,6 +20,7 @@ falls back to a parallel loop per phase.
 
 from __future__ import annotations
 
+import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils
@@ -43,6 +44,18 @@ def _sched_yield(typingctx):
                                             "sched_yield")
         return builder.call(fn, [])
     return types.int32(), codegen
+
+
+@intrinsic
+def cycles(typingctx):
+    """The processor's time-stamp counter (LLVM's ``readcyclecounter``: rdtsc on x86), which
+    ticks at a constant rate on every core: what a worker's chunks cost, to share the chunks
+    out by (``plan``), for a few cycles a reading."""
+    def codegen(context, builder, sig, args):
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(64), []),
+                                            "llvm.readcyclecounter")
+        return builder.call(fn, [])
+    return types.int64(), codegen
 
 
 def _element_pointer(context, builder, array_type, array, index):
@@ -111,3 +124,49 @@ def barrier(sync, workers, passed):
         if spins > SPINS_BEFORE_YIELD:
             _sched_yield()
     return passed + 1
+
+
+# Sharing the chunks out. The chunks' costs differ most while a fill settles: its numbering runs
+# bottom to top, so the bed in the low chunks costs up to four times the grains still falling
+# in the high ones, and no fixed share suits every stage (the even and the odd chunks, worker
+# against worker: 1.07-1.69 through the thesis fill). Which worker takes a chunk changes no
+# result, so the share may follow the measured costs.
+COST_COLUMNS = 8     # cost[c] is a cache line of int64: workers write only their own chunks' rows
+PLAN_STEPS = 16      # steps of measured cost before the chunks are shared out again
+PLAN_GAIN = 0.03     # a new share must cut the busiest worker's cost by this fraction: a chunk
+                     # that moves leaves its data in the other core's cache
+
+
+def round_robin(nchunk, workers):
+    """The share before any cost is measured: chunk c to worker c mod workers (with the fill's
+    numbering, each worker gets chunks from the bottom to the top)."""
+    return np.arange(nchunk, dtype=np.int64) % max(1, workers)
+
+
+def plan(cost, owner, workers):
+    """A share of the chunks by their measured costs (any non-negative numbers, ``cost[c]``):
+    the longest-processing-time rule, each chunk in turn from the costliest to the worker with
+    least so far, the new groups kept on the workers that hold most of their cost now. Returns
+    ``owner`` itself unless the busiest worker's cost falls by more than PLAN_GAIN."""
+    cost = np.asarray(cost, dtype=float)
+    if workers <= 1 or cost.sum() <= 0.0:
+        return owner
+    busiest_now = np.bincount(owner, weights=cost, minlength=workers).max()
+    load = np.zeros(workers)
+    group = np.empty_like(owner)
+    for c in np.argsort(-cost, kind="stable"):
+        g = int(np.argmin(load))
+        group[c] = g
+        load[g] += cost[c]
+    if load.max() >= (1.0 - PLAN_GAIN) * busiest_now:
+        return owner
+    # Each new group to the worker holding most of its cost now, the costliest groups first.
+    kept = np.array([[cost[(group == g) & (owner == w)].sum() for w in range(workers)]
+                     for g in range(workers)])
+    worker_of = np.full(workers, -1)
+    free = np.ones(workers, bool)
+    for g in np.argsort(-load, kind="stable"):
+        w = int(np.argmax(np.where(free, kept[g], -1.0)))
+        worker_of[g] = w
+        free[w] = False
+    return worker_of[group].astype(np.int64)
