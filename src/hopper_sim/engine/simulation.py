@@ -338,7 +338,7 @@ class Engine:
             self._owner_workers = workers
             self._chunk_cost[:] = 0
             self._cost_steps = 0
-        elif self._cost_steps >= team.PLAN_STEPS:
+        elif workers > 1 and self._cost_steps >= team.PLAN_STEPS:
             self._owner = team.plan(self._chunk_cost[:, 0], self._owner, workers)
             self._chunk_cost[:] = 0
             self._cost_steps = 0

@@ -152,6 +152,8 @@ def plan(cost, owner, workers):
     if workers <= 1 or cost.sum() <= 0.0:
         return owner
     busiest_now = np.bincount(owner, weights=cost, minlength=workers).max()
+    if busiest_now * (1.0 - PLAN_GAIN) <= max(cost.sum() / workers, cost.max()):
+        return owner  # no share could gain enough: the common case, for the price of a sum
     load = np.zeros(workers)
     group = np.empty_like(owner)
     for c in np.argsort(-cost, kind="stable"):
