@@ -13,6 +13,11 @@ A small hopper of the same model runs first, so that no timed run pays for compi
 kernels (after an edit of the engine, a minute; otherwise loading them, about a second): a
 campaign compiles once per version of the code, not once per run. Its wall time is printed.
 
+``--rounds N`` runs every case N times at each thread count, the thread order reversed from one
+round to the next (1, 2; 2, 1; ...), and prints for each case the median over the rounds of
+the one-thread run's wall time over the two-thread run's beside it: a ratio of neighbours, which
+the machine's slow and fast phases shift far less than a ratio of runs taken minutes apart.
+
 ``--static-beside`` (one-thread rows only) runs the static-bed bench (``hopper-sim bench``'s
 settled 8750-particle bed, plastic, dt = 2e-5 s) on the other core for as long as the whole runs
 last, in calls of 8000 steps, and prints each whole run over the median of the calls that ran
@@ -48,11 +53,26 @@ def whole_run(angle, opening, threads, seed=0, model="plastic", extra=()):
                 overrides=list(extra))
 
 
+def thread_speed_ups(rows, threads):
+    """{(angle, opening, t): [wall time on threads[0] over that on t, each round]} for every
+    other thread count t: each ratio of two runs of one round, taken one after the other."""
+    wall = {(r["angle"], r["opening"], r["threads"], r["round"]): r["wall_s"] for r in rows}
+    out = {}
+    for (angle, opening, t, rnd), w in sorted(wall.items()):
+        if t != threads[0]:
+            out.setdefault((angle, opening, t), []).append(wall[angle, opening, threads[0], rnd] / w)
+    return out
+
+
 def warm_up(model, threads, extra=()):
-    """Compile (or load) the kernels a thesis run of ``model`` uses: 200 particles, 0.05 s."""
+    """Compile (or load) the kernels a thesis run of ``model`` uses: 200 particles, 0.15 s of
+    discharge, long enough for grains to leave and with a force snapshot at 0.01 s, so that the
+    first timed run compiles nothing (after an edit of the engine, a first full run otherwise
+    paid 4-7 s for what a shorter warm-up had not reached)."""
     t0 = time.perf_counter()
     cfg = scene_config.resolve({}, ["container.width=0.1", "container.height=0.25",
-                                    "particles.count=200", "time.max_time=0.05",
+                                    "particles.count=200", "time.max_time=0.15",
+                                    "output.force_times=[0.01]",
                                     f"material.model={model}", f"threads={threads}",
                                     "output.frames_per_second=0", *extra])
     run_discharge(cfg, progress=False)
@@ -107,6 +127,8 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0, help="default: %(default)s")
     p.add_argument("--model", default="plastic", help="default: %(default)s")
     p.add_argument("--set", action="append", default=[], help="scene override KEY=VALUE")
+    p.add_argument("--rounds", type=int, default=1,
+                   help="runs per case and thread count, the thread order alternating (default: 1)")
     p.add_argument("--static-beside", action="store_true",
                    help="time the static-bed bench on the other core meanwhile (one-thread rows only)")
     p.add_argument("--static-loop", action="store_true", help=argparse.SUPPRESS)
@@ -122,12 +144,14 @@ def main(argv=None):
     with beside or contextlib.nullcontext():
         for case in args.cases:
             angle, opening = (float(x) for x in case.split(":"))
-            for threads in args.threads:
-                t0 = time.time()
-                row = whole_run(angle, opening, threads, args.seed, args.model, args.set)
-                spans.append((t0, time.time()))
-                rows.append(row)
-                print(json.dumps(row), flush=True)
+            for r in range(args.rounds):
+                for threads in (args.threads if r % 2 == 0 else args.threads[::-1]):
+                    t0 = time.time()
+                    row = whole_run(angle, opening, threads, args.seed, args.model, args.set)
+                    row["round"] = r
+                    spans.append((t0, time.time()))
+                    rows.append(row)
+                    print(json.dumps(row), flush=True)
         if beside is not None:
             beside.stop()
             for row, (t0, t1) in zip(rows, spans):
@@ -138,6 +162,7 @@ def main(argv=None):
                                             low=min(static), high=max(static))
                 row["whole_over_static"] = row["particle_steps_per_s"] / row["static_beside"]["median"]
                 print(json.dumps({k: row[k] for k in ("angle", "opening", "static_beside", "whole_over_static")}))
+    speed_ups = thread_speed_ups(rows, args.threads)
     print(f"\n{'case':>11} {'thr':>3} {'wall s':>7} {'settle':>7} {'kernel':>7} {'rebuild':>7} "
           f"{'other':>6} {'rebuilds':>8} {'M p-steps/s':>11}" + ("  static beside  whole/static" if beside else ""))
     for r in rows:
@@ -148,6 +173,9 @@ def main(argv=None):
               f"{share['bookkeeping']:5.1f}% {r['rebuilds']['discharge']:>8} "
               f"{r['particle_steps_per_s'] / 1e6:11.2f}"
               + (f"  {r['static_beside']['median'] / 1e6:11.2f} M  {r['whole_over_static']:12.3f}" if beside else ""))
+    for (angle, opening, threads), ratios in speed_ups.items():
+        print(f"{angle:g}/{100 * opening:.1f}cm: {threads} threads over {args.threads[0]}, round by round "
+              f"{', '.join(f'{x:.3f}' for x in ratios)}; median {np.median(ratios):.3f}")
 
 
 if __name__ == "__main__":

@@ -398,6 +398,7 @@ def test_any_share_of_the_chunks_among_the_workers_gives_the_same_bits(monkeypat
         calls.append(1)
         return shares[len(calls) % len(shares)]
     monkeypatch.setattr(team, "plan", forced)
+    monkeypatch.setattr(team, "PLAN_STEPS", 16)  # a new share every 16 steps, not every 200
     eng = make(2).run(1200)
     assert len(calls) > 20 and eng.team
     for name in ("pos", "vel", "omega"):

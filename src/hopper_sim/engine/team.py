@@ -128,12 +128,14 @@ def barrier(sync, workers, passed):
 
 # Sharing the chunks out. The chunks' costs differ most while a fill settles: its numbering runs
 # bottom to top, so the bed in the low chunks costs up to four times the grains still falling
-# in the high ones, and no fixed share suits every stage (the even and the odd chunks, worker
-# against worker: 1.07-1.69 through the thesis fill). Which worker takes a chunk changes no
-# result, so the share may follow the measured costs.
+# in the high ones, and no fixed share suits every stage (even chunks against odd: the busiest
+# worker at 1.02-1.25 times the mean through the thesis fill, benchmarks/chunk_costs.py). Which
+# worker takes a chunk changes no result, so the share may follow the measured costs.
 COST_COLUMNS = 8     # cost[c] is a cache line of int64: workers write only their own chunks' rows
-PLAN_STEPS = 16      # steps of measured cost before the chunks are shared out again
-PLAN_GAIN = 0.03     # a new share must cut the busiest worker's cost by this fraction: a chunk
+PLAN_STEPS = 200     # steps of measured cost before the chunks are shared out again: a fill's
+                     # costs shift over thousands of steps, while 16 steps' cycles are noisy
+                     # enough to swap chunks back and forth in a flow whose shares are even
+PLAN_GAIN = 0.05     # a new share must cut the busiest worker's cost by this fraction: a chunk
                      # that moves leaves its data in the other core's cache
 
 

@@ -1,0 +1,86 @@
+"""How the chunks' costs differ through the thesis fill and discharge, and how well the team's
+shares of them balance two workers.
+
+    python benchmarks/chunk_costs.py [--every 0.1] [--discharge 2.0] [--workers 2]
+
+Runs the thesis case (theta = 60 deg, D = 4.5 cm, plastic, 8750 particles, seed 0) on one
+thread: the fill, then (``--discharge`` s) the discharge. The kernel counts the time-stamp
+cycles of each chunk's force passes and reductions (what ``team.plan`` shares the chunks out
+by); for each interval of ``--every`` s this prints each chunk's share of them and, for
+``--workers`` workers, the busiest worker's cost over the mean for the round-robin share (the
+share before this stop: even chunks to one worker, odd to the other) and for the share
+``team.plan`` makes of those same costs. 1.00 is a perfect balance; a two-thread step waits at
+each barrier for the busiest worker.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numba
+import numpy as np
+
+from hopper_sim.engine import team
+from hopper_sim.scene.config import resolve
+from hopper_sim.scene.build import build
+from hopper_sim.scene.fill import settle
+
+RELAX = settle.__defaults__[2]  # s without drag after the criterion, as settle has it
+
+
+def busiest_over_mean(cost, share, workers):
+    load = np.bincount(share, weights=cost, minlength=workers)
+    return load.max() / load.mean()
+
+
+def interval(eng, steps, workers, label):
+    eng._chunk_cost[:] = 0  # the engine's own cycle counts (one worker: never reset by it)
+    eng.run(steps)
+    cost = eng._chunk_cost[:, 0].astype(float)
+    even_odd = team.round_robin(eng.chunks, workers)
+    planned = team.plan(cost, even_odd, workers)
+    print(json.dumps({"state": label, "t": round(eng.t, 3),
+                      "chunk_shares": [round(x, 3) for x in cost / cost.sum()],
+                      "round_robin": round(busiest_over_mean(cost, even_odd, workers), 3),
+                      "planned": round(busiest_over_mean(cost, planned, workers), 3),
+                      "planned_share": planned.tolist()}), flush=True)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--every", type=float, default=0.1, help="s of simulated time per row")
+    p.add_argument("--discharge", type=float, default=2.0, help="s of discharge after the fill")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    args = p.parse_args()
+    cfg = resolve({}, ["hopper.angle=60", "hopper.opening=0.045", "material.model=plastic",
+                       "threads=1", "output.frames_per_second=0", *args.set])
+    scene = build(cfg)
+    eng = scene.engine
+    numba.set_num_threads(1)
+    # the fill as scene.fill.settle runs it, its criterion checked once an interval
+    eng.set_drag(cfg["fill"]["drag"])
+    steps = max(1, int(round(args.every / eng.dt)))
+    fill_steps = int(round(cfg["fill"]["max_time"] / eng.dt))
+    while True:
+        interval(eng, steps, args.workers, "fill")
+        settled = eng.kinetic_energy() / eng.alive.size < cfg["fill"]["kinetic_energy"]
+        if settled or eng.step >= fill_steps:
+            break
+    eng.set_drag(0.0)
+    eng.run(max(1, int(round(RELAX / eng.dt))))
+    eng.walls.active[scene.wall_ids["plate"]] = False
+    eng.invalidate()
+    y_exit = -cfg["empty"]["exit_margin"]
+    for _ in range(int(round(args.discharge / args.every))):
+        a = eng.alive
+        gone = a[eng.pos[a, 1] < y_exit]
+        if gone.size:
+            eng.remove(gone)
+        interval(eng, steps, args.workers, "discharge")
+
+
+if __name__ == "__main__":
+    main()
