@@ -26,18 +26,17 @@ from hopper_sim.scene.config import resolve
 from hopper_sim.scene.build import build
 from hopper_sim.scene.fill import settle
 
-RELAX = settle.__defaults__[2]  # s without drag after the criterion, as settle has it
-
 
 def busiest_over_mean(cost, share, workers):
     load = np.bincount(share, weights=cost, minlength=workers)
     return load.max() / load.mean()
 
 
-def interval(eng, steps, workers, label):
-    eng._chunk_cost[:] = 0  # the engine's own cycle counts (one worker: never reset by it)
-    eng.run(steps)
+def report(eng, workers, label):
+    """One row: the chunks' cycles since the last row (the engine's own counts, which it never
+    resets on one worker), then zeroed for the next."""
     cost = eng._chunk_cost[:, 0].astype(float)
+    eng._chunk_cost[:] = 0
     even_odd = team.round_robin(eng.chunks, workers)
     planned = team.plan(cost, even_odd, workers)
     print(json.dumps({"state": label, "t": round(eng.t, 3),
@@ -60,27 +59,28 @@ def main():
     scene = build(cfg)
     eng = scene.engine
     numba.set_num_threads(1)
-    # the fill as scene.fill.settle runs it, its criterion checked once an interval
-    eng.set_drag(cfg["fill"]["drag"])
-    steps = max(1, int(round(args.every / eng.dt)))
-    fill_steps = int(round(cfg["fill"]["max_time"] / eng.dt))
-    while True:
-        interval(eng, steps, args.workers, "fill")
-        settled = eng.kinetic_energy() / eng.alive.size < cfg["fill"]["kinetic_energy"]
-        if settled or eng.step >= fill_steps:
-            break
-    eng.set_drag(0.0)
-    eng.run(max(1, int(round(RELAX / eng.dt))))
+    eng._chunk_cost[:] = 0
+    due = [args.every]
+
+    def row_when_due(t, ke):  # the fill's own loop calls this after each of its checks
+        if t >= due[0] - 1e-12:
+            report(eng, args.workers, "fill")
+            due[0] += args.every
+
+    f = cfg["fill"]
+    settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"], progress=row_when_due)
     eng.walls.active[scene.wall_ids["plate"]] = False
     eng.invalidate()
+    eng._chunk_cost[:] = 0
+    steps = max(1, int(round(args.every / eng.dt)))
     y_exit = -cfg["empty"]["exit_margin"]
     for _ in range(int(round(args.discharge / args.every))):
         a = eng.alive
         gone = a[eng.pos[a, 1] < y_exit]
         if gone.size:
             eng.remove(gone)
-        interval(eng, steps, args.workers, "discharge")
-
+        eng.run(steps)
+        report(eng, args.workers, "discharge")
 
 if __name__ == "__main__":
     main()

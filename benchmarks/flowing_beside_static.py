@@ -23,23 +23,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from lammps_flowing import cache_path, load_state, make_state, scene_cfg
+from lammps_flowing import cache_path, load_state, make_state, our_engine, scene_cfg
 from hopper_sim.bench import bed
-from hopper_sim.scene.build import build
-
-
-def flowing(state, extra):
-    cfg = scene_cfg("plastic", ["threads=1", *extra])
-    scene = build(cfg)
-    eng = scene.engine
-    eng.walls.active[scene.wall_ids["plate"]] = False
-    idx = state["index"]
-    eng.pos[idx], eng.vel[idx], eng.omega[idx] = state["pos"], state["vel"], state["omega"]
-    gone = np.setdiff1d(eng.alive, idx)
-    if gone.size:
-        eng.remove(gone)
-    eng.invalidate()
-    return eng, -cfg["empty"]["exit_margin"]
 
 
 def main():
@@ -53,14 +38,15 @@ def main():
     args = p.parse_args()
     numba.set_num_threads(1)
     engines = {"static bench bed": (bed(8750, "plastic", 0.5, 2e-5, threads=1), -np.inf)}
+    y_exit = -scene_cfg("plastic")["empty"]["exit_margin"]
     for t in args.times:
         path = cache_path(args.workdir, scene_cfg("plastic"), t)
         if not path.exists():
             make_state(scene_cfg("plastic", ["threads=1"]), t, path)
         state = load_state(path)
         for dt in args.dts:
-            extra = [] if dt == "auto" else [f"time.dt={float(dt)}"]
-            engines[f"flowing t = {t:g} s, dt {dt}"] = flowing(state, extra)
+            scene_dt = argparse.Namespace(model="plastic", dt=None if dt == "auto" else float(dt), set=[])
+            engines[f"flowing t = {t:g} s, dt {dt}"] = (our_engine(scene_dt, state), y_exit)
     numba.set_num_threads(1)
     kernel_ns = {k: [] for k in engines}
     rebuild_ns = {k: [] for k in engines}

@@ -277,9 +277,10 @@ def run_lammps_own(args, cfg):
 
 # hopper_sim --------------------------------------------------------------------------------
 def our_engine(args, st, threads=1):
-    """The scene's engine at the benchmark's dt (one thread unless asked), with the cached state
-    written in."""
-    scene = build(scene_cfg(args.model, [f"time.dt={args.dt!r}", f"threads={threads}", *args.set]))
+    """The scene's engine at the benchmark's dt (``args.dt``; None: the scene's own), on one
+    thread unless asked, with the cached state written in."""
+    dt = "null" if args.dt is None else repr(args.dt)
+    scene = build(scene_cfg(args.model, [f"time.dt={dt}", f"threads={threads}", *args.set]))
     eng = scene.engine
     eng.walls.active[scene.wall_ids["plate"]] = False
     idx = st["index"]
