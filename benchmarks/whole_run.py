@@ -18,6 +18,14 @@ round to the next (1, 2; 2, 1; ...), and prints for each case the median over th
 the one-thread run's wall time over the two-thread run's beside it: a ratio of neighbours, which
 the machine's slow and fast phases shift far less than a ratio of runs taken minutes apart.
 
+``--ceiling PAIRS`` (with ``--threads 1 2``) measures before the first round and after every
+round what two threads can give at all in that phase of the machine: ``two_thread_ceiling.py``'s
+perfectly parallel loop (one second on one thread, one on two, PAIRS times; median of the
+pairs' ratios). Each round's speed-up is then printed beside the mean of the two loops that
+bracket it, and as a share of that: on this 2-vCPU virtual machine that
+loop itself swings between about 1.1 and 2.05 from one second to the next, and its median
+over half a minute between about 1.6 and 2.0 within an hour.
+
 ``--static-beside`` (one-thread rows only) runs the static-bed bench (``hopper-sim bench``'s
 settled 8750-particle bed, plastic, dt = 2e-5 s) on the other core for as long as the whole runs
 last, in calls of 8000 steps, and prints each whole run over the median of the calls that ran
@@ -38,6 +46,7 @@ import time
 import numpy as np
 
 from hopper_sim.scene import config as scene_config
+from two_thread_ceiling import perfectly_parallel
 from hopper_sim.scene.discharge import run_discharge
 
 
@@ -62,6 +71,14 @@ def thread_speed_ups(rows, threads):
         if t != threads[0]:
             out.setdefault((angle, opening, t), []).append(wall[angle, opening, threads[0], rnd] / w)
     return out
+
+
+def loop_ratio(angle, opening, after_round, pairs):
+    """The perfectly parallel loop's two-over-one-thread ratio now (median of ``pairs``), printed."""
+    loop = float(np.median(perfectly_parallel(pairs)))
+    print(json.dumps({"angle": angle, "opening": opening, "after_round": after_round,
+                      "perfectly_parallel_2_over_1": loop}), flush=True)
+    return loop
 
 
 def warm_up(model, threads, extra=()):
@@ -131,19 +148,26 @@ def main(argv=None):
                    help="runs per case and thread count, the thread order alternating (default: 1)")
     p.add_argument("--static-beside", action="store_true",
                    help="time the static-bed bench on the other core meanwhile (one-thread rows only)")
+    p.add_argument("--ceiling", type=int, default=0, metavar="PAIRS",
+                   help="after each round, the perfectly parallel loop's 2-over-1 ratio (PAIRS pairs of seconds)")
     p.add_argument("--static-loop", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.static_loop:
         return static_loop()
+    if args.ceiling and args.threads != [1, 2]:
+        p.error(f"--ceiling needs --threads 1 2 (got {args.threads})")
     if args.static_beside and args.threads != [1]:
         p.error(f"--static-beside needs --threads 1 (got {args.threads}): the bench takes the other core")
     print(json.dumps({"warm_up_s": warm_up(args.model, args.threads[0], args.set)}), flush=True)
     rows = []
     beside = StaticBeside() if args.static_beside else None
     spans = []
+    ceilings = {}  # (angle, opening): the loop's median before the first round and after each
     with beside or contextlib.nullcontext():
         for case in args.cases:
             angle, opening = (float(x) for x in case.split(":"))
+            if args.ceiling:
+                ceilings[angle, opening] = [loop_ratio(angle, opening, -1, args.ceiling)]
             for r in range(args.rounds):
                 for threads in (args.threads if r % 2 == 0 else args.threads[::-1]):
                     t0 = time.time()
@@ -152,6 +176,8 @@ def main(argv=None):
                     spans.append((t0, time.time()))
                     rows.append(row)
                     print(json.dumps(row), flush=True)
+                if args.ceiling:
+                    ceilings[angle, opening].append(loop_ratio(angle, opening, r, args.ceiling))
         if beside is not None:
             beside.stop()
             for row, (t0, t1) in zip(rows, spans):
@@ -176,6 +202,13 @@ def main(argv=None):
     for (angle, opening, threads), ratios in speed_ups.items():
         print(f"{angle:g}/{100 * opening:.1f}cm: {threads} threads over {args.threads[0]}, round by round "
               f"{', '.join(f'{x:.3f}' for x in ratios)}; median {np.median(ratios):.3f}")
+        if (angle, opening) in ceilings and threads == 2:
+            loops = ceilings[angle, opening]
+            brackets = [0.5 * (a + b) for a, b in zip(loops, loops[1:])]
+            shares = [x / c for x, c in zip(ratios, brackets)]
+            print(f"{'':>11}  the perfectly parallel loop {', '.join(f'{c:.3f}' for c in loops)} (before the "
+                  f"first round, after each); each round over the mean of the two around it "
+                  f"{', '.join(f'{x:.3f}' for x in shares)}, median {np.median(shares):.3f}")
 
 
 if __name__ == "__main__":
