@@ -46,8 +46,8 @@ import time
 import numpy as np
 
 from hopper_sim.scene import config as scene_config
-from two_thread_ceiling import perfectly_parallel
 from hopper_sim.scene.discharge import run_discharge
+from two_thread_ceiling import perfectly_parallel
 
 
 def whole_run(angle, opening, threads, seed=0, model="plastic", extra=()):
@@ -149,7 +149,8 @@ def main(argv=None):
     p.add_argument("--static-beside", action="store_true",
                    help="time the static-bed bench on the other core meanwhile (one-thread rows only)")
     p.add_argument("--ceiling", type=int, default=0, metavar="PAIRS",
-                   help="after each round, the perfectly parallel loop's 2-over-1 ratio (PAIRS pairs of seconds)")
+                   help="before the first round and after each, the perfectly parallel loop's 2-over-1 "
+                        "ratio (PAIRS pairs of seconds)")
     p.add_argument("--static-loop", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.static_loop:
