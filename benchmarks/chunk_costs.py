@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from hopper_sim.engine import team
+from lammps_flowing import remove_below
 from hopper_sim.scene.config import resolve
 from hopper_sim.scene.build import build
 from hopper_sim.scene.fill import settle
@@ -75,10 +76,7 @@ def main():
     steps = max(1, int(round(args.every / eng.dt)))
     y_exit = -cfg["empty"]["exit_margin"]
     for _ in range(int(round(args.discharge / args.every))):
-        a = eng.alive
-        gone = a[eng.pos[a, 1] < y_exit]
-        if gone.size:
-            eng.remove(gone)
+        remove_below(eng, y_exit)
         eng.run(steps)
         report(eng, args.workers, "discharge")
 

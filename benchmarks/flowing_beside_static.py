@@ -23,7 +23,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from lammps_flowing import cache_path, load_state, make_state, our_engine, scene_cfg
+from lammps_flowing import cache_path, load_state, make_state, our_engine, remove_below, scene_cfg
 from hopper_sim.bench import bed
 
 
@@ -56,10 +56,7 @@ def main():
     items = list(engines.items())
     for b in range(args.blocks):
         for name, (eng, y_exit) in (items if b % 2 == 0 else items[::-1]):
-            a = eng.alive
-            gone = a[eng.pos[a, 1] < y_exit]
-            if gone.size:
-                eng.remove(gone)
+            remove_below(eng, y_exit)
             scale = 1e9 / (args.steps * eng.alive.size)
             k0, r0, n0 = eng.time_kernel, eng.time_rebuild, eng.rebuilds
             eng.run(args.steps)

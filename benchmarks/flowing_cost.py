@@ -36,6 +36,7 @@ from hopper_sim.engine.contacts import contact_forces
 from hopper_sim.engine.kernel import _dealt
 from hopper_sim.scene.config import resolve
 from hopper_sim.scene.discharge import Discharge
+from lammps_flowing import remove_below
 
 
 def frozen_ns(eng, passes=300):
@@ -148,9 +149,7 @@ def main():
     for t in sorted(args.times):
         while eng.t - opened < t:
             eng.run(40)
-            gone = eng.alive[eng.pos[eng.alive, 1] < y_exit]
-            if gone.size:
-                eng.remove(gone)
+            remove_below(eng, y_exit)
         eng.rebuild()
         row(f"t = {eng.t - opened:.3f} s", eng)
 

@@ -147,6 +147,14 @@ def cache_path(workdir, cfg, t_open):
     return Path(workdir) / f"flowing_{key}_t{t_open:g}.npz"
 
 
+def remove_below(eng, y):
+    """Remove the alive particles below height ``y`` (those that have left), as a run does."""
+    a = eng.alive
+    gone = a[eng.pos[a, 1] < y]
+    if gone.size:
+        eng.remove(gone)
+
+
 def make_state(cfg, t_open, path):
     """Fill, open, discharge to t_open after the plate went; cache the alive particles."""
     t0 = time.perf_counter()
@@ -159,10 +167,7 @@ def make_state(cfg, t_open, path):
         k = min(chunk, left)
         eng.run(k)
         left -= k
-        a = eng.alive
-        gone = a[eng.pos[a, 1] < y_exit]
-        if gone.size:
-            eng.remove(gone)
+        remove_below(eng, y_exit)
     a = eng.alive
     state = dict(index=a, pos=eng.pos[a], vel=eng.vel[a], omega=eng.omega[a], radius=eng.radius[a],
                  mass=eng.mass[a], n_fill=eng.n, t_since_open=eng.t - d.t_start, dt_scene=eng.dt,
@@ -304,10 +309,7 @@ def advance(eng, steps):
         particle_steps += eng.alive.size * k
         eng.run(k)
         done += k
-        a = eng.alive
-        gone = a[eng.pos[a, 1] < Y_LOST]
-        if gone.size:
-            eng.remove(gone)
+        remove_below(eng, Y_LOST)
     return particle_steps
 
 

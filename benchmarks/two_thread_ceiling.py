@@ -42,6 +42,7 @@ from numba import njit, prange
 
 from hopper_sim.bench import bed
 from hopper_sim.engine import team
+from lammps_flowing import cache_path, load_state, make_state, our_engine, remove_below, scene_cfg
 
 
 @njit(cache=True)
@@ -148,10 +149,7 @@ def alternate(eng, segments, steps, y_exit=-np.inf):
             k0, r0 = e.time_kernel, e.time_rebuild
             for _ in range(steps // 40):
                 e.run(40)
-                a = e.alive
-                gone = a[e.pos[a, 1] < y_exit]
-                if gone.size:
-                    e.remove(gone)
+                remove_below(e, y_exit)
             times[threads].append((e.time_kernel - k0, e.time_rebuild - r0))
     return np.array(times[1]), np.array(times[2])
 
@@ -179,7 +177,6 @@ def main():
     ratio = one[:, 0] / two[:, 0]
     print(f"  kernel 1 / 2 threads: {' '.join(f'{r:.3f}' for r in ratio)}; median {np.median(ratio):.3f}")
     for t_flow in args.flow_times:
-        from lammps_flowing import cache_path, load_state, make_state, our_engine, scene_cfg
         path = cache_path(args.workdir, scene_cfg("plastic"), t_flow)
         if not path.exists():
             make_state(scene_cfg("plastic", ["threads=1"]), t_flow, path)
