@@ -30,7 +30,10 @@ over half a minute between about 1.6 and 2.0 within an hour.
 settled 8750-particle bed, plastic, dt = 2e-5 s) on the other core for as long as the whole runs
 last, in calls of 8000 steps, and prints each whole run over the median of the calls that ran
 within it: both then see the same phase of a machine whose speed swings by up to ±20 % within
-an hour, which back-to-back figures do not.
+an hour, which back-to-back figures do not. The bench's bed steps at dt = 2e-5 s, the thesis
+cases at their automatic 5.02e-5 s: a resting bed costs the same at any step, but each step of a
+flow carries 2.5 times the motion (contacts that open, close, slide and yield), so
+``--set time.dt=2e-5`` sets the whole run beside the bench at the bench's own step.
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def whole_run(angle, opening, threads, seed=0, model="plastic", extra=()):
     rec = run_discharge(cfg, progress=False)
     return dict(angle=angle, opening=opening, model=model, seed=seed, threads=threads,
                 status=rec.status, empty_time_s=rec.empty_time, steps=rec.steps,
-                wall_s=rec.wall_time, particle_steps_per_s=rec.particle_steps / rec.wall_time,
+                dt_s=rec.dt, wall_s=rec.wall_time, particle_steps_per_s=rec.particle_steps / rec.wall_time,
                 phases_s=rec.phase_seconds, rebuilds=rec.rebuilds, skin_m=cfg["neighbor"]["skin"],
                 overrides=list(extra))
 
@@ -96,6 +99,9 @@ def warm_up(model, threads, extra=()):
     return time.perf_counter() - t0
 
 
+STATIC_DT = 2e-5  # s, the step of ``hopper-sim bench``'s bed
+
+
 def static_loop(steps=8000):
     """The static bed, timed call after call until SIGTERM: one JSON line per call, with its
     wall-clock start and end (``time.time``), after a line {"ready": true} once the bed is
@@ -103,7 +109,7 @@ def static_loop(steps=8000):
     from hopper_sim.bench import bed, time_steps
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
-    eng = bed(8750, "plastic", 0.5, 2e-5, threads=1)
+    eng = bed(8750, "plastic", 0.5, STATIC_DT, threads=1)
     print(json.dumps({"ready": True}), flush=True)
     while not stop:
         t0 = time.time()
@@ -190,12 +196,12 @@ def main(argv=None):
                 row["whole_over_static"] = row["particle_steps_per_s"] / row["static_beside"]["median"]
                 print(json.dumps({k: row[k] for k in ("angle", "opening", "static_beside", "whole_over_static")}))
     speed_ups = thread_speed_ups(rows, args.threads)
-    print(f"\n{'case':>11} {'thr':>3} {'wall s':>7} {'settle':>7} {'kernel':>7} {'rebuild':>7} "
+    print(f"\n{'case':>11} {'thr':>3} {'dt s':>8} {'wall s':>7} {'settle':>7} {'kernel':>7} {'rebuild':>7} "
           f"{'other':>6} {'rebuilds':>8} {'M p-steps/s':>11}" + ("  static beside  whole/static" if beside else ""))
     for r in rows:
         ph, wall = r["phases_s"], r["wall_s"]
         share = {k: 100 * v / wall for k, v in ph.items()}
-        print(f"{r['angle']:>5g}/{100 * r['opening']:.1f}cm {r['threads']:>3} {wall:7.1f} "
+        print(f"{r['angle']:>5g}/{100 * r['opening']:.1f}cm {r['threads']:>3} {r['dt_s']:8.2e} {wall:7.1f} "
               f"{share['settle']:6.1f}% {share['kernel']:6.1f}% {share['rebuild']:6.1f}% "
               f"{share['bookkeeping']:5.1f}% {r['rebuilds']['discharge']:>8} "
               f"{r['particle_steps_per_s'] / 1e6:11.2f}"
