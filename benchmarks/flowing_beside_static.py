@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from lammps_flowing import cache_path, load_state, make_state, our_engine, remove_below, scene_cfg
-from hopper_sim.bench import bed
+from hopper_sim.bench import BED_DT, bed
 
 
 def main():
@@ -37,7 +37,7 @@ def main():
     p.add_argument("--workdir", default=str(Path(tempfile.gettempdir()) / "hopper_sim_lammps_flowing"))
     args = p.parse_args()
     numba.set_num_threads(1)
-    engines = {"static bench bed": (bed(8750, "plastic", 0.5, 2e-5, threads=1), -np.inf)}
+    engines = {"static bench bed": (bed(8750, "plastic", 0.5, BED_DT, threads=1), -np.inf)}
     y_exit = -scene_cfg("plastic")["empty"]["exit_margin"]
     for t in args.times:
         path = cache_path(args.workdir, scene_cfg("plastic"), t)

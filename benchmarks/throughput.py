@@ -12,7 +12,7 @@ import json
 
 import numba
 
-from hopper_sim.bench import bed, same_bed, time_steps
+from hopper_sim.bench import BED_DT, bed, same_bed, time_steps
 
 CASES = [("plastic", 0.5), ("elastic", 0.0)]
 
@@ -27,7 +27,7 @@ def main():
     for n in args.sizes:
         for model, mu in CASES:
             # One settled bed per size and law (a bed settled under another law would relax).
-            base = bed(n, model, mu, 2e-5, threads=max(threads))
+            base = bed(n, model, mu, BED_DT, threads=max(threads))
             for t in threads:
                 rate, wall = time_steps(same_bed(base, model, mu, t), args.steps)
                 r = {"particles": n, "model": model, "friction": mu, "threads": t, "steps": args.steps,

@@ -40,7 +40,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from hopper_sim.bench import bed
+from hopper_sim.bench import BED_DT, bed
 from hopper_sim.engine import team
 from lammps_flowing import cache_path, load_state, make_state, our_engine, remove_below, scene_cfg
 
@@ -173,7 +173,7 @@ def main():
     print(f"2. the same work on both threads at once, {args.samples} samples:")
     cores_side_by_side(args.samples)
     print(f"3. static bench bed, {args.segments} segments of {args.steps} steps at 1 and 2 threads:")
-    one, two = alternate(bed(8750, "plastic", 0.5, 2e-5, threads=1), args.segments, args.steps)
+    one, two = alternate(bed(8750, "plastic", 0.5, BED_DT, threads=1), args.segments, args.steps)
     ratio = one[:, 0] / two[:, 0]
     print(f"  kernel 1 / 2 threads: {' '.join(f'{r:.3f}' for r in ratio)}; median {np.median(ratio):.3f}")
     for t_flow in args.flow_times:

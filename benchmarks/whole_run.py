@@ -99,17 +99,14 @@ def warm_up(model, threads, extra=()):
     return time.perf_counter() - t0
 
 
-STATIC_DT = 2e-5  # s, the step of ``hopper-sim bench``'s bed
-
-
 def static_loop(steps=8000):
     """The static bed, timed call after call until SIGTERM: one JSON line per call, with its
     wall-clock start and end (``time.time``), after a line {"ready": true} once the bed is
     settled."""
-    from hopper_sim.bench import bed, time_steps
+    from hopper_sim.bench import BED_DT, bed, time_steps
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
-    eng = bed(8750, "plastic", 0.5, STATIC_DT, threads=1)
+    eng = bed(8750, "plastic", 0.5, BED_DT, threads=1)
     print(json.dumps({"ready": True}), flush=True)
     while not stop:
         t0 = time.time()

@@ -294,6 +294,7 @@ def test_bad_numbers_on_the_command_line(argv, option, value, capsys):
 
 def test_bench_checks_its_arguments_itself():
     assert bench.MIN_PARTICLES == cli.BENCH_MIN_PARTICLES
+    assert bench.BED_DT == cli.BENCH_DT
     for kw, key in [(dict(particles=0), "particles"), (dict(steps=-1), "steps"), (dict(threads=0), "threads"),
                     (dict(threads=numba.config.NUMBA_NUM_THREADS + 1), "threads")]:
         args = dict(particles=100, steps=10, threads=None) | kw

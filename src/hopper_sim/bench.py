@@ -19,9 +19,12 @@ from .thesis import DIAMETERS_M as THESIS_DIAMETERS, NUMBER_FRACTIONS as THESIS_
 # The box is 0.43 m x sqrt(n / 8750) wide: below this many particles it cannot hold two of the
 # largest beads side by side (one bead in a narrower box overlaps both walls and blows up).
 MIN_PARTICLES = math.ceil(THESIS_PARTICLES * (2 * max(THESIS_DIAMETERS) / WIDTH_M) ** 2)
+# The bed's time step, s. At rest it costs the same at any step (0.996 at 5.02e-5 s against this,
+# README "Performance"); a flow's cost per step does depend on it.
+BED_DT = 2e-5
 
 
-def bed(n, model="plastic", friction=0.5, dt=2e-5, threads=None, seed=0, settle_time=3.0):
+def bed(n, model="plastic", friction=0.5, dt=BED_DT, threads=None, seed=0, settle_time=3.0):
     """A box of the thesis' aspect (43 cm wide for 8750 particles), filled and settled."""
     rng = np.random.default_rng(seed)
     radii = draw_radii(n, THESIS_DIAMETERS, THESIS_FRACTIONS, rng)
@@ -69,7 +72,7 @@ def check_arguments(particles, steps, threads):
         _check_int("threads", threads, 1, top, why=" on this machine (numba.config.NUMBA_NUM_THREADS)")
 
 
-def run_bench(particles=8750, steps=2000, threads=None, dt=2e-5, model="plastic", friction=0.5,
+def run_bench(particles=8750, steps=2000, threads=None, dt=BED_DT, model="plastic", friction=0.5,
               settle_time=3.0):
     check_arguments(particles, steps, threads)
     threads = numba.get_num_threads() if threads is None else int(threads)

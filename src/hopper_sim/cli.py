@@ -60,9 +60,10 @@ def _movie(args):
     emit(out, args.json)
 
 
-# bench.MIN_PARTICLES, repeated so that building the parser does not import the engine (a test
-# checks they agree).
+# bench.MIN_PARTICLES and bench.BED_DT, repeated so that building the parser does not import the
+# engine (a test checks they agree).
 BENCH_MIN_PARTICLES = 12
+BENCH_DT = 2e-5
 
 
 def _open_runs(paths):
@@ -238,7 +239,7 @@ def build_parser():
     b.add_argument("--steps", type=integer_at_least("--steps", 1), default=2000, help="time steps timed")
     b.add_argument("--threads", type=thread_count("--threads"), default=None,
                    help="numba threads, 1 to numba.config.NUMBA_NUM_THREADS (default: numba's current count)")
-    b.add_argument("--dt", type=positive("--dt"), default=2e-5, help="time step, s")
+    b.add_argument("--dt", type=positive("--dt"), default=BENCH_DT, help="time step, s")
     b.add_argument("--model", choices=[n for n, u in NORMAL_LAWS.items() if "sphere" in u.shapes],
                    default="plastic", help="normal law")
     b.add_argument("--friction", type=finite("--friction"), default=0.5, help="mu, particles and walls")
