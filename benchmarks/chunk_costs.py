@@ -7,10 +7,10 @@ Runs the thesis case (theta = 60 deg, D = 4.5 cm, plastic, 8750 particles, seed 
 thread: the fill, then (``--discharge`` s) the discharge. The kernel counts the time-stamp
 cycles of each chunk's force passes and reductions (what ``team.plan`` shares the chunks out
 by); for each interval of ``--every`` s this prints each chunk's share of them and, for
-``--workers`` workers, the busiest worker's cost over the mean for the round-robin share (the
-share before this stop: even chunks to one worker, odd to the other) and for the share
-``team.plan`` makes of those same costs. 1.00 is a perfect balance; a two-thread step waits at
-each barrier for the busiest worker.
+``--workers`` workers, the busiest worker's cost over the mean for the even runs of chunks
+(``team.blocks``: the share before any cost is measured), for even chunks against odd (the
+share of earlier stops) and for the share ``team.plan`` makes of those same costs. 1.00 is a
+perfect balance; a two-thread step waits at each barrier for the busiest worker.
 """
 
 from __future__ import annotations
@@ -38,11 +38,13 @@ def report(eng, workers, label):
     resets on one worker), then zeroed for the next."""
     cost = eng._chunk_cost[:, 0].astype(float)
     eng._chunk_cost[:] = 0
-    even_odd = team.round_robin(eng.chunks, workers)
-    planned = team.plan(cost, even_odd, workers)
+    runs = team.blocks(eng.chunks, workers)
+    even_odd = np.arange(eng.chunks) % workers
+    planned = team.plan(cost, runs, workers)
     print(json.dumps({"state": label, "t": round(eng.t, 3),
                       "chunk_shares": [round(x, 3) for x in cost / cost.sum()],
-                      "round_robin": round(busiest_over_mean(cost, even_odd, workers), 3),
+                      "even_runs": round(busiest_over_mean(cost, runs, workers), 3),
+                      "even_odd": round(busiest_over_mean(cost, even_odd, workers), 3),
                       "planned": round(busiest_over_mean(cost, planned, workers), 3),
                       "planned_share": planned.tolist()}), flush=True)
 

@@ -405,29 +405,31 @@ def test_any_share_of_the_chunks_among_the_workers_gives_the_same_bits(monkeypat
         np.testing.assert_array_equal(getattr(eng, name), getattr(reference, name))
 
 
-def test_the_chunks_are_shared_out_by_the_longest_processing_time_rule():
-    # The fill's chunk costs at t = 0.6 s (force pass, us): even against odd chunks is 1.56 to
-    # one; the rule's {0, 3} against {1, 2} is 1.05, and the group holding chunk 1 stays on the
-    # worker that has chunk 1 now.
+def test_the_chunks_are_shared_out_in_runs_of_neighbours_by_their_costs():
+    # The fill's chunk costs at t = 0.6 s (force pass, us): the even runs {0, 1} against {2, 3}
+    # are 2.16 to one; the best runs, {0} against {1, 2, 3}, 1.56 to one.
     cost = np.array([157.6, 118.4, 88.5, 39.2])
-    share = team.plan(cost, team.round_robin(4, 2), 2)
-    np.testing.assert_array_equal(share, [0, 1, 1, 0])
+    halves = team.blocks(4, 2)
+    np.testing.assert_array_equal(halves, [0, 0, 1, 1])
+    np.testing.assert_array_equal(team.plan(cost, halves, 2), [0, 1, 1, 1])
+    np.testing.assert_array_equal(team.blocks(7, 3), [0, 0, 0, 1, 1, 2, 2])
+    np.testing.assert_array_equal(team.blocks(2, 4), [0, 1])  # never more workers than chunks
     # Near balance already: no chunk moves for less than PLAN_GAIN.
-    even = team.round_robin(4, 2)
-    assert team.plan(np.array([100.0, 100.0, 100.0, 97.5]), even, 2) is even
-    assert team.plan(cost, even, 1) is even and team.plan(np.zeros(4), even, 2) is even
-    # Graham's bound: the rule's busiest worker is within 4/3 - 1/(3m) of the best share
-    # (found by trying all of them), and every worker gets a chunk.
+    assert team.plan(np.array([100.0, 100.0, 97.5, 100.0]), halves, 2) is halves
+    assert team.plan(cost, halves, 1) is halves and team.plan(np.zeros(4), halves, 2) is halves
+    # The runs are the best ones (found by trying every set of cuts), each worker one run of
+    # at least one chunk, in order.
     import itertools
     rng = np.random.default_rng(0)
-    for workers, nchunk in ((2, 4), (2, 7), (3, 6), (3, 8)):
+    for workers, nchunk in ((2, 4), (2, 7), (3, 6), (3, 8), (4, 4), (5, 16)):
         for _ in range(20):
             cost = rng.lognormal(0.0, 1.0, nchunk)
             share = team.plan(cost, np.zeros(nchunk, np.int64), workers)  # from all on one
             busiest = np.bincount(share, weights=cost, minlength=workers).max()
-            best = min(np.bincount(np.array(s), weights=cost, minlength=workers).max()
-                       for s in itertools.product(range(workers), repeat=nchunk))
-            assert busiest <= (4 / 3 - 1 / (3 * workers)) * best * (1 + 1e-12)
+            best = min(max(cost[i:j].sum() for i, j in zip((0, *cuts), (*cuts, nchunk)))
+                       for cuts in itertools.combinations(range(1, nchunk), workers - 1))
+            assert busiest == pytest.approx(best, rel=1e-12)
+            np.testing.assert_array_equal(np.diff(share) >= 0, True)  # runs, in order
             assert np.unique(share).size == workers
 
 def box_walls(side):

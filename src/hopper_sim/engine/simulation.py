@@ -116,7 +116,7 @@ class Engine:
         self.worst = np.zeros((self.chunks, kernel.N_WORST))
         # The team's share of the chunks, by their measured costs (``team.plan``); no result
         # depends on it.
-        self._owner = team.round_robin(self.chunks, 1)
+        self._owner = team.blocks(self.chunks, 1)
         self._owner_workers = 1
         self._chunk_cost = np.zeros((self.chunks, team.COST_COLUMNS), np.int64)
         self._cost_steps = 0
@@ -334,7 +334,7 @@ class Engine:
         """Share the chunks out among ``workers`` anew once PLAN_STEPS steps' costs are in (or
         at once, round robin, if the thread count has changed)."""
         if workers != self._owner_workers:
-            self._owner = team.round_robin(self.chunks, workers)
+            self._owner = team.blocks(self.chunks, workers)
             self._owner_workers = workers
             self._chunk_cost[:] = 0
             self._cost_steps = 0

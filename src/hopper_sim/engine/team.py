@@ -126,51 +126,72 @@ def barrier(sync, workers, passed):
     return passed + 1
 
 
-# Sharing the chunks out. The chunks' costs differ most while a fill settles: its numbering runs
-# bottom to top, so the bed in the low chunks costs up to four times the grains still falling
-# in the high ones, and no fixed share suits every stage (even chunks against odd: the busiest
-# worker at 1.02-1.25 times the mean through the thesis fill, benchmarks/chunk_costs.py). Which
-# worker takes a chunk changes no result, so the share may follow the measured costs.
+# Sharing the chunks out. Each worker takes a run of neighbouring chunks. A chunk's contacts
+# reach into the chunks beside it in index (the fill numbers the particles bottom to top), and
+# across a boundary between two workers every step moves cache lines from one core to the
+# other: the positions one worker wrote and the other reads, the force buffers one zeroes and
+# the other fills. The list rebuild splits the particles into contiguous halves too. With four
+# chunks on two workers, even against odd made three such boundaries, runs make one: on the
+# 2-core reference machine the static bed's kernel went from 1.66 to 1.76 times one thread
+# and the flowing hopper's kernel and rebuilds from 1.63, 1.38, 1.12 to 1.78, 1.66, 1.30 at
+# t = 1, 4, 7 s (benchmarks/two_thread_ceiling.py's states, alternating segments).
+# The chunks' costs differ most while a fill settles (the bed in the low chunks costs up to
+# four times the grains still falling in the high ones), so the runs' lengths follow the
+# measured costs. Which worker takes a chunk changes no result.
 COST_COLUMNS = 8     # cost[c] is a cache line of int64: workers write only their own chunks' rows
 PLAN_STEPS = 200     # steps of measured cost before the chunks are shared out again: a fill's
                      # costs shift over thousands of steps, while 16 steps' cycles are noisy
-                     # enough to swap chunks back and forth in a flow whose shares are even
+                     # enough to move a boundary back and forth in a flow whose costs are even
 PLAN_GAIN = 0.05     # a new share must cut the busiest worker's cost by this fraction: a chunk
                      # that moves leaves its data in the other core's cache
 
 
-def round_robin(nchunk, workers):
-    """The share before any cost is measured: chunk c to worker c mod workers (with the fill's
-    numbering, each worker gets chunks from the bottom to the top)."""
-    return np.arange(nchunk, dtype=np.int64) % max(1, workers)
+def blocks(nchunk, workers):
+    """The share before any cost is measured: runs of neighbouring chunks as even as the
+    chunk count allows, worker 0 taking the lowest."""
+    workers = max(1, min(workers, nchunk))
+    return (np.arange(nchunk, dtype=np.int64) * workers) // nchunk
+
+
+def _best_runs(cost, workers):
+    """The split of the chunks, in order, into ``workers`` non-empty runs whose costliest run
+    costs least (the linear partition problem, by dynamic programming over the chunk count:
+    exact, and at most a few thousand operations for the chunk counts a scene allows). Returns
+    the owner of each chunk, worker w taking the w-th run."""
+    n = cost.size
+    prefix = np.concatenate(([0.0], np.cumsum(cost)))
+    # best[k, j]: the least costliest run splitting chunks 0..j-1 into k runs; cut[k, j] the
+    # start of the last of them
+    best = np.full((workers + 1, n + 1), np.inf)
+    cut = np.zeros((workers + 1, n + 1), np.int64)
+    best[0, 0] = 0.0
+    for k in range(1, workers + 1):
+        for j in range(k, n - (workers - k) + 1):
+            for i in range(k - 1, j):
+                worst = max(best[k - 1, i], prefix[j] - prefix[i])
+                if worst < best[k, j]:
+                    best[k, j], cut[k, j] = worst, i
+    owner = np.empty(n, np.int64)
+    j = n
+    for k in range(workers, 0, -1):
+        i = cut[k, j]
+        owner[i:j] = k - 1
+        j = i
+    return owner
 
 
 def plan(cost, owner, workers):
     """A share of the chunks by their measured costs (any non-negative numbers, ``cost[c]``):
-    the longest-processing-time rule, each chunk in turn from the costliest to the worker with
-    least so far, the new groups kept on the workers that hold most of their cost now. Returns
+    the runs of neighbouring chunks whose costliest costs least (``_best_runs``). Returns
     ``owner`` itself unless the busiest worker's cost falls by more than PLAN_GAIN."""
     cost = np.asarray(cost, dtype=float)
+    workers = min(workers, cost.size)
     if workers <= 1 or cost.sum() <= 0.0:
         return owner
     busiest_now = np.bincount(owner, weights=cost, minlength=workers).max()
     if busiest_now * (1.0 - PLAN_GAIN) <= max(cost.sum() / workers, cost.max()):
         return owner  # no share could gain enough: the common case, for the price of a sum
-    load = np.zeros(workers)
-    group = np.empty_like(owner)
-    for c in np.argsort(-cost, kind="stable"):
-        g = int(np.argmin(load))
-        group[c] = g
-        load[g] += cost[c]
-    if load.max() >= (1.0 - PLAN_GAIN) * busiest_now:
+    share = _best_runs(cost, workers)
+    if np.bincount(share, weights=cost, minlength=workers).max() >= (1.0 - PLAN_GAIN) * busiest_now:
         return owner
-    # Each new group to the worker holding most of its cost now, the costliest groups first.
-    kept = np.array([[cost[(group == g) & (owner == w)].sum() for w in range(workers)]
-                     for g in range(workers)])
-    worker_of = np.full(workers, -1)
-    free = np.ones(workers, bool)
-    for g in np.argsort(-load, kind="stable"):
-        w = int(np.argmax(np.where(free, kept[g], -1.0)))
-        worker_of[g] = w
-        free[w] = False
-    return worker_of[group].astype(np.int64)
+    return share
