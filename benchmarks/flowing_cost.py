@@ -31,9 +31,8 @@ import time
 import numpy as np
 
 from hopper_sim.contact.laws import PL_ALPHA_MAX, PL_K_UNLOAD, PLASTIC
-from hopper_sim.engine import kernel
+from hopper_sim.engine import kernel, team
 from hopper_sim.engine.contacts import contact_forces
-from hopper_sim.engine.kernel import _dealt
 from hopper_sim.scene.config import resolve
 from hopper_sim.scene.discharge import Discharge
 from lammps_flowing import remove_below
@@ -105,10 +104,10 @@ def branches(eng):
 
 
 def two_thread_share(work):
-    """Numba gives each of two threads a contiguous half of the chunk loop's iterations."""
-    c = len(work)
-    order = [_dealt(q, c) for q in range(c)]
-    first = sum(work[k] for k in order[:(c + 1) // 2])
+    """The first of two workers' share over the second's: each takes a run of neighbouring
+    chunks, as even as the chunk count allows (``team.blocks``)."""
+    owner = team.blocks(len(work), 2)
+    first = sum(w for w, o in zip(work, owner) if o == 0)
     return first / (sum(work) - first)
 
 

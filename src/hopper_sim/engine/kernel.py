@@ -68,16 +68,6 @@ def _chunk(c, nchunk, n):
 
 
 @njit(cache=True, inline="always")
-def _dealt(q, nchunk):
-    """The chunk that a parallel loop's q-th iteration works on: the even chunks, then the odd.
-    Numba gives each thread a contiguous run of iterations, so two threads get chunks spread
-    over the whole fill (its indices run bottom to top) rather than its lower and upper halves,
-    whose work differs while the bed settles. Which thread takes a chunk changes no result."""
-    half = (nchunk + 1) // 2
-    return 2 * q if q < half else 2 * (q - half) + 1
-
-
-@njit(cache=True, inline="always")
 def _deep_overlap(ratio, closing_speed, r_min, limit, rate):
     """For a contact past the check depth: OVERLAP past the limit, OVERLAP_RUNAWAY while it is
     still closing by ``rate`` radii per second, else OK (the law's quasi-static answer)."""
@@ -438,16 +428,17 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     which leaves the state at the forces.
     """
     nchunk = fbuf.shape[0]
-    for q in prange(nchunk):
-        _chunk_forces(_dealt(q, nchunk), pos, vel, omega, radius, mass, alive, nb_start, nb_j,
+    # Numba gives each thread a run of neighbouring iterations: the chunks' boundaries between
+    # threads are as few as the team's (team.blocks), and the rebuild's halves are the same.
+    for c in prange(nchunk):
+        _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j,
                       nb_xi, nb_pl, nb_geo, walls, corners, wn_idx, wn_xi, wn_pl, fbuf, ftouch, prm,
                       iprm, worst, disks, rolling, plates, plastic, restitution, constant_kt)
     # (bad_end and disp are arguments of their own: numba's parallel loops lose writes to
     # arrays unpacked from a tuple argument)
     if _first_bad(worst) >= 0:  # a bad contact ends the call at these forces: no step on them
         step_on = False
-    for q in prange(nchunk):
-        c = _dealt(q, nchunk)
+    for c in prange(nchunk):
         first, m = _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass,
                                  inv_mass, inv_inertia, pos_ref, half_skin, prm, plates, v2lim,
                                  rotate, step_on)

@@ -332,7 +332,7 @@ class Engine:
 
     def _share_chunks(self, workers):
         """Share the chunks out among ``workers`` anew once PLAN_STEPS steps' costs are in (or
-        at once, round robin, if the thread count has changed)."""
+        at once, in even runs (``team.blocks``), if the thread count has changed)."""
         if workers != self._owner_workers:
             self._owner = team.blocks(self.chunks, workers)
             self._owner_workers = workers
