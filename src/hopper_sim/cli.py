@@ -1,4 +1,4 @@
-"""hopper-sim: run | validate | collide | bench | movie | flux-ratio | flux-parts | beverloo."""
+"""hopper-sim: run | validate | collide | bench | movie | flux-ratio | flux-parts | beverloo | arches."""
 
 from __future__ import annotations
 
@@ -54,7 +54,8 @@ def _movie(args):
 
     try:
         out = make_movie(args.run, args.out, fps=args.fps, duration=args.duration, colour=args.colour,
-                         width=args.width, every=args.every, speed_max=args.speed_max)
+                         width=args.width, every=args.every, speed_max=args.speed_max,
+                         photoelastic=args.photoelastic, fringe_value=args.fringe_value)
     except (RunFileError, ValueError) as exc:
         raise ParameterError(str(exc)) from exc
     emit(out, args.json)
@@ -178,6 +179,35 @@ def _beverloo(args):
     emit(out, args.json)
 
 
+def _arches(args):
+    import json
+
+    from .analysis.arches import census
+    from .io.run_checks import RunFileError, check_arches, check_run, open_run
+
+    try:
+        ds = open_run(args.run)
+        check_run(ds, args.run)
+        check_arches(ds, args.run)
+    except RunFileError as exc:
+        raise ParameterError(str(exc)) from exc
+    jams = census(ds)
+    if args.json:
+        print(json.dumps(jams))
+        return
+    if not jams:
+        print(f"{args.run}: no jams, no arches")
+    for a in jams:
+        span = "—" if a["span"] is None else f"{100 * a['span']:.2f} cm ({a['span_over_D']:.2f} D)"
+        angle = "—" if a["max_bond_angle"] is None else f"{a['max_bond_angle']:.1f}°"
+        rel = ", ".join(f"{r['time']:.2f} s {'broke it' if r['broke'] else 'held' if r['broke'] is False else '?'}"
+                        f" ({1e3 * r['energy']:.3g} mJ)" for r in a["releases"])
+        load = "—" if a["load"] is None else f"{a['load']:.3g} N"
+        print(f"jam {a['jam']} at {a['time']:.2f} s: {a['size']} members "
+              f"[{' '.join(map(str, a['members']))}], span {span}, largest angle {angle}, "
+              f"load {load}; releases: {rel or 'none'}")
+
+
 def build_parser():
     from . import __version__
     from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
@@ -185,7 +215,7 @@ def build_parser():
 
     p = Parser(prog="hopper-sim", description=__doc__)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts,beverloo}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts,beverloo,arches}")
 
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
@@ -263,6 +293,13 @@ def build_parser():
                    help="colour particles by speed |v| or by diameter")
     m.add_argument("--speed-max", type=positive("--speed-max"), default=None,
                    help="top of the speed colour scale, m/s (default: the 99th percentile of the run's speeds)")
+    m.add_argument("--photoelastic", action="store_true",
+                   help="each disk's synthetic photoelastic intensity between crossed circular polarisers "
+                        "(hopper_sim.figures.photoelastic: the stress of its contact forces, from each frame's "
+                        "overlaps) instead of --colour")
+    m.add_argument("--fringe-value", type=positive("--fringe-value"), default=None,
+                   help="f_sigma of the disks, N/m, with --photoelastic (default: two fringes at a disk's "
+                        "centre under the 99th percentile of the movie's contact forces)")
     m.add_argument("--width", type=integer_at_least("--width", 64), default=480,
                    help="frame width in pixels (rounded to a multiple of 16)")
     m.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
@@ -307,6 +344,18 @@ def build_parser():
                          "and the tap that freed it, or its steady rate over 20-80 %% of the discharge")
     bv.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
     bv.set_defaults(func=_beverloo)
+
+    ar = sub.add_parser("arches", help="the arch that blocked the outlet at each jam of a run",
+                        description="The arch census of a run file: at each jam, the chain of "
+                                    "load-bearing contacts across the outlet (hopper_sim.scene.arches): "
+                                    "its members left to right, span, Lozano et al.'s largest angle, "
+                                    "the load on its feet, and whether each release broke it. A run "
+                                    "without jams has an empty census.")
+    ar.add_argument("run", help="run file (netCDF)")
+    ar.add_argument("--json", action="store_true",
+                    help="print a JSON list, one object per jam (jam, time, members, x, y, radius, span, "
+                         "max_bond_angle, ...)")
+    ar.set_defaults(func=_arches)
 
     run_command.add_parsers(sub)  # run | validate
     return p

@@ -3,6 +3,8 @@ coloured by speed (or size), and a time stamp; H.264 MP4 through the ffmpeg that
 imageio-ffmpeg package bundles (no system ffmpeg), written atomically (temporary file, rename).
 
 ``hopper-sim movie RUN.nc --out run.mp4``; the workflow makes the snapshot case's movie.
+``--photoelastic``: each disk's isochromatic intensity instead (``figures.photoelastic``), the
+experiment's view between crossed polarisers.
 """
 
 from __future__ import annotations
@@ -51,13 +53,15 @@ def _even(px):
 
 
 def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480, every=1,
-               speed_max=None) -> dict:
+               speed_max=None, photoelastic=False, fringe_value=None) -> dict:
     """Write the movie of the run file ``run_path`` to ``out`` (MP4); returns what was written:
     frames, fps, seconds, width and height in pixels, bytes.
 
     ``every``: use every n-th frame of the run; ``fps`` or ``duration`` as in movie_fps;
     ``colour``: "speed" (|v|, one scale for the whole movie, up to ``speed_max`` m/s or the 99th
-    percentile of the run's speeds) or "size" (diameter)."""
+    percentile of the run's speeds) or "size" (diameter); ``photoelastic``: the disks' synthetic
+    photoelastic intensity instead, from each frame's overlaps, ``fringe_value`` N/m (default:
+    ``photoelastic.movie_fringe_value``)."""
     import imageio_ffmpeg
 
     if colour not in COLOURS:
@@ -99,12 +103,31 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
     ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_aspect("equal")
     ax.set_axis_off()
-    ax.add_collection(LineCollection(walls, colors="k", linewidths=1.5))
+    if photoelastic:
+        from . import photoelastic as pe
+
+        px_per_m = 0.76 * w_px / (x1 - x0 + 2 * pad)
+        view = (x0 - pad, x1 + pad, y0 - pad, y1 + pad)
+        material = pe.scene_material(cfg)
+        segments = walls.reshape(-1, 4)
+        if fringe_value is None:
+            fringe_value = pe.movie_fringe_value(ds, ks, radius, segments, material)
+        thickness = material[5]
+        cmap_pe = plt.get_cmap("gray").copy()
+        cmap_pe.set_bad("black")
+        pic = ax.imshow(np.zeros((2, 2)), extent=view, cmap=cmap_pe, vmin=0.0, vmax=1.0,
+                        interpolation="nearest", origin="upper")
+        fig.colorbar(pic, cax=cax, label=f"intensity, f_σ = {fringe_value:.3g} N/m")
+        ax.add_collection(LineCollection(walls, colors="w", linewidths=1.0))
+    ax.add_collection(LineCollection(walls, colors="k", linewidths=1.5, alpha=0.0 if photoelastic else 1.0))
     col = EllipseCollection(2 * radius, 2 * radius, np.zeros(radius.size), units="xy",
                             offsets=np.zeros((radius.size, 2)), offset_transform=ax.transData,
                             cmap=cmap, norm=norm, edgecolors="none")
     ax.add_collection(col)
-    fig.colorbar(col, cax=cax, label=label)
+    if photoelastic:
+        col.set_visible(False)
+    else:
+        fig.colorbar(col, cax=cax, label=label)
     title = ax.set_title("", fontsize=9)
     where = (f"{cfg['material']['model']}, θ = {cfg['hopper']['angle']:g}°, "
              f"D = {100 * cfg['hopper']['opening']:g} cm, seed {cfg['seed']}")
@@ -124,7 +147,11 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
                 pos = positions(ds, k)
                 here = np.isfinite(pos[:, 0])
                 col.set_offsets(np.where(here[:, None], pos, -1e3))  # gone: far outside the view
-                if colour == "speed":
+                if photoelastic:
+                    c = pe.hertz_forces(pos, radius, segments, *material)
+                    loads = pe.loads_per_disk(radius.size, c["i"], c["j"], c["fn"], c["x"], c["y"])
+                    pic.set_data(pe.render(pos, radius, loads, thickness, fringe_value, view, px_per_m)[0])
+                elif colour == "speed":
                     v = velocities(ds, k)
                     col.set_array(np.where(here, np.hypot(v[:, 0], v[:, 1]), 0.0))
                 else:
@@ -142,8 +169,11 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
         raise
     finally:
         plt.close(fig)
-    return {"out": str(out), "frames": len(ks), "fps": rate, "seconds": len(ks) / rate,
+    done = {"out": str(out), "frames": len(ks), "fps": rate, "seconds": len(ks) / rate,
             "width": w_px, "height": h_px, "bytes": out.stat().st_size}
+    if photoelastic:
+        done["fringe_value"] = fringe_value
+    return done
 
 
 def probe(path) -> dict:

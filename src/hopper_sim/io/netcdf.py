@@ -163,6 +163,43 @@ def wall_lines(ds):
     return seg.reshape(-1, 2, 2)
 
 
+# The arch census (scene.arches): name -> (dims, dtype, units, long name). Ragged per census as
+# netCDF's contiguous ragged arrays: arch_size counts each census' members on arch_member.
+ARCH_VARS = {
+    "arch_time": (("arch",), float, "s", "time of the arch census (a jam, before each release, at a jammed end)"),
+    "arch_jam": (("arch",), np.int64, "1", "the jam the census is of (index on the jam dimension)"),
+    "arch_kick": (("arch",), np.int64, "1", "the release that followed the census (index on kick; -1: none)"),
+    "arch_size": (("arch",), np.int64, "1", "members of the arch over the outlet (0: no spanning chain found)"),
+    "arch_span": (("arch",), float, "m", "horizontal distance between the arch's two end contacts with the walls"),
+    "arch_max_bond_angle": (("arch",), float, "degree",
+                            "largest angle a member forms with its two neighbours (Lozano et al. 2012)"),
+    "arch_load": (("arch",), float, "N", "vertical force of the walls on the arch's end members"),
+    "arch_member": (("arch_member",), np.int64, "1", "particle index of each member, left to right"),
+    "arch_x": (("arch_member",), float, "m", "member centre x at the census"),
+    "arch_y": (("arch_member",), float, "m", "member centre y at the census"),
+    "arch_radius": (("arch_member",), float, "m", "member radius"),
+    "arch_bond_angle": (("arch_member",), float, "degree",
+                        "angle of the member with its two neighbours, on the void's side (Lozano et al. 2012)"),
+}
+
+
+def arch_variables(rec) -> dict:
+    """The record's arch census as run-file variables, and kick_arch_broken per release."""
+    from ..scene.arches import members_of, release_broke
+
+    v = {}
+    for name, (dims, dtype, units, ln) in ARCH_VARS.items():
+        attrs = {"sample_dimension": "arch_member"} if name == "arch_size" else {}
+        v[name] = _var(dims, np.asarray(getattr(rec, name, []), dtype), units, ln, **attrs)
+    members = members_of(v["arch_size"].values, v["arch_member"].values)
+    broke = release_broke(v["arch_kick"].values, v["arch_jam"].values, members, rec.kick_released,
+                          len(rec.kick_time))
+    v["kick_arch_broken"] = _var(("kick",), broke, "1",
+                                 "1 if the release broke the arch it faced, 0 if it held, -1 unknown",
+                                 flag_values=[-1, 0, 1])
+    return v
+
+
 def to_dataset(rec, frames=True) -> xr.Dataset:
     """The run as a dataset; ``frames=False`` leaves the frames on their spool (see write_run)."""
     if rec.wall_segments is None:
@@ -230,6 +267,7 @@ def to_dataset(rec, frames=True) -> xr.Dataset:
     }
     for k, (val, units, ln) in scalars.items():
         v[k] = _var((), val, units, ln)
+    v.update(arch_variables(rec))
     coords = []
     if rec.frame_time or rec.snapshots:
         for name, (dims, labels, ln) in LABELS.items():

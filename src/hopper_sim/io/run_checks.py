@@ -49,6 +49,14 @@ VARIABLES = {
     "residual_particles": (), "discharged_particles": (),
     "atom_types": ("atom",), "wall_segments": ("wall", "endpoints"), "wall_present": ("wall",),
 }
+# The arch census (io.netcdf.ARCH_VARS), in run files since it was added: checked by
+# check_arches, which names an older file and the command that remakes it.
+ARCH_VARIABLES = {
+    "arch_time": ("arch",), "arch_jam": ("arch",), "arch_kick": ("arch",), "arch_size": ("arch",),
+    "arch_span": ("arch",), "arch_max_bond_angle": ("arch",), "arch_load": ("arch",),
+    "arch_member": ("arch_member",), "arch_x": ("arch_member",), "arch_y": ("arch_member",),
+    "arch_radius": ("arch_member",), "arch_bond_angle": ("arch_member",), "kick_arch_broken": ("kick",),
+}
 # With frames (a ``frame`` dimension): an AMBER trajectory (io.netcdf). The frame variables
 # themselves may be left out of what is checked (the written file's check does not load them).
 FRAME_VARIABLES = {
@@ -417,3 +425,27 @@ def check_scene_matches(ds, expected: dict, path, ignore=("threads",), remake=No
             a, b = have[key], want[key]
             sa, sb = (_fmt(a, b) if _is_number(a) and _is_number(b) else (_show(a), _show(b)))
             _fail(path, f"scene key {key} is {sa} in the file but {sb} in the config", remake)
+
+
+def check_arches(ds, path, remake=None):
+    """The arch census of a run file (``ARCH_VARIABLES``) is there and consistent: member counts
+    that add up, each census of a jam the file has. An older file without it is one RunFileError
+    line naming it and the way to recompute it (the census is taken during the simulation)."""
+    missing = [v for v in ARCH_VARIABLES if v not in ds.variables]
+    if missing:
+        cmd = remake if remake is not None else (
+            f"rm {path} && snakemake -j2 (or hopper-sim run SCENE.yaml --out {path}, SCENE.yaml "
+            "holding the file's scene attribute)")
+        raise RunFileError(f"{path}: no arch census (written before runs recorded one; missing "
+                           f"{', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''}); "
+                           f"recompute it by rerunning the run: {cmd}")
+    for name, dims in ARCH_VARIABLES.items():
+        if tuple(ds[name].dims) != dims:
+            _fail(path, f"{name} has dimensions {tuple(ds[name].dims)}, not {dims}", remake)
+    sizes = np.asarray(ds.arch_size.values, np.int64)
+    if (sizes < 0).any() or int(sizes.sum()) != ds.sizes.get("arch_member", 0):
+        _fail(path, f"the arch sizes add up to {int(sizes.sum())} members but arch_member holds "
+                    f"{ds.sizes.get('arch_member', 0)}", remake)
+    jams = np.asarray(ds.arch_jam.values, np.int64)
+    if jams.size and (jams.min() < 0 or (np.diff(jams) < 0).any()):
+        _fail(path, "arch_jam is not a non-decreasing list of jam indices", remake)

@@ -22,7 +22,7 @@ import numpy as np
 from ..engine.contacts import contact_forces
 from ..errors import RunStopped
 from ..io.frames import FrameSpool
-from . import checkpoint
+from . import arches, checkpoint
 from .build import build
 from .flow_rules import RELEASE, STOP, DischargeRules, FlowMonitor, near_outlet, outlet_rms_speed
 from .fill import settle
@@ -76,6 +76,20 @@ class RunRecord:
     # compiled steps, the list rebuilds and the rest (checks, frames, snapshots, kicks).
     phase_seconds: dict = field(default_factory=dict)
     rebuilds: dict = field(default_factory=dict)  # counts: settle, discharge, forced
+    # The arch census (scene.arches): one entry per stopped flow looked at, at each jam before
+    # each release and when a run ends jammed; members and their data flat, arch_size apiece.
+    arch_time: list = field(default_factory=list)       # s
+    arch_jam: list = field(default_factory=list)        # the jam (index into jam_time)
+    arch_kick: list = field(default_factory=list)       # the release that followed (-1: none)
+    arch_size: list = field(default_factory=list)       # members (0: no spanning chain)
+    arch_span: list = field(default_factory=list)       # m, between the end contacts
+    arch_max_bond_angle: list = field(default_factory=list)  # degrees
+    arch_load: list = field(default_factory=list)       # N, vertical wall reaction on the feet
+    arch_member: list = field(default_factory=list)     # particle indices, left to right
+    arch_x: list = field(default_factory=list)          # m, of each member at the census
+    arch_y: list = field(default_factory=list)
+    arch_radius: list = field(default_factory=list)     # m
+    arch_bond_angle: list = field(default_factory=list)  # degrees, one per member
 
     # The jam and release times are the flow monitor's own lists, read through.
     jam_time = _monitor_list("jam_time")
@@ -347,6 +361,9 @@ class Discharge:
                         rec.empty_time = verdict.empty_time
                 if verdict.jam_ends_run:
                     self._jam_snapshot(t)
+                    self._census(t, -1)
+                elif verdict.action == STOP and verdict.status == "jammed" and monitor.kick_time:
+                    self._census(t, -1)  # after releases that freed nothing: did the last break it?
                 if verdict.action == STOP:
                     break
                 if verdict.action == RELEASE:
@@ -361,10 +378,21 @@ class Discharge:
             rec.snapshots.append((t, "jam", contact_forces(eng), _positions(eng)))
             self.jam_snapshots -= 1
 
+    def _census(self, t, kick):
+        """The arch over the outlet now (scene.arches), recorded before release ``kick``."""
+        eng, rec = self.eng, self.rec
+        if not rec.monitor.jam_time:
+            return
+        pos = eng.pos
+        arch = arches.arch_of_contacts(contact_forces(eng), pos, eng.radius, eng.walls.segments,
+                                       eng.walls.active, self.cfg["hopper"]["opening"])
+        arches.record_census(rec, t, len(rec.monitor.jam_time) - 1, kick, arch, pos, eng.radius)
+
     def _kick(self, t, a):
         """Release a stopped flow: a tap moves every particle, a kick those of ``jam.kick``."""
         eng, rec, monitor, jam = self.eng, self.rec, self.rec.monitor, self.cfg["jam"]
         self._jam_snapshot(t)
+        self._census(t, len(monitor.kick_time))
         moved = a
         if self.release.kind == "kick" and jam["kick"] == "outlet":
             moved = a[near_outlet(eng.pos[a], jam["radius"])]
