@@ -76,3 +76,24 @@ def test_a_run_without_frames_is_refused_and_nothing_written(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no frames" in err and "\n" not in err.strip()
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["noframes.nc"]
+
+
+def test_a_photoelastic_movie_lights_the_loaded_disks(run, tmp_path, capsys):
+    """--photoelastic: the bed at t = 0 bears its weight, so its disks show fringes (bright
+    pixels on the black of crossed polarisers); the last frames, with the hopper empty, are dark."""
+    import imageio_ffmpeg
+
+    out = tmp_path / "pe.mp4"
+    assert main(["movie", str(run), "--out", str(out), "--photoelastic", "--every", "4", "--width", "160",
+                 "--json"]) == 0
+    said = json.loads(capsys.readouterr().out)
+    assert said["fringe_value"] > 0 and probe(out)["frames"] == said["frames"]
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    imgs = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3) for f in reader]
+
+    def bright(img):  # grey-to-white pixels inside the axes (not the colour bar, not the title)
+        h, w = img.shape[:2]
+        return int((img[int(0.13 * h):int(0.97 * h), int(0.05 * w):int(0.79 * w)].min(axis=2) > 60).sum())
+
+    assert bright(imgs[0]) > 2 * bright(imgs[-1]) + 200

@@ -117,7 +117,11 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
         cmap_pe.set_bad("black")
         pic = ax.imshow(np.zeros((2, 2)), extent=view, cmap=cmap_pe, vmin=0.0, vmax=1.0,
                         interpolation="nearest", origin="upper")
-        fig.colorbar(pic, cax=cax, label=f"intensity, f_σ = {fringe_value:.3g} N/m")
+        bar = fig.colorbar(pic, cax=cax, label=f"intensity, f_σ = {fringe_value:.3g} N/m")
+        fig.patch.set_facecolor("black")  # the dark field of crossed polarisers
+        bar.ax.yaxis.label.set_color("w")
+        bar.ax.tick_params(colors="w")
+        bar.set_ticks([0.0, 0.5, 1.0])
         ax.add_collection(LineCollection(walls, colors="w", linewidths=1.0))
     ax.add_collection(LineCollection(walls, colors="k", linewidths=1.5, alpha=0.0 if photoelastic else 1.0))
     col = EllipseCollection(2 * radius, 2 * radius, np.zeros(radius.size), units="xy",
@@ -128,7 +132,7 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
         col.set_visible(False)
     else:
         fig.colorbar(col, cax=cax, label=label)
-    title = ax.set_title("", fontsize=9)
+    title = ax.set_title("", fontsize=9, color="w" if photoelastic else "k")
     where = (f"{cfg['material']['model']}, θ = {cfg['hopper']['angle']:g}°, "
              f"D = {100 * cfg['hopper']['opening']:g} cm, seed {cfg['seed']}")
 
