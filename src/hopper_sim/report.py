@@ -444,6 +444,7 @@ def _optional(value):
 def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, avalanche_tail=None,
                  jam_probability=None, jamming_tau=None, jamming_laws=None, release_study=None,
                  calibration=None, movie=None, thesis_cost=None, full_size=None, release_runs=None,
+                 arches=None, arch_releases=None, jamming_arches=None, jamming_arch_walk=None,
                  **_redraw_when_changed):
     """report.md from the preset's tables (paths); the optional ones are None or an empty list
     when the preset has no such part. Further inputs (the figures, the intervals) are accepted
@@ -549,6 +550,11 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
     release_table = _optional(release_study)
     if release_table:
         lines.extend(release_study_section(pd.read_csv(release_table), config))
+    if _optional(arches) and _optional(arch_releases):
+        from .report_arches import arch_section
+
+        lines.extend(arch_section(_optional(arches), _optional(arch_releases), _optional(jamming_arches),
+                                  _optional(jamming_arch_walk)))
 
     lines.extend(fidelity_section(calibration))
 

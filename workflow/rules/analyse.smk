@@ -73,3 +73,17 @@ rule avalanches:
         code=ANALYSIS_CODE,
     script:
         "../scripts/avalanches.py"
+
+
+rule arch_tables:  # the arch census of every grid run (hopper_sim.analysis.arches)
+    input:
+        runs=RUN_FILES,
+    output:
+        arches=report(f"{ROOT}/tables/arches.csv", caption="../report/tables/arches.rst", category="Arches"),
+        releases=f"{ROOT}/tables/arch_releases.csv",
+    log:
+        f"{LOGS}/analyse/arch_tables.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/arches.py"

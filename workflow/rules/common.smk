@@ -76,7 +76,7 @@ def snapshot_run():
 
 def all_outputs():
     return (
-        [f"{ROOT}/report.md", f"{ROOT}/tables/runs.csv", f"{ROOT}/tables/beverloo.csv",
+        [f"{ROOT}/report.md", f"{ROOT}/tables/runs.csv", f"{ROOT}/tables/beverloo.csv", f"{ROOT}/tables/arches.csv",
          f"{ROOT}/tables/tau.csv", f"{ROOT}/tables/flow_laws.csv", f"{ROOT}/tables/avalanche_tail.csv"]
         + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=FIGURES, ext=["png", "pdf"])
         + [f"{ROOT}/figures/snapshot.mp4"]

@@ -79,3 +79,20 @@ rule jamming_flow_laws:
         code=ANALYSIS_CODE,
     script:
         "../scripts/flow_laws.py"
+
+
+rule jamming_arch_tables:  # the jamming study's arches, and the restricted random walk's J(D/d)
+    input:
+        runs=JAM_FILES,
+        jam_probability=f"{ROOT}/tables/jam_probability.csv",
+    output:
+        arches=f"{ROOT}/tables/jamming_arches.csv",
+        releases=f"{ROOT}/tables/jamming_arch_releases.csv",
+        walk=report(f"{ROOT}/tables/jamming_arch_walk.csv", caption="../report/tables/arch_walk.rst",
+                    category="Jamming"),
+    log:
+        f"{LOGS}/analyse/jamming_arch_tables.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/arches.py"

@@ -27,6 +27,10 @@ rule report:
         jamming_tau=[JAM_TABLES[k] for k in JAM_TABLES if k == "jamming_tau"],
         jamming_laws=[JAM_TABLES[k] for k in JAM_TABLES if k == "jamming_flow_laws"],
         release_study=RELEASE_TABLE,  # [] when the preset has no release study
+        arches=f"{ROOT}/tables/arches.csv",
+        arch_releases=f"{ROOT}/tables/arch_releases.csv",
+        jamming_arches=[f"{ROOT}/tables/jamming_arches.csv"] if JAM_FILES else [],
+        jamming_arch_walk=[f"{ROOT}/tables/jamming_arch_walk.csv"] if JAM_FILES else [],
         full_size=FULL_SIZE_TABLE,  # [] when the preset has no full-size study
         # the cost estimate's measured fraction of the scheduled steps uses these runs too
         release_runs=[RELEASE_RUNS] if RELEASE_FILES else [],

@@ -391,6 +391,9 @@ def force_chains(outputs, runs):
     top = fn.max() if fn.size else 1.0
     ax.add_collection(LineCollection(np.stack([a, b], 1), linewidths=0.2 + 3.0 * fn / top,
                                      colors="tab:red"))
+    from .arches import mark_arch  # the arch census' members, outlined (figures.arches)
+
+    arch = mark_arch(ax, ds, k, pos)
     # Zoom on the outlet region, where the arch is.
     d = cfg["hopper"]["opening"]
     ax.set_xlim(-6 * d, 6 * d)
@@ -399,7 +402,8 @@ def force_chains(outputs, runs):
     t = float(ds.snapshot_time.values[k])
     ax.set_title(f"normal forces {'at a jam' if kind == 'jam' else 'while flowing'}, t = {t:.2f} s\n"
                  f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * d:g} cm, seed {cfg['seed']}"
-                 f"\nline width ∝ F_n (mean {mean:.3g} N, max {top:.3g} N)", fontsize=8)
+                 f"\nline width ∝ F_n (mean {mean:.3g} N, max {top:.3g} N)"
+                 + (f"; the arch of {len(arch)} outlined in blue" if arch else ""), fontsize=8)
     _save(fig, outputs)
 
 
