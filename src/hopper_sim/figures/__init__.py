@@ -1,7 +1,7 @@
 """One function per picture of SPEC 5. Each takes ([png, pdf], **inputs by name) and writes both
 files; ``catalogue.FIGURES`` lists which inputs each is drawn from."""
 
-from .arches import arches, jamming_arches, photoelastic
+from .arches import arches, jamming_arches, photoelastic_still
 from .calibration import calibration
 from .flow_field import flow_field
 from .pictures import (avalanche_sizes, beverloo, empty_time, force_chains, jam_probability, jamming_tau,
@@ -9,4 +9,4 @@ from .pictures import (avalanche_sizes, beverloo, empty_time, force_chains, jam_
 
 __all__ = ["snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
            "jam_probability", "jamming_tau", "release_study", "force_chains", "flow_field", "work_precision",
-           "calibration", "arches", "jamming_arches", "photoelastic"]
+           "calibration", "arches", "jamming_arches", "photoelastic_still"]

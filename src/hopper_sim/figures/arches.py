@@ -5,7 +5,7 @@
   it broke the arch;
 - ``jamming_arches``: the jamming study's: the same size distribution against D/d, and To, Lai &
   Pak's restricted random walk beside the measured J(D/d);
-- ``photoelastic``: a jam's synthetic photoelastic picture (``figures.photoelastic``) from its
+- ``photoelastic_still``: a jam's synthetic photoelastic picture (``figures.photoelastic``) from its
   force snapshot, the arch outlined, beside the force chains (``pictures.force_chains``, which
   marks the arch with ``mark_arch``).
 """
@@ -156,7 +156,7 @@ def mark_arch(ax, ds, k, pos, colour="tab:blue"):
     return members
 
 
-def photoelastic(outputs, runs, fringe_value=None):
+def photoelastic_still(outputs, runs, fringe_value=None):
     """A jam's synthetic photoelastic picture: each disk's isochromatic intensity under the force
     snapshot's normal forces, the arch outlined (same zoom as the force-chain figure)."""
     from . import photoelastic as pe

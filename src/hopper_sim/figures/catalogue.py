@@ -32,7 +32,7 @@ FIGURES = (
     Figure("avalanche_sizes", "avalanche_sizes", (("curve", "avalanche_sizes"), ("tail", "avalanche_tail")),
            "avalanche_sizes", "Survival"),
     Figure("force_chains", "force_chains", (("runs", "run_files"),), "force_chains", "Force chains"),
-    Figure("photoelastic", "photoelastic", (("runs", "run_files"),), "photoelastic", "Force chains"),
+    Figure("photoelastic", "photoelastic_still", (("runs", "run_files"),), "photoelastic", "Force chains"),
     Figure("arches", "arches", (("arches", "arches"), ("releases", "arch_releases")), "arches", "Arches"),
     Figure("velocity_field", "flow_field", (("run", "snapshot_run"),), "velocity_field", "Velocity field"),
     Figure("jam_probability", "jam_probability", (("table", "jam_probability"),), "jam_probability",
