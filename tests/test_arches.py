@@ -167,7 +167,7 @@ def test_the_census_of_a_simulated_jam(blocked_run):
     ds = read_run(path)
     check_run(ds, path)
     check_arches(ds, path)
-    np.testing.assert_array_equal(ds.kick_arch_broken.values, [0, 0])  # the same disk held
+    np.testing.assert_array_equal(ds.arch_broken.values, [0, 0, -1])  # the same disk held
     (jam,) = study.census(ds)
     m = jam["members"][0]
     assert jam["radius"] == [pytest.approx(rec.radius[m])]

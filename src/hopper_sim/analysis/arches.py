@@ -4,7 +4,7 @@ walk as a prediction of J(D/d) from arch statistics.
 
 - ``census(ds)``: per jam of a run file (``io.run_checks.check_arches`` first), its arch at the
   jam (members left to right, their centres and radii, span, Lozano et al.'s angles, load) and
-  each release it met: whether it broke the arch (``kick_arch_broken``) and the energy it added;
+  each release it met: whether it broke the arch (``arch_broken``) and the energy it added;
 - ``arch_rows`` / ``release_rows``: the same as table rows (one per jam, one per release);
 - ``walk_probability`` / ``predicted_jam_probability``: the restricted random walk.
 
@@ -38,7 +38,8 @@ def census(ds) -> list[dict]:
     jam_time (its last exit), members (left to right), x, y, radius (m), size, span (m),
     span_over_D, bond_angles and max_bond_angle (degrees), load (N), and releases: one dict per
     release that met this jam (kick, time, broke: True / False / None unknown, energy J,
-    energy_fraction, speed m/s, released: flow resumed). No jam: an empty list."""
+    energy_fraction, speed m/s, released: flow resumed; arch_size and max_bond_angle of the
+    arch it met). No jam: an empty list."""
     sizes = np.asarray(ds.arch_size.values, np.int64)
     groups = [members_of(sizes, np.asarray(ds[k].values)) for k in
               ("arch_member", "arch_x", "arch_y", "arch_radius", "arch_bond_angle")]
@@ -46,7 +47,7 @@ def census(ds) -> list[dict]:
     kick_of = np.asarray(ds.arch_kick.values, np.int64)
     n_jams = int(ds.sizes.get("jam", 0))
     opening = float(ds.attrs["opening_m"])
-    broke = np.asarray(ds.kick_arch_broken.values, np.int64)
+    broke = np.asarray(ds.arch_broken.values, np.int64)
     out = []
     for jam in range(n_jams):
         rows = np.flatnonzero(jam_of == jam)
@@ -61,7 +62,7 @@ def census(ds) -> list[dict]:
             if k < 0 or k >= ds.sizes.get("kick", 0):
                 continue
             releases.append({"kick": k, "time": float(ds.kick_time.values[k]),
-                             "broke": None if broke[k] < 0 else bool(broke[k]),
+                             "broke": None if broke[d] < 0 else bool(broke[d]),
                              "energy": float(ds.kick_energy.values[k]),
                              "energy_fraction": float(ds.kick_energy_fraction.values[k]),
                              "speed": float(ds.kick_speed.values[k]),

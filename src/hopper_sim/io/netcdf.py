@@ -184,7 +184,9 @@ ARCH_VARS = {
 
 
 def arch_variables(rec) -> dict:
-    """The record's arch census as run-file variables, and kick_arch_broken per release."""
+    """The record's arch census as run-file variables, with arch_broken: whether the release
+    that followed each census broke its arch (on the arch dimension, so that the kick variables
+    stay the flow monitor's own)."""
     from ..scene.arches import members_of, release_broke
 
     v = {}
@@ -194,9 +196,11 @@ def arch_variables(rec) -> dict:
     members = members_of(v["arch_size"].values, v["arch_member"].values)
     broke = release_broke(v["arch_kick"].values, v["arch_jam"].values, members, rec.kick_released,
                           len(rec.kick_time))
-    v["kick_arch_broken"] = _var(("kick",), broke, "1",
-                                 "1 if the release broke the arch it faced, 0 if it held, -1 unknown",
-                                 flag_values=[-1, 0, 1])
+    kick = v["arch_kick"].values
+    per_census = np.array([broke[k] if 0 <= k < broke.size else -1 for k in kick], np.int8)
+    v["arch_broken"] = _var(("arch",), per_census, "1",
+                            "1 if the release after the census (arch_kick) broke this arch, 0 if it held, "
+                            "-1 unknown or no release", flag_values=[-1, 0, 1])
     return v
 
 

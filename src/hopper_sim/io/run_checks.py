@@ -55,7 +55,7 @@ ARCH_VARIABLES = {
     "arch_time": ("arch",), "arch_jam": ("arch",), "arch_kick": ("arch",), "arch_size": ("arch",),
     "arch_span": ("arch",), "arch_max_bond_angle": ("arch",), "arch_load": ("arch",),
     "arch_member": ("arch_member",), "arch_x": ("arch_member",), "arch_y": ("arch_member",),
-    "arch_radius": ("arch_member",), "arch_bond_angle": ("arch_member",), "kick_arch_broken": ("kick",),
+    "arch_radius": ("arch_member",), "arch_bond_angle": ("arch_member",), "arch_broken": ("arch",),
 }
 # With frames (a ``frame`` dimension): an AMBER trajectory (io.netcdf). The frame variables
 # themselves may be left out of what is checked (the written file's check does not load them).
