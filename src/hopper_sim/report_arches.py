@@ -18,7 +18,10 @@ def _md(df: pd.DataFrame) -> str:
 def _breaks(releases: pd.DataFrame) -> pd.DataFrame:
     """Per angle: releases that met an arch with and without a defect (largest angle above
     180°), the fraction of each that broke it, and the median energy of those that did."""
-    rel = releases[np.isfinite(releases.broke) & np.isfinite(releases.max_bond_angle)]
+    if releases.empty:
+        return pd.DataFrame()
+    broke, angle = (pd.to_numeric(releases[c], errors="coerce") for c in ("broke", "max_bond_angle"))
+    rel = releases[np.isfinite(broke) & np.isfinite(angle)].astype({"broke": float, "max_bond_angle": float})
     rows = []
     for (m, a), g in rel.groupby(["model", "angle"]):
         for label, part in (("≤ 180°", g[g.max_bond_angle <= 180]), ("> 180° (defect)", g[g.max_bond_angle > 180])):
