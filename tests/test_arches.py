@@ -142,7 +142,7 @@ def test_the_walk_needs_more_disks_and_luck_for_wider_outlets():
 BLOCKED = {"container": {"width": 0.10, "height": 0.20}, "hopper": {"angle": 60.0, "opening": 0.005},
            "particles": {"count": 150}, "time": {"max_time": 10.0},
            "jam": {"window": 0.1, "max_failed_kicks": 2, "release": "tap", "max_energy": 0.3},
-           "output": {"frames_per_second": 0, "force_times": []}}
+           "output": {"frames_per_second": 0, "force_times": [], "forces_at_jams": 1}}
 
 
 @pytest.fixture(scope="module")
@@ -201,3 +201,36 @@ def test_a_run_without_jams_has_an_empty_census(blocked_run, tmp_path, capsys):
     assert cli.main(["arches", str(path)]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "no arch census" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_tables_figures_and_report_section_of_a_census(blocked_run, tmp_path):
+    import pandas as pd
+
+    from hopper_sim import figures
+    from hopper_sim.figures.arches import arch_at
+    from hopper_sim.report_arches import arch_section
+
+    rec, path = blocked_run
+    found, releases = study.arch_tables([path])
+    assert list(found["size"]) == [1] and list(releases.broke) == [0.0, 0.0]
+    assert found.first_broke.isna().all() or found.first_broke.iloc[0] == 0.0
+    ds = read_run(path)
+    assert arch_at(ds, float(ds.snapshot_time.values[0])) == [rec.arch_member[0]]
+    jp = pd.DataFrame({"model": "plastic", "angle": 60.0, "D_over_d": [1.5, 2.5, 3.5], "J": [1.0, 0.6, 0.1]})
+    walk = study.rrw_table(jp, found, walks=2000)
+    assert list(walk.D_over_d) == [1.5, 2.5, 3.5] and np.all(np.diff(walk.J_uniform) < 0)
+    tables = {}
+    for name, table in (("arches", found), ("releases", releases), ("walk", walk),
+                        ("none", found.iloc[:0]), ("no_releases", releases.iloc[:0])):
+        tables[name] = tmp_path / f"{name}.csv"
+        table.to_csv(tables[name], index=False)
+    outs = {k: [tmp_path / f"{k}.png"] for k in ("grid", "jamming", "still", "empty", "chains")}
+    figures.arches(outs["grid"], tables["arches"], tables["releases"])
+    figures.jamming_arches(outs["jamming"], tables["arches"], tables["walk"], tables["releases"])
+    figures.photoelastic_still(outs["still"], [str(path)])
+    figures.arches(outs["empty"], tables["none"], tables["no_releases"])
+    figures.force_chains(outs["chains"], [str(path)])
+    assert all(p[0].stat().st_size > 1000 for p in outs.values())
+    text = "\n".join(arch_section(tables["arches"], tables["releases"], tables["arches"], tables["walk"]))
+    assert "1 with an arch found" in text and "restricted random walk" in text
+    assert "0 with an arch found" in "\n".join(arch_section(tables["none"], tables["no_releases"]))

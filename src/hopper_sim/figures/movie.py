@@ -113,8 +113,7 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
         if fringe_value is None:
             fringe_value = pe.movie_fringe_value(ds, ks, radius, segments, material)
         thickness = material[5]
-        cmap_pe = plt.get_cmap("gray").copy()
-        cmap_pe.set_bad("black")
+        cmap_pe = plt.get_cmap("gray").with_extremes(bad="black")
         pic = ax.imshow(np.zeros((2, 2)), extent=view, cmap=cmap_pe, vmin=0.0, vmax=1.0,
                         interpolation="nearest", origin="upper")
         bar = fig.colorbar(pic, cax=cax, label=f"intensity, f_σ = {fringe_value:.3g} N/m")
