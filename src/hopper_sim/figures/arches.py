@@ -182,7 +182,7 @@ def photoelastic_still(outputs, runs, fringe_value=None):
         ref = float(np.percentile(fn, pe.REFERENCE_PERCENTILE)) if fn.size else 1.0
         fringe_value = pe.fringe_value_for(ref if ref > 0 else 1.0, 2 * float(radius.mean()))
     thickness = pe.scene_material(cfg)[5]
-    img, extent = pe.render(pos, radius, loads, thickness, fringe_value, view, 600 / (12 * d))
+    img, extent = pe.render(pos, radius, loads, thickness, fringe_value, view, 1000 / (12 * d))
     cmap = plt.get_cmap("gray").with_extremes(bad="black")
     ax.imshow(img, extent=extent, cmap=cmap, vmin=0, vmax=1, interpolation="nearest", origin="upper")
     ax.add_collection(LineCollection(wall_lines(ds), colors="w", linewidths=1.0))
