@@ -127,6 +127,7 @@ def test_release_broke_from_the_censuses_of_a_jam():
     out = arches.release_broke(kick, jam, members, [False, False, True, False], 4)
     np.testing.assert_array_equal(out, [1, 0, 1, 0])
     assert arches.release_broke([0], [0], [[1]], [False], 1)[0] == -1  # nothing after it: unknown
+    assert arches.release_broke([0], [0], [[]], [True], 1)[0] == -1     # no arch before it
 
 
 def test_the_walk_needs_more_disks_and_luck_for_wider_outlets():

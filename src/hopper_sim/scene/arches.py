@@ -223,14 +223,16 @@ def release_broke(arch_kick, arch_jam, arch_members, kick_released, n_kicks):
 
     A release that set the flow going again broke its arch. One that freed nothing broke it if
     the next census of the same jam (before the next release, or when the run ended jammed)
-    found another set of members; with no census after it, unknown."""
+    found another set of members; with no census after it, or no arch found before it, unknown."""
     out = np.full(n_kicks, -1, np.int8)
     census_of = {int(k): c for c, k in enumerate(arch_kick) if k >= 0}
     for k in range(n_kicks):
+        c = census_of.get(k)
+        if c is not None and len(arch_members[c]) == 0:
+            continue  # no arch was found before it: nothing to break
         if k < len(kick_released) and kick_released[k]:
             out[k] = 1
             continue
-        c = census_of.get(k)
         if c is None:
             continue
         later = [d for d in range(c + 1, len(arch_kick)) if arch_jam[d] == arch_jam[c]]
