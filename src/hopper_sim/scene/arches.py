@@ -183,10 +183,6 @@ def arch_of_contacts(contacts, pos, radius, segments, present, opening, **kw):
 
 
 # The census as a run records it: plain lists, one entry per census (RunRecord.arch_*) ----------
-CENSUS_FIELDS = ("arch_time", "arch_jam", "arch_kick", "arch_size", "arch_span", "arch_max_bond_angle",
-                 "arch_load", "arch_member", "arch_x", "arch_y", "arch_radius", "arch_bond_angle")
-
-
 def record_census(rec, t, jam, kick, arch, pos, radius):
     """Append one census (``arch`` None: no spanning chain found, 0 members) to the record's
     arch_* lists: at jam ``jam`` (index), before release ``kick`` (index; -1: none follows)."""
