@@ -39,7 +39,7 @@ def test_beverloo_intervals_cover_the_truth_95_percent_of_the_time():
 
 
 def test_beverloo_exact_data_and_the_thesis_experiment_line():
-    # SPEC 1: 4.4918 (4.5 - 0.95) ^ 1.5 g/s empties 1024.65 g in 16.1 s.
+    # docs/model.md#thesis-numbers: 4.4918 (4.5 - 0.95) ^ 1.5 g/s empties 1024.65 g in 16.1 s.
     assert empty_time_from_line(0.95, 4.4918, 4.5) == pytest.approx(16.1, abs=0.05)
     d = np.array([2.9, 3.3, 3.7, 4.1, 4.5] * 2)
     a = np.array([15.0] * 5 + [60.0] * 5)

@@ -22,7 +22,7 @@ def test_collide_json_fields_and_hertz_numbers(capsys):
     m = 4 / 3 * math.pi * 0.00301**3 * 1035
     e_star = mat.effective_modulus(4.8e6, 0.5, 4.8e6, 0.5)
     assert out["contact_time"] == pytest.approx(mat.hertz_contact_time(m / 2, 0.001505, e_star, 1.0), rel=0.01)
-    assert out["restitution"] == pytest.approx(1.0, abs=0.01)  # the default dt's accuracy (README)
+    assert out["restitution"] == pytest.approx(1.0, abs=0.01)  # the default dt's accuracy (docs/model.md#time-step)
 
 
 def test_collide_target_restitution_and_oblique_wall(capsys):

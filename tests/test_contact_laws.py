@@ -1,4 +1,4 @@
-"""Contact laws against closed forms (SPEC 2), through the single-contact laboratory."""
+"""Contact laws against closed forms (docs/model.md#contact-laws), through the single-contact laboratory."""
 
 import math
 
@@ -31,7 +31,7 @@ def test_undamped_hertz_contact_time_overlap_force(speed, wall):
     assert res.max_force == pytest.approx(mat.hertz_max_force(m_star, r_star, e_star, speed), rel=0.02)
     fine = collide(c, D, speed=speed, wall=wall, steps_per_contact=50)
     assert fine.max_force == pytest.approx(mat.hertz_max_force(m_star, r_star, e_star, speed), rel=1e-3)
-    assert res.restitution == pytest.approx(1.0, abs=0.01)  # the default dt's accuracy (README)
+    assert res.restitution == pytest.approx(1.0, abs=0.01)  # the default dt's accuracy (docs/model.md#time-step)
 
 
 def test_unequal_sizes_use_effective_mass_and_radius():
@@ -76,7 +76,7 @@ def test_thornton_ning_restitution_closed_form(ratio, wall):
 def test_plastic_law_is_hertz_below_yield():
     c = frictionless(model="plastic", yield_force=10.0)
     res = collide(c, D, speed=0.3)
-    assert res.restitution == pytest.approx(1.0, abs=0.01)  # the default dt's accuracy (README)
+    assert res.restitution == pytest.approx(1.0, abs=0.01)  # the default dt's accuracy (docs/model.md#time-step)
     assert res.max_overlap == pytest.approx(mat.hertz_max_overlap(M / 2, R / 2, c.e_star_pp, 0.3), rel=0.01)
 
 

@@ -187,7 +187,7 @@ def test_the_full_size_study_runs_the_thesis_scene_not_the_presets(tmp_path):
     assert sorted(runs.model) == ["elastic", "plastic"] and (runs.particles == 120).all()
     assert runs.particle_steps_per_second.gt(0).all()
     text = "\n".join(full_size_section(runs))
-    for model, thesis_dem in (("plastic", "12.5"), ("elastic", "13.17")):  # SPEC 1, section 5.2
+    for model, thesis_dem in (("plastic", "12.5"), ("elastic", "13.17")):  # docs/model.md#thesis-numbers, thesis section 5.2
         row = next(line for line in text.splitlines() if f"| {model} " in line)
         assert "15.87" in row and thesis_dem in row
         assert f"{runs.set_index('model').empty_time[model]:.4g}"[:4] in row

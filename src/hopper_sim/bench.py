@@ -20,7 +20,7 @@ from .thesis import DIAMETERS_M as THESIS_DIAMETERS, NUMBER_FRACTIONS as THESIS_
 # largest beads side by side (one bead in a narrower box overlaps both walls and blows up).
 MIN_PARTICLES = math.ceil(THESIS_PARTICLES * (2 * max(THESIS_DIAMETERS) / WIDTH_M) ** 2)
 # The bed's time step, s. At rest it costs the same at any step (0.996 at 5.02e-5 s against this,
-# README "Performance"); a flow's cost per step does depend on it.
+# docs/performance.md); a flow's cost per step does depend on it.
 BED_DT = 2e-5
 
 

@@ -16,7 +16,7 @@ from .scene import config as scene_config
 from .thesis import PARTICLE_MASS_G as THESIS_PARTICLE_MASS_G
 
 # Throughput of one core on a discharge run, fill included (particle-steps per second),
-# measured on this project's 2-core reference machine: see README "Performance".
+# measured on this project's 2-core reference machine: see docs/performance.md.
 PARTICLE_STEPS_PER_CORE_S = 1.0e7
 
 

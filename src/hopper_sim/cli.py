@@ -30,7 +30,7 @@ def _collide(args):
             raise ParameterError("--target-restitution needs --at-speed V (m/s)")
         contact = calibrated(contact, args.target_restitution, args.at_speed, **pair)
     elif getattr(args, NORMAL_LAWS[args.model].calibrated) is None:
-        # The project default (SPEC 2): e = 0.7 at 0.5 m/s on the same pair.
+        # The project default (docs/model.md#contact-laws): e = 0.7 at 0.5 m/s on the same pair.
         contact = calibrated(contact, 0.7, 0.5, **pair)
     res = collide(contact, args.diameter, args.diameter2, args.speed, args.angle, args.wall, dt=args.dt,
                   shape=args.shape, thickness=args.thickness)

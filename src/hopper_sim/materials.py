@@ -45,7 +45,7 @@ def effective_mass(m1: float, m2: float = math.inf) -> float:
 
 
 def hertz_stiffness(e_star: float, r_star: float) -> float:
-    """k_n in F = k_n alpha^(3/2) (SPEC 2: the sqrt(R*) the thesis' eq. 2.2 drops)."""
+    """k_n in F = k_n alpha^(3/2) (docs/model.md#departures: the sqrt(R*) the thesis' eq. 2.2 drops)."""
     return 4.0 / 3.0 * e_star * math.sqrt(r_star)
 
 
@@ -89,7 +89,7 @@ def thornton_ning_restitution(impact_speed: float, v_yield: float) -> float:
 
 
 def mindlin_stiffness_ratio(poisson: float) -> float:
-    """k_t / k_n' = (1 - nu) / (1 - nu/2) (SPEC 2, eq. 2.10), k_n' the incremental normal stiffness."""
+    """k_t / k_n' = (1 - nu) / (1 - nu/2) (docs/model.md#tangential, eq. 2.10), k_n' the incremental normal stiffness."""
     return (1.0 - poisson) / (1.0 - 0.5 * poisson)
 
 

@@ -135,7 +135,7 @@ def deep_overlap_section(runs: pd.DataFrame, scene: dict) -> list[str]:
             f"30 %.{heaviest} In these runs up to {deep} contacts at a time were deeper than "
             f"10 %, outside the small-strain range that Hertz and Thornton & Ning assume "
             f"(α ≪ R); a taller bed loads its contacts more (the full-size thesis bed has "
-            f"hundreds: README, `benchmarks/thesis_cases.py`).{weights} A yield force chosen to give e = 0.7 at 0.5 m/s "
+            f"hundreds: `benchmarks/thesis_cases.py`, docs/model.md#overlaps).{weights} A yield force chosen to give e = 0.7 at 0.5 m/s "
             f"says nothing about static loads: the thesis' F_y makes the bed plastically flattened "
             f"wherever it is loaded, not only where grains collide.\n")
     return lines
@@ -294,7 +294,7 @@ def full_size_section(runs: pd.DataFrame) -> list[str]:
              f"The thesis' own container (43 cm) and fill ({THESIS_PARTICLES} particles), so that the empty "
              "time needs no scaling; one run per model and seed. The steady rate is the 20–80 % steady "
              f"mass rate; the experiment's fill weighs {TOTAL_MASS_G:g} g, the thesis' spheres of the same "
-             "count weigh more (SPEC 1).\n"]
+             "count weigh more (docs/model.md#thesis-numbers).\n"]
     ref = {(float(q["angle_deg"]), float(q["opening"])): q for q in empty_time_reference()}
     rows = []
     for _, r in runs.sort_values(["angle", "opening", "model", "seed"]).iterrows():
@@ -369,7 +369,7 @@ def fidelity_section(paths) -> list[str]:
 
     par, pts, fid = (pd.read_csv(named[k]) for k in ("calibration", "calibration_points", "calibration_fidelity"))
     lines = ["## Fidelity: calibrated against the experiment\n",
-             "`snakemake -j2 calibrate` (README \"Calibration\"): designed runs over the free parameters, "
+             "`snakemake -j2 calibrate` (docs/analyses.md#calibration): designed runs over the free parameters, "
              "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
              "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
              "are the experiment's definition (its fill over the empty time), from the steady rate of the "
@@ -458,7 +458,7 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
     if preset.get("quick", False):
         lines.append(
             "> **This is the quick preset**: a scaled-down hopper with the thesis' particles and contact "
-            "laws. The full study is `snakemake -j2 --configfile config/thesis.yaml` (see README).\n")
+            "laws. The full study is `snakemake -j2 --configfile config/thesis.yaml` (docs/workflow.md#presets).\n")
     scene = campaign.scene_for(config, **campaign.runs(config)[0])
     c, p = scene["container"], scene["particles"]
     lines.append(f"Scene: container {100 * c['width']:g} cm wide, {p['count']} particles "
@@ -494,7 +494,7 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                 big = big[(big.model == model) & big.emptied.astype(bool)]
                 row["ours at full size (s)"] = f"{big.empty_time.mean():.2f}" if len(big) else "not run"
             ref_rows.append(row)
-    lines.append("Quoted empty times (SPEC 1) beside ours. Scaling a smaller fill's empty time by 8750/N "
+    lines.append("Quoted empty times (docs/model.md#thesis-numbers) beside ours. Scaling a smaller fill's empty time by 8750/N "
                  "overstates it somewhat (the final emptying of the funnel weighs more in a small fill)"
                  + ("; the full-size study's runs need no scaling (section below).\n" if full is not None
                     else "; `config/thesis.yaml` runs these cases at full size.\n"))

@@ -1,4 +1,4 @@
-"""The thesis' and the experiment's numbers (SPEC 1), read from the one file the package ships
+"""The thesis' and the experiment's numbers (docs/model.md#thesis-numbers), read from the one file the package ships
 (``data/thesis-values.yaml``), and the g every part of the code uses."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 # snakemake -j2 calibrate: fit the free contact parameters of calibration: to the experiment's
-# Beverloo lines (README "Calibration"). Its runs are ordinary campaign runs (rule simulate, same
+# Beverloo lines (docs/analyses.md#calibration). Its runs are ordinary campaign runs (rule simulate, same
 # layout and scene-hash identity); it is not part of the default target.
 
 # {path: resolved scene} of the designed runs (and the reference runs of the thesis' model).

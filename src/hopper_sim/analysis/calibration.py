@@ -92,7 +92,7 @@ def case_ratios(flux_ratio, cases: pd.DataFrame, field="calibration.flux_ratio")
     """The box correction at each case (columns angle, opening): ``flux_ratio`` one number for
     every case, or measured anchors [{angle, opening, ratio}] (``box_flux_ratio``), linear in the
     opening between an angle's anchors and held at the nearest one beyond them. An angle with no
-    anchor is an error: the correction differs between angles (README "Calibration")."""
+    anchor is an error: the correction differs between angles (docs/analyses.md#calibration)."""
     if not isinstance(flux_ratio, (list, tuple)):
         return np.full(len(cases), float(flux_ratio))
     by_angle = {}
@@ -132,8 +132,8 @@ def box_flux_ratio(full, small) -> dict:
     full-size flux with its stops, as the experiment's empty time counts them.
 
     The fit uses ``ratio``: how long a run stands jammed before a tap frees it is the release
-    rule's (SPEC), not a property calibrated here, and one run's jam count scatters too much to
-    anchor a correction on (README "Calibration")."""
+    rule's (docs/model.md#jam-rules), not a property calibrated here, and one run's jam count scatters too much to
+    anchor a correction on (docs/analyses.md#calibration)."""
     from .flux import steady_area_rate, whole_discharge_area_flux
 
     f = np.array([whole_discharge_area_flux(ds) for ds in full])
@@ -574,7 +574,7 @@ def point_table(fits: dict) -> pd.DataFrame:
 # (20-80 % of the discharge, jam stops out) suits a small container; a full-size design compares
 # what the experiment measured, the fill over the empty time, jam stops and all, or that time
 # less the stops (flowing_time) where small openings jam: how long a jam stands before a tap
-# frees it is the release rule's (SPEC), and at 2.9 cm it can be half the discharge.
+# frees it is the release rule's (docs/model.md#jam-rules), and at 2.9 cm it can be half the discharge.
 OBSERVABLES = {"steady_rate": "steady_area_rate", "empty_time": "whole_area_rate",
                "flowing_time": "flowing_area_rate"}
 

@@ -1,4 +1,4 @@
-"""The thesis' and the experiment's numbers (SPEC 1), as shipped with the package."""
+"""The thesis' and the experiment's numbers (docs/model.md#thesis-numbers), as shipped with the package."""
 
 from __future__ import annotations
 

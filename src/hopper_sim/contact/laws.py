@@ -1,4 +1,4 @@
-"""Contact laws as small numba functions, one job each (SPEC 2).
+"""Contact laws as small numba functions, one job each (docs/model.md#contact-laws).
 
 Sign conventions: ``alpha`` > 0 is the overlap, ``alpha_dot`` > 0 a closing normal velocity,
 the returned normal force is repulsive and never negative.
@@ -130,7 +130,7 @@ def line_contact_solve(alpha, r_sum):
     """(t, q): t = ln(4 r_sum / q) and q = P / (pi E* L) of a line contact pressed by ``alpha``
     (Johnson, Contact Mechanics, eq. 5.36, two bodies of one material:
     alpha = q (ln(4 r_sum / q) - 1), r_sum = R1 + R2; a flat wall: r_sum = R of the disk, see
-    README "Disks").
+    docs/model.md#disks).
 
     The logarithm's length scale is each body's own radius: the approach is that of the
     centres. With t, alpha / (4 r_sum) = e^-t (t - 1): the root of f(t) = t - ln(t - 1) - L,

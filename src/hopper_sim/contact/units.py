@@ -55,7 +55,7 @@ class NormalLaw:
     calibrate: object = field(default=None, compare=False, repr=False)
     # Default dt = safety x min(contact time, Rayleigh time), per shape: the cheapest of
     # 0.2, 0.1, 0.05, 0.04 whose restitution stays within 1 % of a finely resolved collision's
-    # at 0.1-2 m/s, pair and wall (README "Time step"). A damping force that starts with a
+    # at 0.1-2 m/s, pair and wall (docs/model.md#time-step). A damping force that starts with a
     # jump at first touch (the restitution law; on disks even more) converges at first order.
     safety: dict = field(default_factory=dict)
 

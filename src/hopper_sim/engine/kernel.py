@@ -14,7 +14,7 @@ chunk count on any number of threads. Velocity Verlet runs a call in one paralle
 workers meeting at barriers between the phases of a step (``advance_team``, ``team``); the
 other integrators start a parallel loop per phase (``advance``). Both run the same per-chunk
 functions. A scene's laws and sub-models are compiled in, those it does not use left out
-(SPEC 2); their forces come from ``contact.dispatch``.
+(docs/model.md#contact-laws); their forces come from ``contact.dispatch``.
 
 Deep overlaps are told from numerical runaway. A contact deeper than ``OVERLAP_RECORD`` of the
 smaller radius is counted; one deeper than ``OVERLAP_CHECK`` that is still closing fast enough

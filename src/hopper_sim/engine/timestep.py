@@ -1,4 +1,4 @@
-"""Automatic time step from the material: the Hertz contact time and the Rayleigh time (SPEC 3)."""
+"""Automatic time step from the material: the Hertz contact time and the Rayleigh time (docs/model.md#time-step)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from .. import materials as mat
 from ..errors import ParameterError
 
-# Chosen by the work-precision study (`snakemake -j2 verify`, README "Time step"): the cheapest
+# Chosen by the work-precision study (`snakemake -j2 verify`, docs/model.md#time-step): the cheapest
 # fraction whose time-step errors stay below 1 % on the binary collision and below the
 # seed-to-seed standard error of the discharge rate.
 DEFAULT_SAFETY = 0.2

@@ -1,4 +1,4 @@
-"""One function per picture of SPEC 5. Each takes ([png, pdf], **inputs by name) and writes both
+"""One function per picture of docs/analyses.md#figures. Each takes ([png, pdf], **inputs by name) and writes both
 files; ``catalogue.FIGURES`` lists which inputs each is drawn from."""
 
 from .calibration import calibration

@@ -1,6 +1,6 @@
 """One discharge of the hopper: fill, release at t = 0, exits, jams and their release, empty time.
 
-The simulation side of SPEC 4: every ``time.check_interval`` s the particles ``empty.exit_margin``
+The simulation side of docs/model.md#jam-rules: every ``time.check_interval`` s the particles ``empty.exit_margin``
 below the outlet leave, frames and force snapshots are taken, and ``flow_rules.DischargeRules``
 gives its verdict on what an experimenter would see: go on, release a jam (``jam_release``: a
 tap or a kick, escalating, within an energy bound), or stop emptied, jammed, or at

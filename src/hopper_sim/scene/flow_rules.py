@@ -1,4 +1,4 @@
-"""The flow rules of a discharge (SPEC 4), on what an experimenter sees and nothing else: when
+"""The flow rules of a discharge (docs/model.md#jam-rules), on what an experimenter sees and nothing else: when
 particles leave, how many are left, where the top-most one is, how fast those at the outlet move.
 
 - ``FlowMonitor``: jams and releases, a small state machine fed after every check. Its record
@@ -96,7 +96,7 @@ def flow_exits(exits, releases, wake):
 
 
 def flat_end_of_flow(exits, releases, t, window, trickle, wake):
-    """A flat-bottomed hopper (SPEC 4): the flow has ended at time t if at most ``trickle`` flow
+    """A flat-bottomed hopper (docs/model.md#empty-time): the flow has ended at time t if at most ``trickle`` flow
     exits (``flow_exits``) fell in the last ``window`` s; the end of flow is then the last flow
     exit before that quiet stretch. Returns that time, or None while the flow goes on."""
     flow = flow_exits(exits, releases, wake)

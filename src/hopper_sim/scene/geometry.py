@@ -1,4 +1,4 @@
-"""The Duke hopper as wall segments (SPEC 1): side walls, two inclined walls, a slide plate.
+"""The Duke hopper as wall segments (docs/model.md#geometry): side walls, two inclined walls, a slide plate.
 
 The outlet edges are corners (a particle can touch the lip itself); joints between walls are
 not, so a particle in a concave joint touches each face once and no end point twice.

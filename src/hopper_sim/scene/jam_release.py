@@ -1,4 +1,4 @@
-"""How a stopped flow is set going again (SPEC 4): kick, tap or none, and the bound on both.
+"""How a stopped flow is set going again (docs/model.md#jam-rules): kick, tap or none, and the bound on both.
 
 - ``kick`` (the thesis' method): every kicked particle gets the same speed in a direction of its
   own, drawn at random;

@@ -1,4 +1,4 @@
-# The scene config (SI units). Defaults are the thesis scene (SPEC.md section 1).
+# The scene config (SI units). Defaults are the thesis scene (docs/model.md#scene).
 # Checked by hopper_sim.scene.config.resolve before anything runs (hopper-sim validate, run and the
 # workflow): every number must be finite (.nan, .inf refused, also in lists); an integer key takes
 # an integral float too (300.0, 1e3), stored as an int; further rules are in the descriptions.
@@ -188,7 +188,7 @@ properties:
     additionalProperties: false
     properties:
       skin: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.15,
-             description: "neighbour-list skin of a particle at rest, fraction of the smallest diameter; only a matter of speed, never of the result. 0.15 with a horizon of 40 steps was the fastest on the thesis case (benchmarks/whole_run.py, README Performance); with no horizon 0.5 was"}
+             description: "neighbour-list skin of a particle at rest, fraction of the smallest diameter; only a matter of speed, never of the result. 0.15 with a horizon of 40 steps was the fastest on the thesis case (benchmarks/whole_run.py, docs/performance.md); with no horizon 0.5 was"}
       horizon: {type: integer, minimum: 0, default: 40,
                 description: "steps: each particle's half skin grows by the distance it covers in this many steps at its speed when the list is built (at most the smallest diameter), so fast particles stop forcing rebuilds and slow ones keep short rows; 0: one skin for all. Only a matter of speed, never of the result"}
     default: {}
