@@ -1,15 +1,18 @@
-# The default preset: quick. `make results` (venv, then `snakemake -j2`) took 19 min 16 s on 2 cores
-# from a fresh clone (2026-12-17 12:12; 22 min 53 s in a slow phase that morning; README "Set-up").
+# The default preset: quick. `make results` (venv, then `snakemake -j2`) runs it; about a quarter
+# of an hour on 2 cores (docs/workflow.md#presets).
 preset:
   name: quick
   quick: true
   description: >
     A scaled-down hopper with the thesis' particles (0.770/0.602 cm, 38/62 %), contact laws and
-    material: 25 cm wide instead of 43 cm, which keeps the discharge rate comparable because the
-    width exceeds both 2.5 D and D + 30 d at every opening (Nedderman; thesis section 3.2.3),
-    and 1500 particles instead of 8750. Two angles with four openings each, both material
-    models, one seed per case, and a survival study of twelve plastic seeds at 30 deg, 2.9 cm;
-    the thesis' 60 deg / 4.5 cm case at full size.
+    material: 25 cm wide instead of 43 cm, and 1500 particles instead of 8750. The width exceeds
+    both 2.5 D and D + 30 d at every opening (Nedderman; thesis section 3.2.3), but the box does
+    not keep the full hopper's discharge rate: its bed starts low, and it flows slower than the
+    full hopper does over its whole discharge (compare the full-size study's 60 deg / 4.5 cm
+    run with the grid's), so its rates and empty times compare between its own runs. Two
+    angles with four openings each, both material models, one seed per case, and a survival
+    study of twelve plastic seeds at 30 deg, 2.9 cm; the thesis' 60 deg / 4.5 cm case at full
+    size.
   leaves_out: >
     The angles 0, 30 (outside the survival study) and 45 deg; the openings 3.1, 3.5, 3.7, 4.1,
     4.3 cm; more than one seed per grid case; the full container (43 cm, 8750 particles) and

@@ -1,4 +1,4 @@
-# The full study of the thesis (SPEC.md section 1): 8750 particles in the 43 cm hopper.
+# The full study of the thesis (docs/model.md#scene): 8750 particles in the 43 cm hopper.
 #   snakemake -j2 --configfile config/thesis.yaml      (report states its expected core-hours)
 preset:
   name: thesis
@@ -56,12 +56,12 @@ release_study:
     - {release: tap, tap_speed: 0.025, max_energy: 0.125}
     - {release: kick}
 # Calibration to the experiment (snakemake -j2 calibrate --configfile config/thesis.yaml
-# --set-threads simulate=1; not part of the default target; README "Calibration"). The model: the
+# --set-threads simulate=1; not part of the default target; docs/analyses.md#calibration). The model: the
 # experiment's disks between its plates: disks (Hertz line contacts; elastic, since Thornton &
 # Ning is for spheres) with face friction on the plates at a load of 0.2 of each disk's weight;
 # free: the particle friction mu (0.2-0.9) and the plate friction (0-1, i.e. mu_p N up to 0.2 m g).
-# Steady flux in the quick preset's 25 cm container (the rate is kept: the width exceeds 2.5 D and
-# D + 30 d), at the experiment's two Beverloo lines, 15 and 60 deg, D = 2.9, 3.7, 4.5 cm; 16 Latin
+# Steady flux in the quick preset's 25 cm container (which does not keep the full hopper's rate:
+# hence flux_ratio below), at the experiment's two Beverloo lines, 15 and 60 deg, D = 2.9, 3.7, 4.5 cm; 16 Latin
 # hypercube points x 2 seeds, and the thesis' model (spheres, plastic, mu 0.5) as the reference:
 # (12 + 1) x 6 x 2 = 156 runs of 1500 particles, about 3.5 core-hours (1.8 h on 2 cores with
 # --set-threads simulate=1), from the measured cost below. The scheduling estimate
@@ -69,7 +69,7 @@ release_study:
 # itself takes seconds. The final check is the calibrated preset (results/thesis/calibrated.yaml
 # -> config/calibrated.yaml): its full-size grid runs the quoted 60 deg / 4.5 cm and
 # 0 deg / 2.9 cm cases. Adding checks: [{angle: 0, opening: 0.029}] predicts the 0 deg / 2.9 cm
-# empty time in the hold-out table too, for 26 more runs (past the 2-hour budget on 2 cores).
+# empty time in the hold-out table too, for 26 more runs (more than 2 hours on 2 cores).
 calibration:
   scene:
     container: {width: 0.25, height: 0.5}
@@ -83,9 +83,9 @@ calibration:
   parameters:
     friction.particle: [0.2, 0.9]
     plates.friction: [0.0, 1.0]
-  # Measured (2026-12-15): the 56 runs of a 6-point design at 2.9 and 4.5 cm took 1.27 core-hours
+  # Measured: the 56 runs of a 6-point design at 2.9 and 4.5 cm took 1.27 core-hours
   # (81 s a run on average, the 2.9 cm runs the slowest), 39 min on 2 cores. 12 points at the three
-  # openings are 156 runs, about 3.5 core-hours: 1.8 h on 2 cores, inside the 2-hour budget.
+  # openings are 156 runs, about 3.5 core-hours: 1.8 h on 2 cores.
   design: {points: 12, method: lhs, seed: 0}
   seeds: 2
   angles: [15, 60]
@@ -93,12 +93,12 @@ calibration:
   reference: true
   # The 25 cm box does not keep the rate: the full hopper's flow slows as its bed drains into the
   # funnel (60 deg / 4.5 cm: 82 g/s over the first fifth, 66 g/s over the last tenth), and over
-  # its whole discharge it is faster than the small box's steady rate. Measured (2026-12-15) with
-  # hopper-sim flux-ratio (README "Calibration") on full-size runs (seed 0) and 25 cm runs (seeds
+  # its whole discharge it is faster than the small box's steady rate. Measured with
+  # hopper-sim flux-ratio (docs/analyses.md#calibration) on full-size runs (seed 0) and 25 cm runs (seeds
   # 0, 1) of the first calibrated model (disks, elastic, mu = 0.7412, plates 0.2 / 0.099),
   # jam stops left out; 15 deg / 2.9 cm (about an hour and a half at full size here) is held at
   # the 4.5 cm value. They hold near that point only: at the refitted one (mu = 0.9, plates 1)
-  # 15 deg / 4.5 cm measures 0.893 (README "Calibration").
+  # 15 deg / 4.5 cm measures 0.893.
   flux_ratio:
     - {angle: 15, opening: 0.045, ratio: 1.081}
     - {angle: 60, opening: 0.029, ratio: 1.077}
