@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # CI: the micro campaign on a real one-node Slurm (Debian's slurm-wlm and munge), through
-# profiles/slurm with the README's command for a cluster without accounting. Checks that every
+# profiles/slurm with docs/workflow.md's command for a cluster without accounting. Checks that every
 # SLURM job COMPLETED, that only simulations were SLURM jobs, that they carried the profile's
 # time limit and the partition from $SLURM_PARTITION, and that the tables equal a local run's.
 # Needs root (or passwordless sudo) and apt-get; without them it fails, it does not skip.
