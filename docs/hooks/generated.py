@@ -1,0 +1,72 @@
+"""MkDocs hook: the pages' generated parts, made at every build so that they cannot drift.
+
+- ``<!-- generated: cli -->`` (docs/cli.md): ``hopper-sim --help`` and every subcommand's
+  ``--help``, from the package's own argparse parser (``hopper_sim.cli.build_parser``).
+- ``<!-- generated: scene-keys -->`` (docs/configuration.md): every key of the scene config with
+  its type, default and description, from ``src/hopper_sim/scene/scene.schema.yaml``.
+- ``<!-- generated: benchmarks -->`` (docs/performance.md): the tables ``benchmarks/table.py``
+  builds from the benchmarks' saved output under ``results/benchmarks/``, or, where there is
+  none, how to produce it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _cli_help() -> str:
+    os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal: fix it for a stable page
+    from hopper_sim.cli import build_parser
+
+    parser = build_parser()
+    parts = ["## hopper-sim\n", "```text\n" + parser.format_help().rstrip() + "\n```\n"]
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for name, p in sub.choices.items():
+        parts += [f"## hopper-sim {name}\n", "```text\n" + p.format_help().rstrip() + "\n```\n"]
+    return "\n".join(parts)
+
+
+def _scene_keys() -> str:
+    import yaml
+
+    schema = yaml.safe_load((ROOT / "src/hopper_sim/scene/scene.schema.yaml").read_text())
+    rows = ["| key | type | default | meaning |", "|---|---|---|---|"]
+
+    def cell(text) -> str:
+        return str(text).replace("|", "\\|").replace("\n", " ")
+
+    def walk(props, prefix=""):
+        for name, spec in props.items():
+            key = prefix + name
+            if spec.get("type") == "object" and "properties" in spec:
+                walk(spec["properties"], key + ".")
+                continue
+            kind = spec.get("type", "enum: " + ", ".join(map(str, spec.get("enum", []))))
+            kind = " or ".join(map(str, kind)) if isinstance(kind, list) else kind
+            default = spec.get("default", "")
+            rows.append(f"| `{key}` | {cell(kind)} | `{cell(default)}` | {cell(spec.get('description', ''))} |")
+
+    walk(schema["properties"])
+    return "\n".join(rows) + "\n"
+
+
+def _benchmark_tables() -> str:
+    spec = importlib.util.spec_from_file_location("bench_table", ROOT / "benchmarks" / "table.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.markdown(ROOT / "results" / "benchmarks")
+
+
+GENERATORS = {"cli": _cli_help, "scene-keys": _scene_keys, "benchmarks": _benchmark_tables}
+
+
+def on_page_markdown(markdown, page, config, files):
+    for name, make in GENERATORS.items():
+        marker = f"<!-- generated: {name} -->"
+        if marker in markdown:
+            markdown = markdown.replace(marker, make())
+    return markdown
