@@ -8,8 +8,8 @@ thread: the fill, then (``--discharge`` s) the discharge. The kernel counts the 
 cycles of each chunk's force passes and reductions (what ``team.plan`` shares the chunks out
 by); for each interval of ``--every`` s this prints each chunk's share of them and, for
 ``--workers`` workers, the busiest worker's cost over the mean for the even runs of chunks
-(``team.blocks``: the share before any cost is measured), for even chunks against odd (the
-share of earlier stops) and for the share ``team.plan`` makes of those same costs. 1.00 is a
+(``team.blocks``: the share before any cost is measured), for even chunks against odd (an
+earlier share) and for the share ``team.plan`` makes of those same costs. 1.00 is a
 perfect balance; a two-thread step waits at each barrier for the busiest worker.
 """
 

@@ -1,4 +1,4 @@
-"""Our kernel and LAMMPS on the same FLOWING hopper, same dt, same steps, one core each (issue 9).
+"""Our kernel and LAMMPS on the same FLOWING hopper, same dt, same steps, one core each.
 
     python benchmarks/lammps_flowing.py [--steps 20000] [--dt 2e-5] [--warmup 2000]
         [--workdir DIR] [--lmp lmp] [--params .../params.lmp] [--walls prism] [--refresh]
@@ -28,7 +28,7 @@
      it. The timed loop is ``eng.run(40)`` then the removals, wall time of the whole loop;
      particle-steps/s = sum over chunks of (alive particles x 40) / wall time.
 With --lammps-own-state, LAMMPS is also timed on its own t = 1.0 s state made by the reference
-inputs unchanged (in.hopper_prism then in.hopper_bench -var walls prism), the issue author's path:
+inputs unchanged (in.hopper_prism then in.hopper_bench -var walls prism), the reference inputs' own path:
 starting LAMMPS' elastic Hertz law from our plastic state releases the elastic energy of the
 plastic overlaps (its kinetic energy triples in the warm-up), its own state has no such transient.
 Prints the state's line, one JSON line per code (particles at the start and end of the timed run

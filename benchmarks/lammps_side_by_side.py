@@ -8,8 +8,8 @@ written as a LAMMPS data file, and
 run by both codes from the same positions (each atom's mass set explicitly to its sphere's), 2D
 (fix enforce2d), skin 1 mm. LAMMPS with, per --lammps-pair (one run each, in the order given):
 - granular (default): pair_style granular hertz/material + tsuji damping + mindlin tangential
-  history, as in the issue's reference figure;
-- hertz/history: pair_style gran/hertz/history (the classic style issue 9's static-bed target is
+  history, as in the reference inputs (../shared/reference/lammps);
+- hertz/history: pair_style gran/hertz/history (the classic style the static-bed target is
   stated against), with parameters mapped from our elastic material (see HERTZ_HISTORY_INPUT).
 Prints one JSON line per code (with --repeat N, N of each, the codes alternating), then one with
 the ratios ours / LAMMPS (of the medians). With --concurrent each LAMMPS run has one of ours

@@ -1,4 +1,4 @@
-"""What two threads can give on this machine: the ceiling a whole run's speed-up is measured against.
+"""What two threads can give on a machine: the ceiling a whole run's speed-up is measured against.
 
     python benchmarks/two_thread_ceiling.py [--samples 40] [--segments 6] [--steps 2000]
 
@@ -8,7 +8,7 @@ Four measurements, all in one process:
    nothing shared, in calls of about 5 ms, for one second on one thread, then one second on
    two, ``--pairs`` times. Prints each pair's work on two threads over that on one and their
    median: what two threads can give at all in this phase of the machine. On two dedicated
-   cores it is 2.00; on this virtual machine both cores show 100 % user time and no steal
+   cores it is 2.00; on a shared virtual machine both cores can show 100 % user time and no steal
    while it swings between about 1.0 and 2.1 from one second to the next.
 2. The cores side by side: both threads run the same work at once (the multiply-add loop,
    then a pointer chase through 512 KB, about 50 ms each), timed per thread with the

@@ -22,9 +22,9 @@ the machine's slow and fast phases shift far less than a ratio of runs taken min
 round what two threads can give at all in that phase of the machine: ``two_thread_ceiling.py``'s
 perfectly parallel loop (one second on one thread, one on two, PAIRS times; median of the
 pairs' ratios). Each round's speed-up is then printed beside the mean of the two loops that
-bracket it, and as a share of that: on this 2-vCPU virtual machine that
-loop itself swings between about 1.1 and 2.05 from one second to the next, and its median
-over half a minute between about 1.6 and 2.0 within an hour.
+bracket it, and as a share of that: on a shared 2-vCPU virtual machine that
+loop itself can swing from one second to the next, and its median over half a minute within
+an hour.
 
 ``--static-beside`` (one-thread rows only) runs the static-bed bench (``hopper-sim bench``'s
 settled 8750-particle bed, plastic, dt = 2e-5 s) on the other core for as long as the whole runs

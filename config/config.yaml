@@ -1,5 +1,5 @@
-# The default preset: quick. `make results` (venv, then `snakemake -j2`) runs it; about a quarter
-# of an hour on 2 cores (docs/workflow.md#presets).
+# The default preset: quick. `make results` (venv, then `snakemake -j2`) runs it in minutes on
+# 2 cores (docs/workflow.md#presets); the report lists what each run cost.
 preset:
   name: quick
   quick: true
