@@ -19,14 +19,21 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _cli_help() -> str:
-    os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal: fix it for a stable page
     from hopper_sim.cli import build_parser
 
-    parser = build_parser()
-    parts = ["## hopper-sim\n", "```text\n" + parser.format_help().rstrip() + "\n```\n"]
-    sub = next(a for a in parser._actions if a.dest == "command")
-    for name, p in sub.choices.items():
-        parts += [f"## hopper-sim {name}\n", "```text\n" + p.format_help().rstrip() + "\n```\n"]
+    columns = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal: fix it for a stable page
+    try:
+        parser = build_parser()
+        parts = ["## hopper-sim\n", "```text\n" + parser.format_help().rstrip() + "\n```\n"]
+        sub = next(a for a in parser._actions if a.dest == "command")
+        for name, p in sub.choices.items():
+            parts += [f"## hopper-sim {name}\n", "```text\n" + p.format_help().rstrip() + "\n```\n"]
+    finally:
+        if columns is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = columns
     return "\n".join(parts)
 
 
