@@ -13,7 +13,7 @@ import yaml
 from hopper_sim.analysis.tables import flow_intervals, tables
 from hopper_sim.errors import ParameterError
 from hopper_sim.io.netcdf import read_run, scene_of, to_dataset, write_atomic
-from hopper_sim.io.run_checks import RunFileError, check_run, check_scene_matches, open_run
+from hopper_sim.io.run_checks import RunFileError, check_run, check_scene_matches, default_remake, open_run
 from hopper_sim.scene import config
 from hopper_sim.scene.discharge import run_discharge
 
@@ -184,7 +184,7 @@ def _unreadable(path, what):
     msg = str(err.value)
     assert "\n" not in msg
     assert msg.startswith(f"{path}: not a readable run file (") and what in msg, msg
-    assert msg.endswith(f"; remake it with: rm {path} && snakemake -j2")
+    assert msg.endswith(f"; remake it with: {default_remake(path)}")
 
 
 def test_truncated_file_is_named_with_the_command_that_remakes_it(run_file, tmp_path):
@@ -216,7 +216,7 @@ def test_scene_mismatch_names_the_key_and_both_values(run_file, run):
     with pytest.raises(RunFileError) as err:
         check_scene_matches(run, want, path)
     assert str(err.value) == (f"{path}: scene key friction.particle is 0.5 in the file but 0.1 in "
-                              f"the config; remake it with: rm {path} && snakemake -j2")
+                              f"the config; remake it with: {default_remake(path)}")
     # numbers compare as floats, threads are ignored, a key on one side only differs
     want = copy.deepcopy(cfg)
     want["particles"]["count"] = float(want["particles"]["count"])

@@ -9,7 +9,15 @@ validate(config, schema="../schemas/config.schema.yaml")
 
 import functools
 import json
+import os
 from pathlib import Path
+
+from hopper_sim.io.run_checks import WORKFLOW_CONFIG_ENV
+
+# The config files of this campaign, for the command a refused run file's message gives
+# (io.run_checks.default_remake): its jobs inherit the environment.
+os.environ[WORKFLOW_CONFIG_ENV] = json.dumps(
+    {"preset": config["preset"]["name"], "configfiles": [str(f) for f in workflow.configfiles]})
 
 THESIS_CONFIG = str(Path(workflow.basedir) / "config" / "thesis.yaml")
 # Everything a preset makes lives under its own root, logs under logs/<preset>.

@@ -12,6 +12,11 @@ Three checks, each refusing with one line that names the file (``RunFileError``)
   and no NaN in the loaded frames);
 - ``check_scene_matches``: its embedded scene is the one the config asks for.
 
+``check_run`` also holds the empty time to the exits the scene's own rules allow (below), and
+the embedded scene to the keys its readers use. Every refusal ends with the command that remakes
+the file (``default_remake``): for a file of the campaign's layout, ``results/<preset>/...``,
+``rm`` it and ask snakemake for exactly it, with the ``--configfile`` of that preset.
+
 What the simulation records, and so what must not be refused (``scene.discharge``,
 ``scene.flow_rules``):
 
@@ -24,11 +29,21 @@ What the simulation records, and so what must not be refused (``scene.discharge`
   restarts after it, are removed (``FlowMonitor.end_of_flow``), but the kicks are kept, so kicks
   (and ``kick_released`` flags) may lie after the empty time;
 - a jam in a flow that never started (outlet blocked at t = 0) is timed at 0, its restart.
+
+So an emptied run's exits after its empty time are bounded (``_check_empty_time``): with
+theta > 0 every particle left is below the outlet then and leaves once ``exit_margin`` lower, so
+no exit comes later than twice the free fall through ``exit_margin`` from rest plus two checks
+(exits and the empty time are seen at checks only); with theta = 0 the empty time is one of the
+exits, and at most ``empty.flat_trickle`` flow exits (``flow_rules.flow_exits``: not within
+``empty.release_wake`` of a kick) follow it.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import numbers
+import os
 from pathlib import Path
 
 import numpy as np
@@ -63,8 +78,56 @@ class RunFileError(ValueError):
     """A run file that cannot be used; its message is one line naming the file."""
 
 
+# Scene keys the readers of a run file use: key -> what it must be.
+SCENE_KEYS = {"hopper.angle": "number >= 0", "hopper.opening": "number > 0", "material.model": "text",
+              "seed": "integer >= 0", "empty.exit_margin": "number >= 0",
+              "empty.flat_trickle": "integer >= 0", "empty.release_wake": "number >= 0",
+              "time.check_interval": "number > 0"}
+_REPO_CONFIG = Path(__file__).resolve().parents[3] / "config"
+
+
+# Set by the workflow (common.smk) for its jobs: {"preset": name, "configfiles": [...]}, the
+# config files it was given, which no search of config/ would find when they lie elsewhere.
+WORKFLOW_CONFIG_ENV = "HOPPER_SIM_WORKFLOW_CONFIG"
+
+
+def preset_configfile(name) -> str | None:
+    """The config file(s) of preset ``name``: those the running workflow was given
+    (``WORKFLOW_CONFIG_ENV``), else the one whose ``preset.name`` is ``name`` in ``config/`` of
+    the current folder (where snakemake runs) or of this checkout; None if there is none."""
+    try:
+        given = json.loads(os.environ.get(WORKFLOW_CONFIG_ENV, "{}"))
+    except ValueError:
+        given = {}
+    if isinstance(given, dict) and given.get("preset") == name and given.get("configfiles"):
+        return " ".join(str(f) for f in given["configfiles"])
+    for folder in (Path("config"), _REPO_CONFIG):
+        if not folder.is_dir():
+            continue
+        for cfg in sorted(folder.glob("*.yaml")):
+            try:
+                text = yaml.safe_load(cfg.read_text())
+            except (OSError, yaml.YAMLError):
+                continue
+            preset = text.get("preset") if isinstance(text, dict) else None
+            if isinstance(preset, dict) and preset.get("name") == name:
+                return str(cfg)
+    return None
+
+
 def default_remake(path) -> str:
-    return f"rm {path} && snakemake -j2"
+    """The command that remakes a file. Of the campaign's layout (``results/<preset>/...``):
+    remove it and ask snakemake for exactly it, with the preset's ``--configfile`` (without it
+    snakemake would run the default preset's whole campaign); otherwise the ``hopper-sim run``
+    that writes it."""
+    parts = Path(path).parts
+    at = [k for k, part in enumerate(parts[:-2]) if part == "results"]
+    if not at:
+        return f"hopper-sim run SCENE.yaml --out {path} (SCENE.yaml: the scene it was made from)"
+    preset = parts[at[-1] + 1]
+    target = Path(*parts[at[-1]:])
+    cfg = preset_configfile(preset) or f"CONFIG.yaml (the config file with preset.name {preset})"
+    return f"rm {path} && snakemake -j2 --configfile {cfg} {target}"
 
 
 def _fail(path, problem, remake=None):
@@ -96,8 +159,8 @@ def _reason(exc, path) -> str:
 
 def open_run(path, remake=None) -> xr.Dataset:
     """Open and load a run file (``io.netcdf.read_run``); a file that does not open or decode is
-    one RunFileError line naming it and the command that remakes it (default: ``rm PATH &&
-    snakemake -j2``)."""
+    one RunFileError line naming it and the command that remakes it (default:
+    ``default_remake``)."""
     from .netcdf import read_run
 
     cmd = remake if remake is not None else default_remake(path)
@@ -191,6 +254,7 @@ def _check_run(ds, path, remake):
         scene = None
     if not isinstance(scene, dict):
         _fail(path, "the scene attribute is not a YAML mapping", remake)
+    _check_scene_keys(scene, path, remake)
     for attr in ("dt", "steps"):
         try:
             val = float(ds.attrs[attr])
@@ -294,6 +358,7 @@ def _check_run(ds, path, remake):
         if empty < restarts[-1]:
             x, y = _fmt(empty, restarts[-1])
             _fail(path, f"empty_time {x} s is before the last restart at {y} s", remake)
+        _check_empty_time(ds, scene, exits, empty, path, remake)
     elif not np.isnan(empty):
         _fail(path, f"a run with status {status!r} has empty_time {_fmt(empty)[0]} s, expected NaN "
                     f"(not emptied)", remake)
@@ -302,6 +367,51 @@ def _check_run(ds, path, remake):
         _times(ds, "time", end, path, remake, "frame")
     if "frame" in ds.dims:
         _check_trajectory(ds, path, remake)
+
+
+def _check_scene_keys(scene, path, remake):
+    """The embedded scene has the keys its readers use, each of its kind."""
+    flat = flatten_keys(scene)
+    for key, kind in SCENE_KEYS.items():
+        if key not in flat:
+            _fail(path, f"the embedded scene has no {key} (a run file of an older format?)", remake)
+        v = flat[key]
+        if kind == "text":
+            ok = isinstance(v, str)
+        else:
+            ok = _is_number(v) and math.isfinite(v) and (v > 0 if kind.endswith("> 0") else v >= 0)
+            ok = ok and (not kind.startswith("integer") or float(v) == int(v))
+        if not ok:
+            _fail(path, f"the embedded scene has {key} = {v!r}, expected a finite {kind}"
+                  if kind != "text" else f"the embedded scene has {key} = {v!r}, expected text", remake)
+
+
+def _check_empty_time(ds, scene, exits, empty, path, remake):
+    """An emptied run's exits after its empty time: no more than its scene's rules allow (see
+    the module's docstring)."""
+    from ..scene.flow_rules import flow_exits
+    from ..thesis import STANDARD_GRAVITY
+
+    rules = scene["empty"]
+    after = exits[exits > empty]
+    if float(scene["hopper"]["angle"]) > 0:
+        check = float(scene["time"]["check_interval"])
+        fall = 2.0 * math.sqrt(2.0 * float(rules["exit_margin"]) / STANDARD_GRAVITY) + 2.0 * check
+        if after.size and after[-1] - empty > fall:
+            x, y, z = _fmt(empty, after[-1], after[-1] - empty)
+            _fail(path, f"empty_time {x} s is too early for its exits: {after.size} of {exits.size} "
+                        f"come after it, the last at {y} s, {z} s later, more than the {fall:.3g} s "
+                        f"allowed (theta > 0: twice the fall through empty.exit_margin = "
+                        f"{rules['exit_margin']:g} m plus two checks)", remake)
+        return
+    if exits.size and not np.any(exits == empty):
+        _fail(path, f"empty_time {_fmt(empty)[0]} s is none of the exit times (theta = 0: the empty "
+                    f"time is the last exit before a quiet stretch)", remake)
+    flow = flow_exits(after, np.asarray(ds.kick_time.values, float), float(rules["release_wake"]))
+    if flow.size > int(rules["flat_trickle"]):
+        _fail(path, f"empty_time {_fmt(empty)[0]} s is too early for its exits: {flow.size} flow exits "
+                    f"come after it, more than empty.flat_trickle = {int(rules['flat_trickle'])} "
+                    f"(theta = 0: the empty time is the last exit before a quiet stretch)", remake)
 
 
 def _check_trajectory(ds, path, remake):
