@@ -67,13 +67,23 @@ BENCH_DT = 2e-5
 
 
 def _open_runs(paths):
-    """Every run file opened, or one ParameterError naming the first that does not open."""
-    from .io.run_checks import RunFileError, open_run
+    """Every run file read and checked (``io.run_reader.read_runs``), or one ParameterError
+    naming the first that is not a usable record or repeats another."""
+    from .io.run_checks import RunFileError
+    from .io.run_reader import read_runs
 
     try:
-        return [open_run(p) for p in paths]
+        return read_runs(paths)
     except RunFileError as exc:
         raise ParameterError(str(exc)) from exc
+
+
+def _case(ds) -> dict:
+    """The angle and opening of a checked run, from its embedded scene."""
+    from .io.netcdf import scene_of
+
+    hopper = scene_of(ds)["hopper"]
+    return {"angle": float(hopper["angle"]), "opening": float(hopper["opening"])}
 
 
 def _scene_less(scene, keys):
@@ -110,14 +120,15 @@ BOX_KEYS = ("container", "particles.count", "time", "output", "seed")
 def _flux_ratio(args):
     from .analysis.calibration import box_flux_ratio
 
-    full, small = _open_runs(args.full), _open_runs(args.small)
+    runs = _open_runs(args.full + args.small)  # a run on both sides is a run given twice
+    full, small = runs[:len(args.full)], runs[len(args.full):]
     _check_one_model(args.full + args.small, full + small, BOX_KEYS, "model and case",
                      "a box correction compares one model's runs in two containers")
     try:
         out = box_flux_ratio(full, small)
     except ValueError as exc:
         raise ParameterError(str(exc)) from exc
-    out.update(angle=float(full[0].attrs["angle_deg"]), opening=float(full[0].attrs["opening_m"]))
+    out.update(_case(full[0]))
     emit(out, args.json)
 
 
@@ -134,7 +145,7 @@ def _flux_parts(args):
             parts = part_mass_rates(ds, args.at)
         except ValueError as exc:
             raise ParameterError(f"{path}: {exc}") from exc
-        out = {"run": path, "angle": float(ds.attrs["angle_deg"]), "opening": float(ds.attrs["opening_m"]),
+        out = {"run": path, **_case(ds),
                "emptied": bool(ds.emptied), "empty_time_s": float(ds.empty_time) if bool(ds.emptied) else None,
                "jams": int(ds.n_jams), "mass_discharged_g": float(ds.exit_mass.sum()) * 1e3}
         for a, b, sec, rate in parts:

@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 
 from ..io.netcdf import scene_of
-from ..io.run_checks import RunFileError, check_run, check_scene_matches, open_run
+from ..io.run_checks import RunFileError
+from ..io.run_reader import iter_runs
 from .flux import THESIS_TOTAL_MASS_G, steady_area_rate, steady_mass_rate, whole_discharge_area_flux
 from .release_study import release_label
 from ..thesis import JAM_CLASSES, PARTICLES as THESIS_PARTICLES
@@ -117,17 +118,13 @@ def flow_intervals(ds, path=None) -> pd.DataFrame:
 def tables(paths, remake=None, scenes=None):
     """(runs, intervals) data frames for a set of run files.
 
-    Each file is opened and checked first (``io.run_checks``): one that does not open, or is not
-    a complete, consistent record, is refused with one line naming it (RunFileError); so is one
-    whose embedded scene is not ``scenes[path]`` (the scene the campaign asks for), naming the
-    first key that differs. ``remake(path)``, if given, is the command that remakes a file."""
+    Each file is read by ``io.run_reader.iter_runs``: one that does not open, is not a complete,
+    consistent record, or is a run given twice, is refused with one line naming it
+    (RunFileError); so is one whose embedded scene is not ``scenes[path]`` (the scene the
+    campaign asks for), naming the first key that differs. ``remake(path)``, if given, is the
+    command that remakes a file."""
     runs, intervals = [], []
-    for p in paths:
-        cmd = remake(p) if remake is not None else None
-        ds = open_run(p, remake=cmd)
-        check_run(ds, p, remake=cmd)
-        if scenes is not None:
-            check_scene_matches(ds, scenes[str(p)], p, remake=cmd)
+    for p, ds in iter_runs(paths, remake, scenes):
         row = run_row(ds)
         runs.append(row)
         iv = flow_intervals(ds, p)

@@ -17,7 +17,7 @@ from ..analysis.beverloo import empty_time_from_line  # noqa: E402
 from ..analysis.reference import beverloo_reference, empty_time_reference  # noqa: E402
 from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
 from ..io.netcdf import positions, scene_of, snapshot_positions, wall_lines  # noqa: E402
-from ..io.run_checks import check_run, open_run  # noqa: E402
+from ..io.run_reader import read_checked  # noqa: E402
 from ..thesis import JAM_CLASSES, STANDARD_GRAVITY  # noqa: E402
 
 sns.set_theme(style="ticks", context="paper")
@@ -28,9 +28,7 @@ VELOCITY_EDGES = np.geomspace(0.003, 0.1, 5)
 
 def _read_run(path):
     """A run file, opened and checked (one RunFileError line naming it if it is not usable)."""
-    ds = open_run(path)
-    check_run(ds, path)
-    return ds
+    return read_checked(path)
 
 
 def _save(fig, outputs):
