@@ -2,38 +2,12 @@
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
-
 from . import run_file
 from .analysis.flux import steady_mass_rate
 from .cli_types import emit, integer_at_least, thread_count
-from .errors import ParameterError
 from .io.netcdf import to_dataset
+from .outputs import check_out
 from .scene import config
-
-
-def check_out(out):
-    """Refuse an --out that cannot be written, before anything is computed: a directory, or a
-    path whose folder neither exists as a writable directory nor can be created."""
-    path = Path(out)
-    if path.is_dir():
-        raise ParameterError(f"--out = {str(out)!r} is a directory; allowed: a file path")
-    folder = path.absolute().parent
-    existing = folder
-    while not existing.exists():  # the folder will be created: its nearest existing ancestor
-        existing = existing.parent
-    if not existing.is_dir():
-        raise ParameterError(f"--out = {str(out)!r}: its folder cannot be created, {existing} is not a "
-                             f"directory; allowed: a path in a writable directory")
-    try:  # a real write, not os.access: it also sees read-only file systems and root's rights
-        with tempfile.TemporaryFile(dir=existing):
-            pass
-    except OSError as exc:
-        what = "written to" if existing == folder else "created"
-        raise ParameterError(f"--out = {str(out)!r}: the folder {folder} cannot be {what} "
-                             f"({exc.strerror or exc}); allowed: a path in a writable directory") from None
-    return path  # an old file there, even read-only, is replaced by the final rename
 
 
 def _run(args):
@@ -43,7 +17,7 @@ def _run(args):
     if args.threads is not None:
         overrides.append(f"threads={args.threads}")
     cfg = config.load(args.scene, overrides)
-    check_out(args.out)
+    check_out(args.out, inputs=[args.scene])
     rec = run_file.simulate_to_file(cfg, args.out, resume=args.resume)
     ds = to_dataset(rec, frames=False)
     rate = steady_mass_rate(ds)

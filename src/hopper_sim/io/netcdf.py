@@ -31,7 +31,9 @@ import xarray as xr
 import yaml
 
 from .. import __version__
+from ..errors import ParameterError
 from ..fingerprint import LOADED_PHYSICS_CODE, result_scene, scene_hash
+from ..outputs import disk_full, is_disk_full
 
 COMPRESS = {"zlib": True, "complevel": 4, "shuffle": True}
 FRAME_BLOCK = 64  # frames written per block when streaming from the spool
@@ -340,8 +342,14 @@ def write_atomic(ds: xr.Dataset, path, rec=None, check=None):
         _write_labels(tmp, labels)
         _check_opens(tmp, path, check)
         publish(tmp, path)
-    except BaseException:
+    except BaseException as exc:
+        full = is_disk_full(exc, path.parent)
+        written = Path(tmp).stat().st_size if full and Path(tmp).exists() else 0
         Path(tmp).unlink(missing_ok=True)
+        if full:
+            before = f"the previous {path.name} is unchanged" if path.exists() else "nothing was written there"
+            raise ParameterError(f"{path}: {disk_full(path.parent, 'the run file', written)}; "
+                                 f"{before}") from None
         raise
 
 
