@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 import warnings
 
@@ -52,7 +53,7 @@ def _movie(args):
     from .figures.movie import make_movie
     from .io.run_checks import RunFileError
 
-    try:
+    try:  # make_movie refuses an --out it cannot write or that is its run file, then a bad width
         out = make_movie(args.run, args.out, fps=args.fps, duration=args.duration, colour=args.colour,
                          width=args.width, every=args.every, speed_max=args.speed_max)
     except (RunFileError, ValueError) as exc:
@@ -338,7 +339,8 @@ def _show_warnings():
 def main(argv=None):
     """Exit codes: 0 done, 2 bad input (one line on stderr, before any computation) or a run that
     blew up, 130 interrupted (Ctrl-C), 143 stopped by SIGTERM (a run saves its checkpoint first:
-    130 then too)."""
+    130 then too), 141 the reader of its output went away (``| head``: quietly, as a shell
+    command on SIGPIPE)."""
     prog = "hopper-sim"
     try:
         args = build_parser().parse_args(argv)
@@ -346,6 +348,15 @@ def main(argv=None):
         with warnings.catch_warnings():
             warnings.showwarning = _show_warnings()
             args.func(args)
+        sys.stdout.flush()  # a closed pipe fails here, not at exit
+    except BrokenPipeError:
+        # Python's recipe (library/signal, "Note on SIGPIPE"): what is still buffered goes to
+        # devnull, so that the flush at exit does not fail again.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # a stdout without a descriptor (a test's capture)
+            pass
+        return 141
     except (ParameterError, SimulationError) as exc:
         print(f"{prog}: error: {' '.join(str(exc).splitlines())}", file=sys.stderr)
         return 2

@@ -19,11 +19,13 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
 
 from ..io.netcdf import positions, publish, scene_of, velocities, wall_lines  # noqa: E402
-from ..io.run_checks import check_run, open_run  # noqa: E402
+from ..io.run_reader import read_checked  # noqa: E402
+from ..outputs import check_out  # noqa: E402
 
 COLOURS = ("speed", "size")
 MAX_FPS = 60.0
 MACRO_BLOCK = 16  # H.264 frames are multiples of 16 pixels; sizes are rounded to it
+MAX_SIDE = 8192  # pixels on either side of a frame at most (8K; one frame of 20000 px wide takes GB)
 
 
 def frame_rate(ds) -> float:
@@ -50,6 +52,13 @@ def _even(px):
     return max(MACRO_BLOCK, int(round(px / MACRO_BLOCK)) * MACRO_BLOCK)
 
 
+def frame_size(width, aspect) -> tuple[int, int]:
+    """(width, height) in pixels of a movie ``width`` wide of a view ``aspect`` (height over
+    width): the axes take 76 % of the width and 86 % of the height, the rest the colour bar."""
+    w_px = _even(width)
+    return w_px, _even(0.76 * w_px * min(max(aspect, 0.3), 4.0) / 0.86)
+
+
 def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480, every=1,
                speed_max=None) -> dict:
     """Write the movie of the run file ``run_path`` to ``out`` (MP4); returns what was written:
@@ -62,8 +71,8 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
 
     if colour not in COLOURS:
         raise ValueError(f"colour = {colour!r} is not one of {', '.join(COLOURS)}")
-    ds = open_run(run_path)
-    check_run(ds, run_path)
+    check_out(out, inputs=[run_path])
+    ds = read_checked(run_path)
     if "coordinates" not in ds or ds.sizes.get("frame", 0) == 0:
         raise ValueError(f"{run_path}: the run has no frames (output.frames_per_second = 0); "
                          f"nothing to make a movie of")
@@ -89,8 +98,12 @@ def make_movie(run_path, out, fps=None, duration=None, colour="speed", width=480
         norm, cmap, label = plt.Normalize(d.min(), max(d.max(), d.min() + 1e-9)), "coolwarm", "diameter (cm)"
 
     aspect = (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad)
-    w_px = _even(width)
-    h_px = _even(0.76 * w_px * min(max(aspect, 0.3), 4.0) / 0.86)  # the axes: 76 % wide, 86 % high
+    w_px, h_px = frame_size(width, aspect)
+    if max(w_px, h_px) > MAX_SIDE:
+        widest = max(w for w in range(MACRO_BLOCK, MAX_SIDE + 1, MACRO_BLOCK)
+                     if max(frame_size(w, aspect)) <= MAX_SIDE)
+        raise ValueError(f"--width = {width} gives frames of {w_px} x {h_px} pixels for this run; "
+                         f"allowed: at most {MAX_SIDE} pixels a side, a width of at most {widest} here")
     dpi = 100
     fig = plt.figure(figsize=(w_px / dpi, h_px / dpi), dpi=dpi)
     ax = fig.add_axes((0.04, 0.02, 0.76, 0.86))
