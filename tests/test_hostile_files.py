@@ -315,6 +315,17 @@ def test_a_remake_hint_in_the_workflow_names_the_config_files_it_was_given(monke
     assert "--configfile CONFIG.yaml (the config file with preset.name other)" in default_remake("results/other/x.nc")
 
 
+@pytest.mark.parametrize("preset, configfile", [("thesis", "config/thesis.yaml"), ("quick", "config/config.yaml")])
+def test_the_reports_study_commands_name_the_presets_configfile(monkeypatch, preset, configfile):
+    """A thesis report's ``snakemake -j2 jamming`` would run the quick preset's study."""
+    from hopper_sim import report
+
+    monkeypatch.chdir(ROOT)
+    for target in ("jamming", "release_study", "verify"):
+        assert report._make({"preset": {"name": preset}}, target) == \
+            f"snakemake -j2 --configfile {configfile} {target}"
+
+
 def test_no_hint_in_src_or_workflow_omits_the_configfile():
     """A bare ``snakemake -j2`` remake (rm ... && snakemake -j2) starts the default campaign."""
     for folder in (SRC / "hopper_sim", ROOT / "workflow"):
@@ -322,6 +333,8 @@ def test_no_hint_in_src_or_workflow_omits_the_configfile():
             if path.suffix in (".py", ".smk"):
                 text = path.read_text()
                 assert "&& snakemake -j2\"" not in text and "&& snakemake -j2'" not in text, path
+                for target in ("jamming", "release_study"):  # the report's study commands
+                    assert f"`snakemake -j2 {target}`" not in text, (path, target)
 
 
 # --- 6. Resource faults ---------------------------------------------------------------------

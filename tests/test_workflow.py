@@ -368,6 +368,8 @@ def test_a_run_file_of_another_scene_is_refused_by_the_analysis(micro, tmp_path)
         out = res.stdout + res.stderr
         assert res.returncode != 0
         assert f"{paths[0]}: scene key" in out and "in the file but" in out
+        # the remake hint names this campaign's config file and the file itself, not the default's
+        assert f"remake it with: rm {paths[0]} && snakemake -j2 --configfile {MICRO} {paths[0]}" in out
     finally:
         shutil.copy2(keep, target)
         snakemake(micro, "-j2", "--configfile", str(MICRO))  # remakes the refused tables

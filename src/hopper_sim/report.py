@@ -12,7 +12,14 @@ from . import campaign
 from . import materials as mat
 from .analysis.reference import empty_time_reference, thesis_values
 from .analysis.tables import THESIS_PARTICLES
+from .io.run_checks import snakemake_command
 from .thesis import TOTAL_MASS_G
+
+
+def _make(config: dict, target: str) -> str:
+    """The command that makes ``target`` of this preset: with its --configfile (a bare
+    ``snakemake -j2 TARGET`` would make the default preset's)."""
+    return snakemake_command(config.get("preset", {}).get("name", "quick"), target)
 
 
 def _md(df: pd.DataFrame, floatfmt=".4g") -> str:
@@ -264,7 +271,7 @@ def jam_probability_section(table: pd.DataFrame, config: dict) -> list[str]:
     scene = campaign.jamming_scene(config, run)
     p = scene["particles"]
     lines = ["## Jam probability J(D/d)\n",
-             f"Small discharges run for this alone (`snakemake -j2 jamming`): {p['count']} "
+             f"Small discharges run for this alone (`{_make(config, 'jamming')}`): {p['count']} "
              f"{'monodisperse ' if len(p['diameters']) == 1 else ''}{p['shape']}s of d = "
              f"{', '.join(f'{1000 * x:g}' for x in p['diameters'])} mm, container "
              f"{100 * scene['container']['width']:g} × {100 * scene['container']['height']:g} cm, "
@@ -318,7 +325,7 @@ def release_study_section(table: pd.DataFrame, config: dict) -> list[str]:
     c, p, j = scene["container"], scene["particles"], scene["jam"]
     lines = ["## How much the release of jams matters\n",
              f"The same cases and seeds under {len(study['releases'])} jam-release policies "
-             f"(`release_study:`; `snakemake -j2 release_study`): {p['count']} particles in a "
+             f"(`release_study:`; `{_make(config, 'release_study')}`): {p['count']} particles in a "
              f"{100 * c['width']:g} cm container, {study['model']}. A tap gives every particle the same "
              "velocity pulse (a blow on the hopper; tap_angle 90: horizontal), a kick gives each particle "
              "the speed in a random direction; either grows by its growth factor after a release that freed "
@@ -595,7 +602,7 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
                      "`hopper_sim.campaign`).\n")
         lines.append(text)
     lines.append("The numerical checks (error against run time for each integrator and time step, and the "
-                 "stability matrix) are a target of their own: `snakemake -j2 verify` writes them to "
+                 f"stability matrix) are a target of their own: `{_make(config, 'verify')}` writes them to "
                  f"`{campaign.results_root(config)}/verification.md`.\n")
     lines.append("## What this preset leaves out\n")
     lines.append(preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n")

@@ -124,10 +124,14 @@ def default_remake(path) -> str:
     at = [k for k, part in enumerate(parts[:-2]) if part == "results"]
     if not at:
         return f"hopper-sim run SCENE.yaml --out {path} (SCENE.yaml: the scene it was made from)"
-    preset = parts[at[-1] + 1]
-    target = Path(*parts[at[-1]:])
+    return f"rm {path} && {snakemake_command(parts[at[-1] + 1], Path(*parts[at[-1]:]))}"
+
+
+def snakemake_command(preset, target=None) -> str:
+    """``snakemake -j2 --configfile CONFIG [TARGET]`` for preset ``preset`` (its config file:
+    ``preset_configfile``): the command that makes ``target`` of that preset and no other's."""
     cfg = preset_configfile(preset) or f"CONFIG.yaml (the config file with preset.name {preset})"
-    return f"rm {path} && snakemake -j2 --configfile {cfg} {target}"
+    return f"snakemake -j2 --configfile {cfg}" + (f" {target}" if target is not None else "")
 
 
 def _fail(path, problem, remake=None):
