@@ -16,6 +16,7 @@ from hopper_sim import materials as mat
 from hopper_sim.engine.simulation import ContactModel, Engine, SimulationError, Walls
 from hopper_sim.io.netcdf import TIMING_ATTRS, TIMING_VARS, read_run
 from hopper_sim.run_file import checkpoint_dir, simulate_to_file
+from hopper_sim.scene.checkpoint import CHECKPOINT_FILE
 from hopper_sim.scene import config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,7 +78,7 @@ def test_a_killed_run_resumes_to_the_identical_file(reference, tmp_path):
             "--set", "output.checkpoint_interval=0.05"]
     proc = subprocess.Popen([sys.executable, "-m", "hopper_sim.cli", *map(str, args)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ckpt = checkpoint_dir(out) / "checkpoint.pkl"
+    ckpt = checkpoint_dir(out) / CHECKPOINT_FILE
     deadline = time.monotonic() + 300
     while proc.poll() is None and time.monotonic() < deadline and not ckpt.exists():
         time.sleep(0.02)
@@ -116,7 +117,7 @@ def test_sigterm_saves_a_checkpoint_and_the_resumed_run_is_identical(reference, 
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "stopped by SIGTERM" in err and "--resume continues it" in err
-    assert not out.exists() and (checkpoint_dir(out) / "checkpoint.pkl").exists()
+    assert not out.exists() and (checkpoint_dir(out) / CHECKPOINT_FILE).exists()
     res = hopper_sim(*args, "--resume")
     assert res.returncode == 0, res.stderr
     assert read_run(out).attrs["resumed"] == 1
@@ -179,7 +180,7 @@ def test_a_stop_signal_inside_the_loop_stops_it_at_the_next_check(reference, tmp
     assert stop.value.signum == signal.SIGTERM and "SIGTERM" in str(stop.value)
     assert SignalAtFifthCheck.calls == 5  # it stopped before the next check
     assert stop.value.t == pytest.approx(5 * cfg["time"]["check_interval"], rel=0.05)
-    assert stop.value.checkpoint == checkpoint_dir(out) / "checkpoint.pkl" and stop.value.checkpoint.exists()
+    assert stop.value.checkpoint == checkpoint_dir(out) / CHECKPOINT_FILE and stop.value.checkpoint.exists()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     signal.signal(signal.SIGTERM, inherited)
     monkeypatch.undo()

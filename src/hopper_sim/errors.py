@@ -20,18 +20,27 @@ class ParameterError(ValueError):
 
 
 class RunStopped(Exception):
-    """A discharge stopped by a signal (SIGTERM: a kill or a cluster's time limit; SIGINT:
-    Ctrl-C) at its next check, after its state was saved to ``checkpoint`` (None for a run
-    without a checkpoint folder), from which ``--resume`` continues bit-identically."""
+    """A run stopped by a signal (SIGTERM: a kill or a cluster's time limit; SIGINT: Ctrl-C) at
+    its next check, in its ``phase``: "placement" (nothing to save: a rerun places the fill
+    again), "fill" (``t``: s of settling) or "discharge" (``t``: s after the plate's removal),
+    after its state was saved to ``checkpoint`` (None if nothing was saved), from which
+    ``--resume`` continues bit-identically."""
 
-    def __init__(self, signum, t, checkpoint):
+    def __init__(self, signum, t, checkpoint, phase="discharge"):
         import signal
 
-        self.signum, self.t, self.checkpoint = int(signum), float(t), checkpoint
+        self.signum, self.t, self.checkpoint, self.phase = int(signum), float(t), checkpoint, phase
         name = signal.Signals(self.signum).name
-        saved = (f"its state is saved in {checkpoint}" if checkpoint is not None
-                 else "it had no checkpoint folder, so nothing was saved")
-        super().__init__(f"stopped by {name} at t = {self.t:.3f} s after the plate's removal; {saved}")
+        if checkpoint is not None:
+            saved = f"its state is saved in {checkpoint}"
+        elif phase == "placement":
+            saved = "nothing was computed yet, so nothing was saved"
+        else:
+            saved = "it had no checkpoint folder, so nothing was saved"
+        when = {"placement": "while placing the fill",
+                "fill": f"at {self.t:.3f} s into the fill"}.get(
+            phase, f"at t = {self.t:.3f} s after the plate's removal")
+        super().__init__(f"stopped by {name} {when}; {saved}")
 
 
 def check_range(name, value, lo=None, hi=None, lo_open=True, hi_open=False, allow_inf=False):

@@ -2,12 +2,16 @@
 
 One raw float32 file per per-particle field in a spool directory, appended frame by frame and
 fsynced at each checkpoint; a resumed run truncates them to the frames its checkpoint counted.
+Each file's sha256 runs along as frames are appended: a checkpoint records it, and a resumed
+spool re-hashes the frames it keeps and refuses to go on (``SpoolMismatch``) where a file is
+short or its frames differ from the ones the checkpoint saw.
 The run file is assembled from them at the end (``netcdf.write_run``), a block of frames at a
 time. Raw files rather than netCDF, because an HDF5 file killed mid-write may be unreadable.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import tempfile
@@ -18,12 +22,20 @@ import numpy as np
 
 # field name -> per-particle shape
 FIELDS = {"pos": (2,), "vel": (2,), "omega": ()}
+_BLOCK = 1 << 24  # bytes read at a time when a resumed spool re-hashes its frames
+
+
+class SpoolMismatch(ValueError):
+    """A spool file that does not hold the frames its checkpoint recorded: short, or changed."""
 
 
 class FrameSpool:
-    """Append-only frames of n particles (float32, NaN for particles that have left)."""
+    """Append-only frames of n particles (float32, NaN for particles that have left).
 
-    def __init__(self, n, directory=None, count=0):
+    ``count`` > 0 continues a spool of that many frames (the rest are dropped); with ``sha256``
+    ({field: hex digest}, as ``digests`` gave at the checkpoint) those frames must hash to it."""
+
+    def __init__(self, n, directory=None, count=0, sha256=None):
         self.n = int(n)
         self.count = int(count)
         if directory is None:
@@ -31,21 +43,45 @@ class FrameSpool:
             weakref.finalize(self, shutil.rmtree, directory, True)
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
-        self._fh = {}
-        for name, shape in FIELDS.items():
-            path = self.dir / f"{name}.f32"
-            fh = open(path, "r+b" if path.exists() else "w+b")
-            fh.truncate(self.count * self._frame_bytes(shape))  # drop frames after the checkpoint
-            fh.seek(0, os.SEEK_END)
-            self._fh[name] = fh
+        self._fh, self._hash = {}, {}
+        try:
+            for name, shape in FIELDS.items():
+                self._open(name, shape, None if sha256 is None else sha256.get(name, ""))
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self, name, shape, expected):
+        path = self.dir / f"{name}.f32"
+        keep = self.count * self._frame_bytes(shape)
+        fh = open(path, "r+b" if path.exists() else "w+b")
+        self._fh[name] = fh
+        size = os.fstat(fh.fileno()).st_size
+        if size < keep:  # truncate() would pad it with zeros: frames at (0, 0)
+            raise SpoolMismatch(f"{path} holds {size} bytes, fewer than the {self.count} frames "
+                                f"({keep} bytes) its checkpoint counted")
+        fh.truncate(keep)  # drop frames after the checkpoint
+        h = self._hash[name] = hashlib.sha256()
+        fh.seek(0)
+        while fh.tell() < keep:
+            h.update(fh.read(min(_BLOCK, keep - fh.tell())))
+        if expected is not None and h.hexdigest() != expected:
+            raise SpoolMismatch(f"{path}: its {self.count} frames do not match the checkpoint's "
+                                f"sha256")
+        fh.seek(0, os.SEEK_END)
+
+    def digests(self) -> dict:
+        """{field: sha256 hex digest} of the frames appended so far."""
+        return {name: h.hexdigest() for name, h in self._hash.items()}
 
     def _frame_bytes(self, shape):
         return self.n * int(np.prod(shape, dtype=np.int64)) * 4
 
     def append(self, **fields):
         for name, shape in FIELDS.items():
-            a = np.ascontiguousarray(fields[name], np.float32).reshape((self.n,) + shape)
-            self._fh[name].write(a.tobytes())
+            data = np.ascontiguousarray(fields[name], np.float32).reshape((self.n,) + shape).tobytes()
+            self._fh[name].write(data)
+            self._hash[name].update(data)
         self.count += 1
 
     def flush(self):

@@ -10,8 +10,10 @@ import numpy as np
 from ..contact.units import NORMAL_LAWS, ContactModel, calibrated
 from ..engine.simulation import Engine
 from ..materials import particle_mass_inertia
-from .fill import draw_radii
-from .geometry import hopper_walls, inner_half_width
+from ..errors import ParameterError
+from .fill import (FillStopped, draw_radii, fill_angle_message, fits_a_row, row_half_width,
+                   smallest_fill_angle)
+from .geometry import hopper_walls
 from ..thesis import STANDARD_GRAVITY as G
 
 
@@ -68,18 +70,25 @@ def contact_model(cfg, density):
     return contact
 
 
-def place(cfg, radii, rng):
-    """Rows inside the hopper above the plate, narrowing with the inclined walls below their top."""
+def place(cfg, radii, rng, stop=None):
+    """Rows inside the hopper above the plate, narrowing with the inclined walls below their top.
+
+    ``stop()`` (if given) is asked before each row: True raises FillStopped. A particle that
+    fits no row, even where the rows span the container (``fill.smallest_fill_angle``), is a
+    ParameterError (``config.check_scene`` refuses such a scene first), never an endless loop."""
     w, th, d = cfg["container"]["width"], cfg["hopper"]["angle"], cfg["hopper"]["opening"]
     gap = cfg["fill"]["gap"]
     d_max = 2 * radii.max()
     row_h = d_max + gap
-    # Horizontal clearance a sphere needs from an inclined wall: r / sin(theta).
-    clear = 0.5 * d_max / math.sin(math.radians(th)) if th > 0 else 0.5 * d_max
+    widest = row_half_width(math.inf, w, th, d, d_max, gap)
+    if radii.size and not fits_a_row(widest, d_max, gap):
+        raise ParameterError(fill_angle_message(cfg, d_max, smallest_fill_angle(w, d_max, gap)))
     pos = np.empty((radii.size, 2))
     y, k = gap, 0
     while k < radii.size:
-        half = min(inner_half_width(y, w, th, d) - clear + 0.5 * d_max, w / 2) - gap
+        if stop is not None and stop():
+            raise FillStopped()
+        half = row_half_width(y, w, th, d, d_max, gap)
         x = -half
         while k < radii.size and x + 2 * radii[k] + gap <= half:
             r = radii[k]
@@ -91,12 +100,14 @@ def place(cfg, radii, rng):
     return pos, y
 
 
-def build(cfg) -> Scene:
+def build(cfg, stop=None) -> Scene:
+    """The scene of a resolved config; ``stop()``, asked at each row of the placement, may
+    stop it (FillStopped)."""
     rng = np.random.default_rng(cfg["seed"])
     radii = population(cfg, rng)
     density = density_of(cfg, radii)
     contact = contact_model(cfg, density)
-    pos, top = place(cfg, radii, rng)
+    pos, top = place(cfg, radii, rng, stop)
     # The side walls reach the top of the placement if it is above the container's height.
     height = max(cfg["container"]["height"], top + 2 * radii.max())
     walls, ids = hopper_walls(cfg["container"]["width"], height, cfg["hopper"]["angle"],

@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,11 +22,11 @@ import numpy as np
 
 from ..engine.contacts import contact_forces
 from ..errors import RunStopped
-from ..io.frames import FrameSpool
+from ..io.frames import FrameSpool, SpoolMismatch
 from . import checkpoint
 from .build import build
 from .flow_rules import RELEASE, STOP, DischargeRules, FlowMonitor, near_outlet, outlet_rms_speed
-from .fill import settle
+from .fill import FillStopped, settle
 from .jam_release import ReleasePolicy
 
 FRAMES_DIR = "frames"
@@ -117,6 +118,13 @@ class RunRecord:
         return self.status == "emptied"
 
 
+checkpoint.register(RunRecord, FlowMonitor)  # every field of theirs travels in a checkpoint
+
+
+class CheckpointSetAside(UserWarning):
+    """A checkpoint that was not what its run saved was set aside; the run started afresh."""
+
+
 class _Progress:
     """A progress bar on a terminal (simulated time, particles left, jams, ETA); silent in a pipe."""
 
@@ -171,8 +179,8 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
 @contextlib.contextmanager
 def stop_on_signals():
     """While a run is set up, fills and discharges, SIGTERM and SIGINT only ask it to stop: the
-    loop saves a checkpoint at its next check (a fraction of a second; after the fill, if the
-    signal came during it) and raises RunStopped, so a kill, Ctrl-C or a cluster's time limit
+    placement stops at its next row, the fill and the discharge save a checkpoint at their next
+    check (a fraction of a second) and raise RunStopped, so a kill, Ctrl-C or a cluster's time limit
     (SIGTERM, then SIGKILL after its grace time) loses no work. A second Ctrl-C stops at once. A
     signal the process was started ignoring (a background job's SIGINT) stays ignored; outside
     the main thread, where Python takes no signals, nothing changes. Yields the StopRequest."""
@@ -215,33 +223,82 @@ class Discharge:
         self.stop = StopRequest() if stop is None else stop
         self.workdir = None if workdir is None else Path(workdir)
         self.show = sys.stderr.isatty() if progress is None else progress
-        self.scene = build(cfg)
+        self.wall_before = 0.0
+        self.set_aside = None  # where a checkpoint that could not be used went
+        try:
+            self.scene = build(cfg, stop=self._asked_to_stop)
+        except FillStopped:
+            raise RunStopped(self.stop.signum, 0.0, None, "placement") from None
         eng = self.eng = self.scene.engine
         jam = cfg["jam"]
-        state = checkpoint.load(self.workdir, cfg) if resume and self.workdir is not None else None
-        if state is None:
+        state = self._resumable() if resume and self.workdir is not None else None
+        if state is None or state.get("phase") == "fill":
             monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
             self.rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt,
                                  self.scene.contact.damping, self.scene.contact.yield_force, monitor)
             frames_dir = None if self.workdir is None else self.workdir / FRAMES_DIR
             self.rec.frames = FrameSpool(eng.n, frames_dir)
-            self.wall_before = 0.0
-            self._fill()
-        else:
-            self._restore(state)
+            fill_start = None
+            if state is not None:  # stopped during the fill (its engine restored): go on with it
+                self.rec.resumed = state["resumed"] + 1
+                self.wall_before = state["wall_time"]
+                fill_start = state["fill_start"]
+            self._fill(fill_start)
         self.release = ReleasePolicy.from_config(jam, math.hypot(*eng.gravity))
         self.last_checkpoint = _time.perf_counter()
 
+    def _asked_to_stop(self):
+        return self.stop.signum is not None
+
+    def _resumable(self):
+        """The checkpoint to go on from, restored if it is of the discharge (None: none, or one
+        of the fill, returned to go on with). A checkpoint that is not what was saved is set
+        aside, named in a warning, and the run starts afresh; one of another scene or code is
+        StaleCheckpoint."""
+        try:
+            state = checkpoint.load(self.workdir, self.cfg)
+            if state is not None and state.get("phase") == "fill":
+                bad = [k for k, kind in (("resumed", int), ("wall_time", float), ("fill_start", float))
+                       if not isinstance(state.get(k), kind)]
+                if bad:
+                    raise checkpoint.CorruptCheckpoint(
+                        f"checkpoint {self.workdir / checkpoint.CHECKPOINT_FILE} lacks {', '.join(bad)}")
+                checkpoint.restore_engine(self.eng, state.get("engine") or {})
+            elif state is not None:
+                self._restore(state)
+            return state
+        except checkpoint.CorruptCheckpoint as exc:
+            reason = str(exc)
+        aside = self.set_aside = checkpoint.set_aside(self.workdir)
+        warnings.warn(f"{reason}; set aside as {aside}, the run starts afresh", CheckpointSetAside,
+                      stacklevel=2)
+        return None
+
     # Set-up -------------------------------------------------------------------------------
-    def _fill(self):
+    def _fill(self, start=None):
+        """Settle the fill (from where a checkpoint of the fill left it: ``start``, the engine
+        time it began at), then remove the plate: t = 0."""
         eng, cfg, rec = self.eng, self.cfg, self.rec
         f, out = cfg["fill"], cfg["output"]
         fill_bar = _Progress(None, self.show, "settling")
-        rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"],
-                               progress=lambda t, ke: fill_bar.status(t=f"{t:.2f}s", ke=f"{ke:.2g}J"))
-        fill_bar.close()
+        start = eng.t if start is None else start
+        try:
+            rec.fill_time = settle(eng, f["max_time"], f["kinetic_energy"], drag=f["drag"],
+                                   progress=lambda t, ke: fill_bar.status(t=f"{t:.2f}s", ke=f"{ke:.2g}J"),
+                                   stop=self._asked_to_stop, start=start)
+        except FillStopped:
+            saved = None
+            if self.workdir is not None:
+                self.rec.frames.flush()
+                checkpoint.save(self.workdir, dict(
+                    phase="fill", cfg=self.cfg, engine=checkpoint.engine_state(eng),
+                    fill_start=start, resumed=rec.resumed, wall_time=self._wall()))
+                saved = self.workdir / checkpoint.CHECKPOINT_FILE
+            raise RunStopped(self.stop.signum, eng.t - start, saved, "fill") from None
+        finally:
+            fill_bar.close()
         self.fill_steps = eng.step
-        self.fill_wall = _time.perf_counter() - self.started
+        self.fill_wall = self._wall()
         self.fill_kernel, self.fill_rebuild = eng.time_kernel, eng.time_rebuild
         self.fill_rebuilds = eng.rebuilds
         eng.walls.active[self.scene.wall_ids["plate"]] = False  # t = 0: the slide plate is removed
@@ -262,21 +319,41 @@ class Discharge:
                   "fill_wall", "fill_kernel", "fill_rebuild", "fill_rebuilds")
 
     def _restore(self, state):
-        checkpoint.restore_engine(self.eng, state["engine"])
-        self.rec = state["record"]
+        """Go on from a checkpoint of the discharge; CorruptCheckpoint, before the engine is
+        touched, if its frames spool is not the one it saw."""
+        rec = state.get("record")
+        missing = [k for k in self.LOOP_STATE + ("rng", "wall_time", "frames_sha256")
+                   if k not in state]
+        if not isinstance(rec, RunRecord) or missing:
+            raise checkpoint.CorruptCheckpoint(f"checkpoint {self.workdir / checkpoint.CHECKPOINT_FILE} "
+                                               f"lacks {', '.join(missing) or 'its run record'}")
+        try:
+            frames = FrameSpool(self.eng.n, self.workdir / FRAMES_DIR, len(rec.frame_time),
+                                sha256=state["frames_sha256"])
+        except SpoolMismatch as exc:
+            raise checkpoint.CorruptCheckpoint(f"the frames of checkpoint {self.workdir}: {exc}") from None
+        try:
+            rng = np.random.default_rng()
+            rng.bit_generator.state = state["rng"]
+            checkpoint.restore_engine(self.eng, state["engine"])  # last: changes nothing if it fails
+        except (checkpoint.CorruptCheckpoint, TypeError, ValueError, KeyError) as exc:
+            frames.close()
+            raise checkpoint.CorruptCheckpoint(f"checkpoint {self.workdir / checkpoint.CHECKPOINT_FILE}: "
+                                               f"{exc}") from None
+        self.rng = rng
+        self.rec = rec
         self.rec.resumed += 1
-        self.rec.frames = FrameSpool(self.eng.n, self.workdir / FRAMES_DIR, len(self.rec.frame_time))
+        self.rec.frames = frames
         for k in self.LOOP_STATE:
             setattr(self, k, state[k])
-        self.rng = np.random.default_rng()
-        self.rng.bit_generator.state = state["rng"]
         self.wall_before = state["wall_time"]
 
     def save_checkpoint(self):
         self.rec.frames.flush()
         state = {k: getattr(self, k) for k in self.LOOP_STATE}
         state.update(cfg=self.cfg, engine=checkpoint.engine_state(self.eng), record=self.rec,
-                     rng=self.rng.bit_generator.state, wall_time=self._wall())
+                     rng=self.rng.bit_generator.state, wall_time=self._wall(),
+                     frames_sha256=self.rec.frames.digests())
         checkpoint.save(self.workdir, state)
         self.last_checkpoint = _time.perf_counter()
 
@@ -298,7 +375,7 @@ class Discharge:
         if self.workdir is not None:
             self.save_checkpoint()
             saved = self.workdir / checkpoint.CHECKPOINT_FILE
-        raise RunStopped(self.stop.signum, self.eng.t - self.t_start, saved)
+        raise RunStopped(self.stop.signum, self.eng.t - self.t_start, saved, "discharge")
 
     # The loop -----------------------------------------------------------------------------
     def run(self) -> RunRecord:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from ..engine.simulation import Walls
+from .fill import inner_half_width  # noqa: F401 (the free width, beside the walls)
 
 
 def hopper_walls(width, height, angle_deg, opening, plate=True):
@@ -25,13 +26,6 @@ def hopper_walls(width, height, angle_deg, opening, plate=True):
     if plate:
         ids["plate"] = w.add("plate", (-half_d, 0.0), (half_d, 0.0), False, False)
     return w, ids
-
-
-def inner_half_width(y, width, angle_deg, opening):
-    """Half the free width at height y above the outlet (inside the inclined walls)."""
-    if angle_deg == 0.0:
-        return width / 2
-    return min(width / 2, opening / 2 + y / math.tan(math.radians(angle_deg)))
 
 
 def box_walls(width, height):
