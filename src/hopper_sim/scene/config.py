@@ -5,10 +5,12 @@ from __future__ import annotations
 import copy
 import math
 import re
+import sys
 import warnings
 from importlib import resources
 
 import jsonschema
+import numpy as np
 import yaml
 
 from ..contact.units import NORMAL_LAWS, time_step_safety
@@ -254,6 +256,7 @@ def check_scene(cfg):
             f"allowed {', '.join(repr(n) for n, u in NORMAL_LAWS.items() if p['shape'] in u.shapes)}")
     if (p["density"] is None) == (p["total_mass"] is None):
         raise ParameterError("particles: give exactly one of density and total_mass (set the other to null)")
+    check_placeable(cfg)
     funnel_h = 0.5 * (w - d) * math.tan(math.radians(th))
     if funnel_h >= h:
         raise ParameterError(f"hopper.angle = {th}: the inclined walls would rise {funnel_h:.3g} m, above "
@@ -268,6 +271,7 @@ def check_scene(cfg):
     if cfg["time"]["dt"] is not None and cfg["time"]["dt"] > 0.5 * cfg["time"]["check_interval"]:
         raise ParameterError(f"time.dt = {cfg['time']['dt']} is invalid; allowed: at most half of "
                              f"time.check_interval = {cfg['time']['check_interval']}")
+    check_material(cfg)
     if cfg["time"]["dt"] is not None:
         check_user_dt(cfg)
     # Odd but legal: a narrow outlet is how a jam is studied, so only warn.
@@ -279,6 +283,182 @@ def check_scene(cfg):
         warnings.warn(f"hopper.opening = {d} m is below the largest particle diameter {large} m: "
                       f"those particles cannot leave and will block the outlet", stacklevel=_caller_level())
     return cfg
+
+
+def largest_diameter(cfg) -> float:
+    """The largest diameter the fill can draw: the largest mode with its uniform spread."""
+    p = cfg["particles"]
+    return max(p["diameters"]) * (1 + math.sqrt(3.0) * p["spread"])
+
+
+def check_placeable(cfg):
+    """The fill's rows (``build.place``) must take the largest particle somewhere: a shallow
+    hopper's inclined walls keep it d / (2 sin(angle)) away, and below ``fill.smallest_fill_angle``
+    no row of the container is wide enough (the placement would look for one for ever)."""
+    from .fill import fill_angle_message, fits_a_row, row_half_width, smallest_fill_angle
+
+    w, th, d = cfg["container"]["width"], cfg["hopper"]["angle"], cfg["hopper"]["opening"]
+    gap, d_max = cfg["fill"]["gap"], largest_diameter(cfg)
+    if not fits_a_row(row_half_width(math.inf, w, th, d, d_max, gap), d_max, gap):
+        raise ParameterError(fill_angle_message(cfg, d_max, smallest_fill_angle(w, d_max, gap)))
+
+
+# Keys the material's derived quantities (masses, stiffness, forces, time step) depend on, with
+# their units, tried in this order when one of those quantities cannot be represented.
+MATERIAL_KEYS = (("material.youngs", "Pa"), ("particles.density", "kg m-3"),
+                 ("particles.total_mass", "kg"), ("walls.youngs", "Pa"),
+                 ("material.yield_force", "N"), ("time.safety", ""), ("time.impact_speed", "m s-1"),
+                 ("material.restitution.at_speed", "m s-1"), ("particles.thickness", "m"),
+                 ("particles.diameters", "m"), ("time.check_interval", "s"))
+STEP_COUNTER = 2 ** 63  # the engine's step counter and a call's step count are 64-bit integers
+
+
+def _get(cfg, dotted):
+    node = cfg
+    for k in dotted.split("."):
+        node = node[k]
+    return node
+
+
+def _with(cfg, dotted, value):
+    out = copy.deepcopy(cfg)
+    *parents, last = dotted.split(".")
+    node = out
+    for k in parents:
+        node = node[k]
+    node[last] = value
+    if dotted == "particles.total_mass":  # the two are exclusive: its default is the density's
+        out["particles"]["density"] = _default("particles.density") if value is None else None
+    elif dotted == "particles.density" and value is None:
+        out["particles"]["total_mass"] = None
+    return out
+
+
+def _default(dotted):
+    node = SCHEMA
+    for k in dotted.split("."):
+        node = node["properties"][k]
+    return node.get("default")
+
+
+def _material_problem(cfg, radii):
+    """What among the quantities a run derives from the material is not a finite, positive
+    float of full precision (a normal one), as a phrase, or None."""
+    from ..contact.units import yield_force_for_restitution
+    from ..engine.timestep import auto_time_step
+    from ..materials import effective_modulus, hertz_stiffness, particle_mass_inertia
+    from .build import density_of
+
+    p, m, w, t = cfg["particles"], cfg["material"], cfg["walls"], cfg["time"]
+    wall_e = math.inf if w["youngs"] is None else w["youngs"]
+    sizes = np.unique(radii)
+    stage = "the density"
+    try:
+        with np.errstate(all="raise"):
+            density = density_of(cfg, radii)
+            quantities = [("the density particles.total_mass gives", density, "kg m-3")]
+            stage = "the particle masses"
+            masses, inertia = particle_mass_inertia(sizes, density, p["shape"], p["thickness"])
+            quantities += [("the lightest particle's mass", float(np.min(masses)), "kg"),
+                           ("the heaviest particle's mass", float(np.max(masses)), "kg"),
+                           ("the smallest moment of inertia", float(np.min(inertia)), "kg m2")]
+            stage = "the contact modulus"
+            e_pp = effective_modulus(m["youngs"], m["poisson"], m["youngs"], m["poisson"])
+            e_pw = effective_modulus(m["youngs"], m["poisson"], wall_e, w["poisson"])
+            quantities += [("the contact modulus E*", e_pp, "Pa"), ("the wall contact modulus E*", e_pw, "Pa")]
+            stage = "the contact stiffness"
+            r_big = float(sizes.max())
+            stiff = hertz_stiffness(max(e_pp, e_pw), r_big)
+            force = stiff * r_big ** 1.5  # the force of an overlap of a radius
+            quantities += [("the contact stiffness", hertz_stiffness(min(e_pp, e_pw), float(sizes.min())), "N m-1.5"),
+                           ("the contact force at an overlap of a radius", force, "N"),
+                           ("the acceleration that force gives", force / float(np.min(masses)), "m s-2")]
+            stage = "the time step"
+            safety = time_step_safety(m["model"], p["shape"], t["safety"])
+            report = auto_time_step(sizes, masses, m["youngs"], m["poisson"], density,
+                                    t["impact_speed"], safety, wall_e, w["poisson"], with_walls=True,
+                                    shape=p["shape"], thickness=p["thickness"])
+            quantities += [("the contact time", report.hertz_time, "s"), ("the Rayleigh time", report.rayleigh_time, "s"),
+                           ("the time step", report.dt, "s"), ("1 / the contact time", 1.0 / report.hertz_time, "s-1")]
+            if m["model"] == "plastic" and m["yield_force"] is None:
+                stage = "the yield force the restitution target calls for"
+                d_ref = p["diameters"][int(np.argmax(p["fractions"]))]
+                from ..contact.units import ContactModel
+                ref = ContactModel(model="plastic", youngs=m["youngs"], poisson=m["poisson"],
+                                   density=density, wall_youngs=wall_e, wall_poisson=w["poisson"])
+                f_y = yield_force_for_restitution.__wrapped__(  # closed form; not stored on disk
+                    ref, m["restitution"]["target"], m["restitution"]["at_speed"], diameter=d_ref,
+                    shape=p["shape"], thickness=p["thickness"])
+                quantities.append((stage, f_y, "N"))
+    except (ArithmeticError, FloatingPointError, ValueError) as exc:
+        if isinstance(exc, ParameterError):
+            return f"{stage} cannot be computed"
+        return f"computing {stage} over- or underflows a float"
+    for what, value, unit in quantities:
+        if not (math.isfinite(value) and value >= sys.float_info.min):
+            return f"{what} is {value:.3g} {unit}".rstrip() + ", not a finite positive number of full precision"
+    dt = report.dt if t["dt"] is None else t["dt"]  # a user's own: check_user_dt checks it
+    if dt > 0.5 * t["check_interval"]:
+        return (f"the time step is {dt:.3g} s, above half of time.check_interval = "
+                f"{t['check_interval']} s")
+    steps = (cfg["fill"]["max_time"] + t["max_time"]) / dt
+    if not steps < STEP_COUNTER:
+        return (f"the run would take {steps:.3g} steps of {report.dt:.3g} s, past the engine's "
+                f"64-bit step counter")
+    return None
+
+
+_TRIAL_ERRORS = (ArithmeticError, ValueError, TypeError, IndexError)
+
+
+def check_material(cfg):
+    """The masses, contact moduli, stiffness, forces, time step and calibrated yield force a
+    run derives from the material (``_material_problem``) must be finite, positive and of full
+    precision, the time step within half a check, the run's steps countable; the error names
+    the key to change (the first of MATERIAL_KEYS whose default cures it) and, where it is one
+    number, the values allowed with the others as they are."""
+    from .build import population
+
+    radii = population(cfg, np.random.default_rng(cfg["seed"]))
+    problem = _material_problem(cfg, radii)
+    if problem is None:
+        return
+    for key, unit in MATERIAL_KEYS:
+        value, default = _get(cfg, key), _default(key)
+        if value == default:
+            continue
+        fixed = _with(cfg, key, default)
+        try:
+            trial = radii if key != "particles.diameters" else population(
+                _with(fixed, "particles.fractions", _default("particles.fractions")),
+                np.random.default_rng(cfg["seed"]))
+            if _material_problem(fixed, trial) is not None:
+                continue
+        except _TRIAL_ERRORS:  # that default does not fit the other keys: not the one to blame
+            continue
+        if isinstance(value, (int, float)) and isinstance(default, (int, float)) and value > 0 < default:
+            edge = _edge(lambda x: _material_problem(_with(cfg, key, x), radii) is None, default, value)
+            side = "up to" if value > default else "down to"
+            allowed = f"{key} {side} about {edge:.3g} {unit}".rstrip() + " with the other keys as they are"
+        else:
+            allowed = (f"{key} = {yaml.safe_dump(default, default_flow_style=True).split(chr(10))[0]} "
+                       f"(its default) or a value that gives representable quantities")
+        raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
+    raise ParameterError(f"material: {problem}; allowed: a material, particle size and density "
+                         f"whose masses, forces and time step are finite positive numbers")
+
+
+def _edge(good, lo, hi, iterations=60):
+    """The value between ``lo`` (good) and ``hi`` (not) where ``good`` turns, by bisection of
+    the logarithm; returns the last good value found."""
+    a, b = math.log(lo), math.log(hi)
+    for _ in range(iterations):
+        mid = 0.5 * (a + b)
+        if good(math.exp(mid)):
+            a = mid
+        else:
+            b = mid
+    return math.exp(a)
 
 
 def _caller_level() -> int:

@@ -203,7 +203,8 @@ properties:
       limit: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9,
               description: "overlap / smaller radius at which any contact stops the run: the particles would pass through each other or the wall"}
     default: {}
-  seed: {type: integer, minimum: 0, default: 0, description: "seed of the fill's random draws"}
+  seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 0,
+         description: "seed of the fill's random draws; at most 2^64 - 1, the largest integer a netCDF attribute holds (the run file's seed, an unsigned 64-bit integer above 2^63 - 1)"}
   threads: {type: integer, minimum: 1, default: 1,
             description: "numba threads; validate and run also refuse more than numba allows on the machine (numba.config.NUMBA_NUM_THREADS)"}
   chunks: {type: integer, minimum: 1, maximum: 256, default: 4,
