@@ -19,9 +19,12 @@ from .contact.units import (  # noqa: F401 (the calibrations, re-exported for th
     damping_ratio_for_restitution,
     yield_force_for_restitution,
 )
+from .errors import ParameterError
 from .thesis import SMALL_DIAMETER_M
 from .engine.simulation import (ContactModel, Engine, SimulationError, Walls, check_range,
                                 particle_mass_inertia)
+
+OVERLAP_LIMIT = 0.9  # the engine's default overlap.limit: deeper, a particle passes through
 
 
 @dataclass
@@ -57,7 +60,12 @@ def _peak(t, y):
 def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, speed=1.0, angle=0.0,
             wall=False, dt=None, shape="sphere", thickness=None, steps_per_contact=None,
             integrator="verlet", safety=None):
-    """Run one impact at relative speed ``speed`` (m/s), ``angle`` degrees from the normal."""
+    """Run one impact at relative speed ``speed`` (m/s), ``angle`` degrees from the normal.
+
+    An impact the material cannot stop within the particles (the undamped contact's deepest
+    overlap past OVERLAP_LIMIT of the smaller radius) is refused before it runs; one that ends
+    with no sample in contact, or with the particles on each other's far side, is a
+    SimulationError: neither is a collision whose restitution means anything."""
     check_range("speed", speed, 0.0, None)
     check_range("angle", angle, 0.0, 90.0, lo_open=False, hi_open=True)
     check_range("diameter", diameter, 0.0, None)
@@ -65,6 +73,14 @@ def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, sp
     contact.validate()
     r1, r2 = diameter / 2, diameter2 / 2
     vn, vt = speed * math.cos(math.radians(angle)), speed * math.sin(math.radians(angle))
+    deepest = elastic_max_overlap(contact, vn, diameter, diameter2, wall, shape, thickness)
+    smaller = min(r1, r2) if not wall else r1
+    if not deepest <= OVERLAP_LIMIT * smaller:
+        raise ParameterError(
+            f"speed = {speed!r} m/s: the particles would pass through each other, the contact "
+            f"stopping them only at an overlap of {deepest / smaller:.3g} of the smaller radius "
+            f"(undamped, youngs = {contact.youngs:g} Pa); allowed: an impact the material stops "
+            f"within {OVERLAP_LIMIT} of the radius, a slower speed or a larger youngs")
     if wall:
         walls = Walls()
         span = 1000 * r1 + 10 * vt * 1.0
@@ -114,12 +130,14 @@ def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, sp
     ts, alphas, forces = [0.0], [0.0], [0.0]
     prev_alpha = 0.0
     t_end = None
+    touching = 0  # samples in contact
     for _ in range(max_steps):
         eng.run(1)
         alpha, _ = normal_state()
         ts.append(eng.t)
         alphas.append(alpha)
         forces.append(float(np.hypot(*eng.force[0])) if alpha > 0 else 0.0)
+        touching += alpha > 0.0
         if alpha <= 0.0 and len(ts) > 2:
             # Linear interpolation of the overlap's zero crossing.
             t_end = ts[-2] + (ts[-1] - ts[-2]) * prev_alpha / (prev_alpha - alpha)
@@ -128,6 +146,11 @@ def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, sp
     if t_end is None:
         raise SimulationError(f"the contact did not end within {max_steps} steps "
                            f"(dt = {eng.dt:.3g} s): the particles stick or the dt is far too small")
+    far_side = eng.pos[0, 1] <= 0.0 if wall else eng.pos[1, 0] <= eng.pos[0, 0]
+    if touching == 0 or far_side:
+        raise SimulationError(f"the particles passed through each other (in contact at {touching} "
+                              f"of {eng.step} steps of dt = {eng.dt:.3g} s): no collision to measure; "
+                              f"a smaller dt, a slower impact or a stiffer material")
     _, vn_after = normal_state()
     e_n = -vn_after / vn
     e_t = -tangential_slip() / vt0 if abs(vt0) > 0 else None
@@ -140,6 +163,17 @@ def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, sp
         damping=contact.damping if contact.model == "elastic" else 0.0,
         yield_force=contact.yield_force if contact.model == "plastic" else math.inf,
         damping_ratio=contact.damping_ratio if contact.model == "restitution" else 0.0)
+
+
+def elastic_max_overlap(contact, speed, diameter=SMALL_DIAMETER_M, diameter2=None, wall=False,
+                        shape="sphere", thickness=None):
+    """The undamped contact's deepest overlap at that speed (m): Hertz's for spheres, the line
+    contact's for disks. A damped or plastic contact goes at least as deep."""
+    m_star, r_star, r_sum, e_star = units.reference_pair(contact, diameter, diameter2, wall,
+                                                          shape, thickness)
+    if shape == "disk":
+        return mat.line_max_overlap(m_star, r_sum, e_star, thickness, speed)
+    return mat.hertz_max_overlap(m_star, r_star, e_star, speed)
 
 
 def elastic_contact_time(contact, speed, diameter=SMALL_DIAMETER_M, diameter2=None, wall=False,

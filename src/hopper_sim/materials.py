@@ -111,8 +111,9 @@ def _line_peak_compression(m_star, r_sum, e_star, thickness, speed):
     energy = 0.5 * m_star * speed**2
     q_fold = 4.0 * r_sum * math.exp(-2.0)
     if line_contact_work(q_fold, r_sum, e_star, thickness) <= energy:
-        raise ValueError(f"an impact at {speed} m/s compresses the disks past the line-contact "
-                         f"law's range (approach above 0.54 (R1 + R2))")
+        raise ParameterError(f"speed = {speed!r} m/s: the impact compresses the disks past the "
+                             f"line-contact law's range (approach above 0.54 (R1 + R2)); allowed: "
+                             f"a slower impact or a stiffer material (youngs)")
     from scipy.optimize import brentq  # here: a run whose contact time is stored never imports it
 
     return brentq(lambda q: line_contact_work(q, r_sum, e_star, thickness) - energy,
