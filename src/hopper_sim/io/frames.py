@@ -42,6 +42,8 @@ class FrameSpool:
             directory = tempfile.mkdtemp(prefix="hopper_sim_frames_")
             weakref.finalize(self, shutil.rmtree, directory, True)
         self.dir = Path(directory)
+        if self.count and not self.dir.is_dir():
+            raise SpoolMismatch(f"{self.dir} is missing: its checkpoint counted {self.count} frames")
         self.dir.mkdir(parents=True, exist_ok=True)
         self._fh, self._hash = {}, {}
         try:
@@ -54,6 +56,8 @@ class FrameSpool:
     def _open(self, name, shape, expected):
         path = self.dir / f"{name}.f32"
         keep = self.count * self._frame_bytes(shape)
+        if keep and not path.exists():
+            raise SpoolMismatch(f"{path} is missing: its checkpoint counted {self.count} frames")
         fh = open(path, "r+b" if path.exists() else "w+b")
         self._fh[name] = fh
         size = os.fstat(fh.fileno()).st_size

@@ -207,7 +207,7 @@ def save(directory, state: dict):
 def _read(path) -> dict:
     """The saved state of a checkpoint file, its checksum verified; CorruptCheckpoint if not."""
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
             entries = {k: z[k] for k in z.files}
     except Exception as exc:  # a damaged zip or .npy fails in many ways; none is a bug here
         raise CorruptCheckpoint(f"checkpoint {path} is unreadable ({type(exc).__name__}: "

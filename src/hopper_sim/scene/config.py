@@ -329,7 +329,7 @@ def _with(cfg, dotted, value):
     node[last] = value
     if dotted == "particles.total_mass":  # the two are exclusive: its default is the density's
         out["particles"]["density"] = _default("particles.density") if value is None else None
-    elif dotted == "particles.density" and value is None:
+    elif dotted == "particles.density":
         out["particles"]["total_mass"] = None
     return out
 
@@ -425,7 +425,7 @@ def check_material(cfg):
         return
     for key, unit in MATERIAL_KEYS:
         value, default = _get(cfg, key), _default(key)
-        if value == default:
+        if value == default or value is None:  # None: unset (the density beside a total mass)
             continue
         fixed = _with(cfg, key, default)
         try:
@@ -436,9 +436,16 @@ def check_material(cfg):
                 continue
         except _TRIAL_ERRORS:  # that default does not fit the other keys: not the one to blame
             continue
-        if isinstance(value, (int, float)) and isinstance(default, (int, float)) and value > 0 < default:
-            edge = _edge(lambda x: _material_problem(_with(cfg, key, x), radii) is None, default, value)
-            side = "up to" if value > default else "down to"
+        good = default
+        if key == "particles.total_mass":  # unset by default: the mass the default density gives
+            from ..materials import particle_mass_inertia
+
+            p = cfg["particles"]
+            good = float(particle_mass_inertia(radii, _default("particles.density"), p["shape"],
+                                               p["thickness"])[0].sum())
+        if isinstance(value, (int, float)) and isinstance(good, (int, float)) and value > 0 < good:
+            edge = _edge(lambda x: _material_problem(_with(cfg, key, x), radii) is None, good, value)
+            side = "up to" if value > good else "down to"
             allowed = f"{key} {side} about {edge:.3g} {unit}".rstrip() + " with the other keys as they are"
         else:
             allowed = (f"{key} = {yaml.safe_dump(default, default_flow_style=True).split(chr(10))[0]} "
