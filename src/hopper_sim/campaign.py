@@ -67,9 +67,18 @@ def _files(cfg, resolved) -> dict:
     return {run_path(r, root, scene_hash(scene)): scene for r, scene in resolved}
 
 
-def _seeds(study):
-    """A study's seeds: a count n means seeds 0 to n - 1."""
+# A study's seed count beyond which its runs are refused: Snakemake plans every job of a DAG
+# before it starts, and far fewer runs already take the cluster years (``study_cost``).
+MAX_SEED_COUNT = 100_000
+
+
+def _seeds(study, section):
+    """A study's seeds: a count n means seeds 0 to n - 1 (at most MAX_SEED_COUNT)."""
     seeds = study["seeds"]
+    if isinstance(seeds, int) and seeds > MAX_SEED_COUNT:
+        raise scene_config.ParameterError(
+            f"{section}.seeds = {seeds}: a campaign of that many runs cannot be planned; allowed: a "
+            f"count from 1 to {MAX_SEED_COUNT}, or a list of seeds")
     return range(seeds) if isinstance(seeds, int) else seeds
 
 
@@ -116,7 +125,8 @@ def jamming_runs(cfg) -> list[dict]:
     # The opening as its path spells it, so that the path and the scene name the same number.
     return [dict(angle=fmt(a), opening=fmt(r * d), model=base["material"]["model"], seed=int(s),
                  opening_m=float(fmt(r * d)), ratio=float(r))
-            for a, r, s in itertools.product(study["angles"], study["openings_over_d"], _seeds(study))]
+            for a, r, s in itertools.product(study["angles"], study["openings_over_d"],
+                                             _seeds(study, "jamming"))]
 
 
 def jamming_scene(cfg, run, threads=1) -> dict:
@@ -146,7 +156,8 @@ def release_runs(cfg) -> list[dict]:
     if not study:
         return []
     return [dict(angle=fmt(a), opening=fmt(d), model=study["model"], seed=int(s), release=k)
-            for a, d, s, k in itertools.product(study["angles"], study["openings"], _seeds(study),
+            for a, d, s, k in itertools.product(study["angles"], study["openings"],
+                                                _seeds(study, "release_study"),
                                                 range(len(study["releases"])))]
 
 
@@ -188,7 +199,7 @@ def full_size_runs(cfg) -> list[dict]:
     if not study:
         return []
     return [dict(angle=fmt(c["angle"]), opening=fmt(c["opening"]), model=m, seed=int(s))
-            for c, m, s in itertools.product(study["cases"], study["models"], _seeds(study))]
+            for c, m, s in itertools.product(study["cases"], study["models"], _seeds(study, "full_size"))]
 
 
 def full_size_scene(cfg, run, threads=1) -> dict:
@@ -391,7 +402,8 @@ def calibration_runs(cfg) -> list[dict]:
     points = [(-1, {})] if cal.get("reference", True) else []
     points += list(enumerate(calibration_design(cfg)))
     out = []
-    for (p, values), case, s in itertools.product(points, calibration_cases(cfg), _seeds(cal)):
+    for (p, values), case, s in itertools.product(points, calibration_cases(cfg),
+                                                  _seeds(cal, "calibration")):
         over = {} if p < 0 else deep_merge(cal.get("model"), {})
         for k, v in values.items():
             set_dotted(over, k, v)
