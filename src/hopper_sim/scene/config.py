@@ -344,7 +344,7 @@ def _default(dotted):
 def _material_problem(cfg, radii):
     """What among the quantities a run derives from the material is not a finite, positive
     float of full precision (a normal one), as a phrase, or None."""
-    from ..contact.units import yield_force_for_restitution
+    from ..contact.units import ContactModel, yield_force_for_restitution
     from ..engine.timestep import auto_time_step
     from ..materials import effective_modulus, hertz_stiffness, particle_mass_inertia
     from .build import density_of
@@ -365,25 +365,29 @@ def _material_problem(cfg, radii):
             stage = "the contact modulus"
             e_pp = effective_modulus(m["youngs"], m["poisson"], m["youngs"], m["poisson"])
             e_pw = effective_modulus(m["youngs"], m["poisson"], wall_e, w["poisson"])
-            quantities += [("the contact modulus E*", e_pp, "Pa"), ("the wall contact modulus E*", e_pw, "Pa")]
+            quantities += [("the contact modulus E*", e_pp, "Pa"),
+                           ("the wall contact modulus E*", e_pw, "Pa")]
             stage = "the contact stiffness"
             r_big = float(sizes.max())
             stiff = hertz_stiffness(max(e_pp, e_pw), r_big)
             force = stiff * r_big ** 1.5  # the force of an overlap of a radius
-            quantities += [("the contact stiffness", hertz_stiffness(min(e_pp, e_pw), float(sizes.min())), "N m-1.5"),
+            softest = hertz_stiffness(min(e_pp, e_pw), float(sizes.min()))
+            quantities += [("the contact stiffness", softest, "N m-1.5"),
                            ("the contact force at an overlap of a radius", force, "N"),
-                           ("the acceleration that force gives", force / float(np.min(masses)), "m s-2")]
+                           ("the acceleration that force gives", force / float(np.min(masses)),
+                            "m s-2")]
             stage = "the time step"
             safety = time_step_safety(m["model"], p["shape"], t["safety"])
             report = auto_time_step(sizes, masses, m["youngs"], m["poisson"], density,
                                     t["impact_speed"], safety, wall_e, w["poisson"], with_walls=True,
                                     shape=p["shape"], thickness=p["thickness"])
-            quantities += [("the contact time", report.hertz_time, "s"), ("the Rayleigh time", report.rayleigh_time, "s"),
-                           ("the time step", report.dt, "s"), ("1 / the contact time", 1.0 / report.hertz_time, "s-1")]
+            quantities += [("the contact time", report.hertz_time, "s"),
+                           ("the Rayleigh time", report.rayleigh_time, "s"),
+                           ("the time step", report.dt, "s"),
+                           ("1 / the contact time", 1.0 / report.hertz_time, "s-1")]
             if m["model"] == "plastic" and m["yield_force"] is None:
                 stage = "the yield force the restitution target calls for"
                 d_ref = p["diameters"][int(np.argmax(p["fractions"]))]
-                from ..contact.units import ContactModel
                 ref = ContactModel(model="plastic", youngs=m["youngs"], poisson=m["poisson"],
                                    density=density, wall_youngs=wall_e, wall_poisson=w["poisson"])
                 f_y = yield_force_for_restitution.__wrapped__(  # closed form; not stored on disk
@@ -396,7 +400,7 @@ def _material_problem(cfg, radii):
         return f"computing {stage} over- or underflows a float"
     for what, value, unit in quantities:
         if not (math.isfinite(value) and value >= sys.float_info.min):
-            return f"{what} is {value:.3g} {unit}".rstrip() + ", not a finite positive number of full precision"
+            return f"{what} is {value:.3g} {unit}, not a finite positive number of full precision"
     dt = report.dt if t["dt"] is None else t["dt"]  # a user's own: check_user_dt checks it
     if dt > 0.5 * t["check_interval"]:
         return (f"the time step is {dt:.3g} s, above half of time.check_interval = "

@@ -19,7 +19,7 @@ properties:
     additionalProperties: false
     properties:
       angle: {type: number, minimum: 0, maximum: 80, default: 60.0,
-              description: "degrees between each inclined wall and the horizontal; 0 = flat bottom"}
+              description: "degrees between each inclined wall and the horizontal; 0 = flat bottom. Above 0, at least asin(d / (container.width - 3 fill.gap)), d the largest diameter with its spread: the fill's rows keep d / (2 sin(angle)) from each inclined wall (about 4.5 deg in a 10 cm container)"}
       opening: {type: number, exclusiveMinimum: 0, default: 0.045,
                 description: "m, outlet width D, below container.width; below the smallest (largest) particle diameter it is warned about: nothing (the large mode) can leave"}
     default: {}
