@@ -221,6 +221,25 @@ def test_a_planted_pickle_of_the_old_format_never_runs(cfg, reference, tmp_path)
     assert not marker.exists() and (aside / "checkpoint.pkl").exists()
 
 
+def test_the_workflow_simulate_job_sets_a_planted_pickle_aside_and_runs_afresh(cfg, reference, tmp_path):
+    """The simulate rule's script, as Snakemake runs it, on a folder with a planted pickle."""
+    import runpy
+    from types import SimpleNamespace
+
+    out = tmp_path / "run.nc"
+    checkpoint_dir(out).mkdir()
+    marker = tmp_path / "planted-ran"
+    (checkpoint_dir(out) / "checkpoint.pkl").write_bytes(pickle.dumps(_Planted(marker)))
+    scripts = ROOT / "workflow" / "scripts"
+    job = SimpleNamespace(scriptdir=str(scripts), threads=1, params=SimpleNamespace(scene=cfg),
+                          output=[str(out)], log=[str(tmp_path / "simulate.log")])
+    with pytest.warns(CheckpointSetAside, match="is a pickle"):
+        runpy.run_path(str(scripts / "simulate.py"), init_globals={"snakemake": job})
+    assert not marker.exists() and (Path(f"{checkpoint_dir(out)}.corrupt-1") / "checkpoint.pkl").exists()
+    assert comparable(out).identical(reference)
+    assert "emptied: empty time" in (tmp_path / "simulate.log").read_text()
+
+
 def test_each_checkpoint_set_aside_gets_its_own_name(cfg, stopped, tmp_path):
     out = copy_of(stopped, tmp_path)
     Path(f"{checkpoint_dir(out)}.corrupt-1").mkdir()
