@@ -388,6 +388,10 @@ def test_particles_wider_than_any_row_are_refused():
     (["particles.density=null", "particles.total_mass=1e-300"], "particles.total_mass", "down to"),
     (["material.restitution.at_speed=1e-300"], "material.restitution.at_speed", "down to"),
     (["time.impact_speed=1e300"], "time.impact_speed", "up to"),
+    # a step so short, or checks so far apart, that a stop signal would wait for ever
+    (["material.youngs=1e30"], "material.youngs", "up to"),
+    (["time.check_interval=100"], "time.check_interval", "up to"),
+    (["time.dt=1e-12"], "time.dt", "down to"),
 ])
 def test_a_material_whose_forces_or_time_step_cannot_be_represented_names_the_users_key(sets, key, side):
     message = refused(*sets)

@@ -309,8 +309,12 @@ MATERIAL_KEYS = (("material.youngs", "Pa"), ("particles.density", "kg m-3"),
                  ("particles.total_mass", "kg"), ("walls.youngs", "Pa"),
                  ("material.yield_force", "N"), ("time.safety", ""), ("time.impact_speed", "m s-1"),
                  ("material.restitution.at_speed", "m s-1"), ("particles.thickness", "m"),
-                 ("particles.diameters", "m"), ("time.check_interval", "s"))
+                 ("particles.diameters", "m"), ("time.check_interval", "s"), ("time.dt", "s"))
 STEP_COUNTER = 2 ** 63  # the engine's step counter and a call's step count are 64-bit integers
+# The most steps between two checks of the fill or the discharge: a signal takes effect at a
+# check, so this bounds how long a stop request waits (dt = 1e-8 s at a 0.01 s check; the
+# thesis' dt is 5e-5 s, steel's about 1e-6 s).
+MAX_STEPS_PER_CHECK = 10 ** 6
 
 
 def _get(cfg, dotted):
@@ -407,8 +411,15 @@ def _material_problem(cfg, radii):
                 f"{t['check_interval']} s")
     steps = (cfg["fill"]["max_time"] + t["max_time"]) / dt
     if not steps < STEP_COUNTER:
-        return (f"the run would take {steps:.3g} steps of {report.dt:.3g} s, past the engine's "
+        return (f"the run would take {steps:.3g} steps of {dt:.3g} s, past the engine's "
                 f"64-bit step counter")
+    from .fill import SETTLE_CHECK
+
+    between = max(t["check_interval"], SETTLE_CHECK) / dt
+    if between > MAX_STEPS_PER_CHECK:
+        return (f"the time step of {dt:.3g} s makes {between:.3g} steps between two checks "
+                f"(time.check_interval = {t['check_interval']} s, the fill's {SETTLE_CHECK} s), "
+                f"more than the {MAX_STEPS_PER_CHECK:.0e} a stop signal may wait for")
     return None
 
 
@@ -447,6 +458,8 @@ def check_material(cfg):
             p = cfg["particles"]
             good = float(particle_mass_inertia(radii, _default("particles.density"), p["shape"],
                                                p["thickness"])[0].sum())
+        elif key == "time.dt":  # unset by default: a quarter of a check has few steps per check
+            good = 0.25 * cfg["time"]["check_interval"]
         if isinstance(value, (int, float)) and isinstance(good, (int, float)) and value > 0 < good:
             edge = _edge(lambda x: _material_problem(_with(cfg, key, x), radii) is None, good, value)
             side = "up to" if value > good else "down to"

@@ -103,7 +103,10 @@ def place_in_rows(radii, x_left, x_right, y_bottom, gap, rng):
     return pos, y + row_h
 
 
-def settle(engine, max_time, ke_per_particle, check_every=0.01, drag=20.0, relax=0.02,
+SETTLE_CHECK = 0.01  # s of simulated time between two checks of the settling
+
+
+def settle(engine, max_time, ke_per_particle, check_every=SETTLE_CHECK, drag=20.0, relax=0.02,
            progress=None, stop=None, start=None):
     """Settle under gravity until the mean kinetic energy per particle is below
     ``ke_per_particle`` (J), then let the bed relax for ``relax`` s without drag.
