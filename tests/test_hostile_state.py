@@ -427,6 +427,20 @@ def test_collide_refuses_a_material_the_particles_pass_through(capsys):
     assert "line-contact law's range" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("args, name", [
+    (["--youngs", "1e300"], "youngs"), (["--model", "elastic", "--youngs", "1e300"], "youngs"),
+    (["--density", "1e-300"], "density"), (["--density", "1e300"], "density"),
+    (["--speed", "1e300"], "speed"), (["--speed", "1e-300"], "speed"),
+    (["--diameter", "1e-300"], "diameter"),
+])
+def test_collide_refuses_numbers_its_closed_forms_cannot_represent(capsys, args, name):
+    """One line naming the argument, never a traceback or an internal name (yield_force)."""
+    assert main(["collide", *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith(f"hopper-sim collide: error: {name} = ")
+    assert "yield_force" not in err
+
+
 def test_collide_never_measures_a_collision_that_did_not_happen(monkeypatch):
     """Past the up-front check (lifted here), the particles that went through each other within
     a step are a SimulationError, not e = 1."""

@@ -12,7 +12,7 @@ from .errors import ParameterError, RunStopped, SimulationError
 
 
 def _collide(args):
-    from .collide import calibrated, collide
+    from .collide import calibrated, check_impact, collide
     from .contact.units import NORMAL_LAWS, ContactModel
 
     contact = ContactModel(
@@ -25,6 +25,9 @@ def _collide(args):
         rolling_friction=args.rolling_friction).validate(args.shape)
     pair = dict(diameter=args.diameter, diameter2=args.diameter2, wall=args.wall, shape=args.shape,
                 thickness=args.thickness)
+    calibrate = None if getattr(args, NORMAL_LAWS[args.model].calibrated) is not None else (
+        (0.7, 0.5) if args.target_restitution is None else (args.target_restitution, args.at_speed or 0.5))
+    check_impact(contact, speed=args.speed, calibrate=calibrate, **pair)  # before calibrating
     if args.target_restitution is not None:
         if args.at_speed is None:
             raise ParameterError("--target-restitution needs --at-speed V (m/s)")

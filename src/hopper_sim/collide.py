@@ -7,7 +7,9 @@ the end of contact by linear interpolation of the overlap, so the figures are se
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -46,6 +48,71 @@ class Collision:
         return asdict(self)
 
 
+# The arguments an impact's closed forms depend on, with the thesis' values: the one to blame
+# when a quantity cannot be represented is the first whose thesis value cures it.
+IMPACT_DEFAULTS = {"youngs": 4.8e6, "density": 1035.0, "speed": 0.5, "diameter": SMALL_DIAMETER_M,
+                   "diameter2": None, "thickness": 0.0032, "wall_youngs": math.inf}
+
+
+def _impact_problem(contact, diameter, diameter2, speed, wall, shape, thickness, calibrate):
+    """What in the closed forms of this impact is not a finite positive float of full
+    precision (masses, modulus, contact time, deepest overlap, a plastic calibration's yield
+    force), as a phrase, or None."""
+    try:
+        with np.errstate(all="raise"):
+            m_star, r_star, _, e_star = units.reference_pair(contact, diameter, diameter2, wall,
+                                                              shape, thickness)
+            found = [("the reduced mass", m_star, "kg"), ("the contact modulus E*", e_star, "Pa"),
+                     ("the contact time", elastic_contact_time(contact, speed, diameter, diameter2,
+                                                               wall, shape, thickness), "s"),
+                     ("the deepest overlap", elastic_max_overlap(contact, speed, diameter, diameter2,
+                                                                 wall, shape, thickness), "m")]
+            if calibrate is not None and contact.model == "plastic":
+                target, at_speed = calibrate
+                found.append(("the yield force the restitution target calls for",
+                              units.yield_force_for_restitution.__wrapped__(
+                                  contact, target, at_speed, diameter=diameter, diameter2=diameter2,
+                                  wall=wall, shape=shape, thickness=thickness), "N"))
+    except ParameterError:
+        raise  # a range the closed forms themselves name (the line contact's)
+    except (ArithmeticError, FloatingPointError, ValueError):
+        return "computing the impact's contact time and overlap over- or underflows a float"
+    for what, value, unit in found:
+        if not (math.isfinite(value) and value >= sys.float_info.min):
+            return f"{what} is {value:.3g} {unit}, not a finite positive number of full precision"
+    return None
+
+
+def check_impact(contact, diameter=SMALL_DIAMETER_M, diameter2=None, speed=0.5, wall=False,
+                 shape="sphere", thickness=None, calibrate=None):
+    """Refuse an impact whose closed forms cannot be represented (``_impact_problem``), naming
+    the argument whose thesis value cures it; ``calibrate`` = (target, at_speed) checks a
+    plastic calibration too. Called before anything runs or is calibrated."""
+    problem = _impact_problem(contact, diameter, diameter2, speed, wall, shape, thickness, calibrate)
+    if problem is None:
+        return
+    given = {"youngs": contact.youngs, "density": contact.density, "speed": speed,
+             "diameter": diameter, "diameter2": diameter2, "thickness": thickness,
+             "wall_youngs": contact.wall_youngs}
+    for name, value in given.items():
+        default = IMPACT_DEFAULTS[name]
+        if value == default or value is None:
+            continue
+        trial = dict(given, **{name: default})
+        c = dataclasses.replace(contact, youngs=trial["youngs"], density=trial["density"],
+                                wall_youngs=trial["wall_youngs"])
+        try:
+            cured = _impact_problem(c, trial["diameter"], trial["diameter2"], trial["speed"], wall,
+                                    shape, trial["thickness"], calibrate) is None
+        except ParameterError:
+            cured = False
+        if cured:
+            raise ParameterError(f"{name} = {value!r}: {problem}; allowed: a value that gives "
+                                 f"representable quantities, as {default!r} does")
+    raise ParameterError(f"the impact: {problem}; allowed: a material, size and speed whose "
+                         f"masses, contact time and overlap are finite positive numbers")
+
+
 def _peak(t, y):
     """Maximum of samples y(t), refined by the parabola through the top three."""
     k = int(np.argmax(y))
@@ -73,6 +140,7 @@ def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, sp
     contact.validate()
     r1, r2 = diameter / 2, diameter2 / 2
     vn, vt = speed * math.cos(math.radians(angle)), speed * math.sin(math.radians(angle))
+    check_impact(contact, diameter, diameter2, vn, wall, shape, thickness)
     deepest = elastic_max_overlap(contact, vn, diameter, diameter2, wall, shape, thickness)
     smaller = min(r1, r2) if not wall else r1
     if not deepest <= OVERLAP_LIMIT * smaller:
@@ -147,10 +215,14 @@ def collide(contact: ContactModel, diameter=SMALL_DIAMETER_M, diameter2=None, sp
         raise SimulationError(f"the contact did not end within {max_steps} steps "
                            f"(dt = {eng.dt:.3g} s): the particles stick or the dt is far too small")
     far_side = eng.pos[0, 1] <= 0.0 if wall else eng.pos[1, 0] <= eng.pos[0, 0]
-    if touching == 0 or far_side:
+    if far_side:
         raise SimulationError(f"the particles passed through each other (in contact at {touching} "
                               f"of {eng.step} steps of dt = {eng.dt:.3g} s): no collision to measure; "
                               f"a smaller dt, a slower impact or a stiffer material")
+    if touching == 0:
+        raise SimulationError(f"the particles never overlapped in {eng.step} steps of dt = "
+                              f"{eng.dt:.3g} s (an approach of {vn * eng.dt:.3g} m a step): no "
+                              f"collision to measure; a faster impact or a larger dt")
     _, vn_after = normal_state()
     e_n = -vn_after / vn
     e_t = -tangential_slip() / vt0 if abs(vt0) > 0 else None
