@@ -392,6 +392,7 @@ def test_particles_wider_than_any_row_are_refused():
     (["material.youngs=1e30"], "material.youngs", "up to"),
     (["time.check_interval=100"], "time.check_interval", "up to"),
     (["time.dt=1e-12"], "time.dt", "down to"),
+    (["time.max_time=1e300"], "time.max_time", "up to"),  # past the step counter
 ])
 def test_a_material_whose_forces_or_time_step_cannot_be_represented_names_the_users_key(sets, key, side):
     message = refused(*sets)

@@ -309,7 +309,8 @@ MATERIAL_KEYS = (("material.youngs", "Pa"), ("particles.density", "kg m-3"),
                  ("particles.total_mass", "kg"), ("walls.youngs", "Pa"),
                  ("material.yield_force", "N"), ("time.safety", ""), ("time.impact_speed", "m s-1"),
                  ("material.restitution.at_speed", "m s-1"), ("particles.thickness", "m"),
-                 ("particles.diameters", "m"), ("time.check_interval", "s"), ("time.dt", "s"))
+                 ("particles.diameters", "m"), ("time.check_interval", "s"), ("time.dt", "s"),
+                 ("time.max_time", "s"), ("fill.max_time", "s"))
 STEP_COUNTER = 2 ** 63  # the engine's step counter and a call's step count are 64-bit integers
 # The most steps between two checks of the fill or the discharge: a signal takes effect at a
 # check, so this bounds how long a stop request waits (dt = 1e-8 s at a 0.01 s check; the
