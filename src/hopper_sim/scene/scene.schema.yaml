@@ -19,7 +19,7 @@ properties:
     additionalProperties: false
     properties:
       angle: {type: number, minimum: 0, maximum: 80, default: 60.0,
-              description: "degrees between each inclined wall and the horizontal; 0 = flat bottom"}
+              description: "degrees between each inclined wall and the horizontal; 0 = flat bottom. Above 0, at least asin(d / (container.width - 3 fill.gap)), d the largest diameter with its spread: the fill's rows keep d / (2 sin(angle)) from each inclined wall (about 4.5 deg in a 10 cm container)"}
       opening: {type: number, exclusiveMinimum: 0, default: 0.045,
                 description: "m, outlet width D, below container.width; below the smallest (largest) particle diameter it is warned about: nothing (the large mode) can leave"}
     default: {}
@@ -203,7 +203,8 @@ properties:
       limit: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9,
               description: "overlap / smaller radius at which any contact stops the run: the particles would pass through each other or the wall"}
     default: {}
-  seed: {type: integer, minimum: 0, default: 0, description: "seed of the fill's random draws"}
+  seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 0,
+         description: "seed of the fill's random draws; at most 2^64 - 1, the largest integer a netCDF attribute holds (the run file's seed, an unsigned 64-bit integer above 2^63 - 1)"}
   threads: {type: integer, minimum: 1, default: 1,
             description: "numba threads; validate and run also refuse more than numba allows on the machine (numba.config.NUMBA_NUM_THREADS)"}
   chunks: {type: integer, minimum: 1, maximum: 256, default: 4,
