@@ -31,8 +31,9 @@ def _walk(node):
             yield from _walk(child)
 
 
+# Of io/, only what writes a run file: the readers and their checks decide no result.
 PHYSICS = ("engine", "contact", "scene", "collide.py", "materials.py", "memo.py", "thesis.py", "data",
-           "io")
+           "io/netcdf.py", "io/frames.py")
 # The physics code this process runs, hashed once, when this module is first imported (a run's
 # own imports, before it starts). A run file and its checkpoints record this, not the files on
 # disk when they are written: code edited or pulled while a run goes on is not the code it ran.
