@@ -139,7 +139,8 @@ class DischargeRules:
     - theta = 0, once at most ``empty.flat_residual_fraction`` of the fill is left: the flow
       has ended when ``flat_end_of_flow`` says so, or when ``jam.max_failed_kicks`` releases in a
       row freed nothing (the end is then the last flow exit);
-    - ``time.max_time``: stop, censored;
+    - ``time.max_time``: stop, censored; ``time.stop_after_fraction`` (if set): the same, once that
+      fraction of the fill has left;
     - a stopped flow (``FlowMonitor.check``): release it, or with ``jam.release: none`` end the
       run at its first jam; ``max_failed_kicks`` failed releases in a row: a permanent jam.
     """
@@ -153,6 +154,8 @@ class DischargeRules:
         self.flat_fraction, self.flat_window = empty["flat_residual_fraction"], empty["flat_window"]
         self.flat_trickle, self.wake = empty["flat_trickle"], empty["release_wake"]
         self.max_time = cfg["time"]["max_time"]
+        fraction = cfg["time"].get("stop_after_fraction")
+        self.stop_exits = math.inf if fraction is None else math.ceil(fraction * n)
         self.releases = jam["release"] != "none"
 
     def after_check(self, t, exit_time, exits_now, left, top, outlet_rms, empty_time=math.nan) -> Verdict:
@@ -171,7 +174,7 @@ class DischargeRules:
             if end is not None:  # the end of flow: a trickle is not flow
                 m.end_of_flow(end)
                 return Verdict(STOP, "emptied", end)
-        if t >= self.max_time:
+        if t >= self.max_time or len(exit_time) >= self.stop_exits:
             return Verdict(STOP, "max_time")
         if exits_now:
             return Verdict(GO_ON)

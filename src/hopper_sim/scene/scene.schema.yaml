@@ -116,6 +116,8 @@ properties:
                    description: "velocity Verlet; the same with velocity-dependent forces from a predicted full-step velocity; or explicit Euler (first order, for the work-precision study)"}
       max_time: {type: number, exclusiveMinimum: 0, default: 300.0,
                  description: "s of discharge; a run not empty by then is censored"}
+      stop_after_fraction: {type: number, exclusiveMinimum: 0, maximum: 1,
+                            description: "fraction of the fill's particles out after which the run stops as at max_time (status max_time: censored, not emptied), for an observable that needs only the first part of a discharge (the calibration's window flux at small openings); unset: none. No default, so that scenes without it keep their identity"}
       check_interval: {type: number, exclusiveMinimum: 0, default: 0.002,
                        description: "s between exit/jam checks"}
     default: {}
