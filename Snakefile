@@ -73,6 +73,8 @@ localrules:
     calibrate,
     calibration_tables,
     calibration_fit,
+    calibration_round,
+    calibrated_config,
     figure_calibration,
 
 

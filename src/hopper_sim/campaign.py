@@ -11,6 +11,8 @@ import copy
 import itertools
 import math
 
+import numpy as np
+
 from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint, scene_hash  # noqa: F401 (workflow)
 from .scene import config as scene_config
 from .thesis import PARTICLE_MASS_G as THESIS_PARTICLE_MASS_G
@@ -265,8 +267,13 @@ def scheduled_particle_steps(count, opening, dt) -> float:
 
 
 def expected_particle_steps(scene, dt) -> float:
-    """``scheduled_particle_steps`` of a resolved scene."""
-    return scheduled_particle_steps(scene["particles"]["count"], scene["hopper"]["opening"], dt)
+    """``scheduled_particle_steps`` of a resolved scene; one that stops after a fraction of its
+    fill (``time.stop_after_fraction``) is scheduled for twice that fraction of the discharge."""
+    n, opening = scene["particles"]["count"], scene["hopper"]["opening"]
+    fraction = scene["time"].get("stop_after_fraction")
+    if fraction is None:
+        return scheduled_particle_steps(n, opening, dt)
+    return n * (1.0 + 2.0 * fraction * expected_discharge_time(n, opening)) / dt
 
 
 def runtime_minutes(scene, dt, threads, throughput=PARTICLE_STEPS_PER_CORE_S) -> int:
@@ -328,6 +335,12 @@ def deep_merge(base: dict, over: dict) -> dict:
     return out
 
 
+def free_parameters(cal) -> dict:
+    """The calibration's free parameters {dotted key: [low, high]}, less those an overlay set to
+    null (its way to fix a parameter an earlier config file gave)."""
+    return {k: v for k, v in (cal.get("parameters") or {}).items() if v is not None}
+
+
 def calibration_design(cfg) -> list[dict]:
     """The design points of ``calibration:``: a seeded space-filling design over the free
     parameters' ranges (scipy.stats.qmc: Latin hypercube, or scrambled Sobol), as
@@ -336,9 +349,10 @@ def calibration_design(cfg) -> list[dict]:
     from scipy.stats import qmc
 
     cal = cfg["calibration"]
-    keys = list(cal["parameters"])
-    lo = [float(cal["parameters"][k][0]) for k in keys]
-    hi = [float(cal["parameters"][k][1]) for k in keys]
+    params = free_parameters(cal)
+    keys = list(params)
+    lo = [float(params[k][0]) for k in keys]
+    hi = [float(params[k][1]) for k in keys]
     for k, a, b in zip(keys, lo, hi):
         if not a < b:
             raise scene_config.ParameterError(f"calibration.parameters.{k} = [{a:g}, {b:g}]: the range "
@@ -360,7 +374,8 @@ def calibration_cases(cfg) -> list[dict]:
     for c in cal.get("checks", []):
         cases.setdefault((fmt(c["angle"]), fmt(c["opening"])), "check")
     out = [dict(angle=a, opening=d, role=r) for (a, d), r in cases.items()]
-    _check_flux_ratios(cal, out)
+    if (cal.get("design") or {}).get("method") != "sequential":  # full size: no box correction
+        _check_flux_ratios(cal, out)
     return out
 
 
@@ -388,6 +403,9 @@ def calibration_runs(cfg) -> list[dict]:
     cal = cfg.get("calibration")
     if not cal:
         return []
+    check_calibration(cfg)
+    if is_sequential(cfg):  # round 0; the later rounds come from its checkpoints (sequential_runs)
+        return sequential_runs(cfg, 0)
     points = [(-1, {})] if cal.get("reference", True) else []
     points += list(enumerate(calibration_design(cfg)))
     out = []
@@ -423,7 +441,7 @@ def calibration_listing(cfg) -> list[dict]:
     """One row per calibration run: point, role, angle, opening, seed, scene hash, path and the
     parameter values (NaN for the reference), to join with the runs table on the scene hash."""
     root = results_root(cfg)
-    keys = list(cfg["calibration"]["parameters"])
+    keys = list(free_parameters(cfg["calibration"]))
     rows = []
     for r, scene in _calibration_scenes(cfg):
         h = scene_hash(scene)
@@ -436,7 +454,309 @@ def calibration_listing(cfg) -> list[dict]:
 
 def calibration_cost(cfg, throughput=PARTICLE_STEPS_PER_CORE_S) -> dict:
     """Expected particle-steps and core-hours of the calibration's runs (each once), from the
-    scheduling estimate of ``expected_particle_steps`` at ``throughput`` per core."""
+    scheduling estimate of ``expected_particle_steps`` at ``throughput`` per core; for a
+    sequential design, its planned cost (``sequential_cost``)."""
+    if is_sequential(cfg):
+        return sequential_cost(cfg, throughput)
     scenes = calibration_run_files(cfg)
     total = sum(expected_particle_steps(sc, scene_dt(sc)) for sc in scenes.values())
     return {"runs": len(scenes), "particle_steps": total, "core_hours": total / throughput / 3600}
+
+
+# --- The sequential design (calibration.design.method: sequential; docs/calibration.md) ---------
+#
+# One parameter on a log scale, in rounds: round 0 runs the design's initial values; the
+# workflow's checkpoint calibration_round fits every run so far and proposes the next round (a
+# small YAML file: its points, seeds per case and window length), until the parameter's interval
+# is within the tolerance, the rounds are spent or the budget is. Every run is an ordinary
+# campaign run (rule simulate, scene-hash paths), so finished runs and the checkpoints of
+# interrupted ones are reused when the same command is run again.
+
+SEQUENTIAL_DEFAULTS = dict(rounds=3, per_round=2, tolerance=0.2, min_spacing=0.05, budget_core_hours=12.0)
+WINDOW_DEFAULTS = dict(below=0.035, start=0.05, length=0.2, rel_error=0.03, wake=0.5, longest=0.6)
+NON_NEGATIVE = ("friction", "wedge", "load", "rolling", "restitution", "youngs")
+
+
+def _fail(msg):
+    raise scene_config.ParameterError(msg)
+
+
+def check_calibration(cfg):
+    """Refuse, with one line naming the key and what is allowed, a calibration that cannot run or
+    cannot be fitted: a parameter range outside physics (a negative friction, load or wedge; a
+    log-scale range that reaches 0), an empty design, a case with no runs (no seeds), no angle
+    or opening, or (sequential design) a fitted case the experiment gives no value for."""
+    cal = cfg["calibration"]
+    design = cal.get("design", {}) or {}
+    sequential = design.get("method") == "sequential"
+    params = free_parameters(cal)
+    if not params:
+        _fail("calibration.parameters is empty: allowed one dotted scene key -> [low, high] or more")
+    for k, rng in params.items():
+        lo, hi = (float(v) for v in rng)
+        if not lo < hi:
+            _fail(f"calibration.parameters.{k} = [{lo:g}, {hi:g}]: the range must have low < high")
+        if any(w in k.rsplit(".", 1)[-1] for w in NON_NEGATIVE) and lo < 0:
+            _fail(f"calibration.parameters.{k} = [{lo:g}, {hi:g}]: {k} is never negative; allowed 0 <= low < high")
+        if sequential and lo <= 0:
+            _fail(f"calibration.parameters.{k} = [{lo:g}, {hi:g}]: on a log scale (design.method: sequential) "
+                  "allowed only 0 < low < high")
+    for key in ("angles", "openings"):
+        if not cal.get(key):
+            _fail(f"calibration.{key} is empty: allowed a list of one {key[:-1]} or more"
+                  + (" (two openings for a Beverloo fit)" if key == "openings" and not sequential else ""))
+    if not sequential and len(cal["openings"]) < 2:
+        _fail(f"calibration.openings = {cal['openings']}: the surrogate design needs two openings or more (m)")
+    seeds = cal.get("seeds")
+    if seeds is None or (isinstance(seeds, int) and seeds < 1) or (not isinstance(seeds, int) and not len(seeds)):
+        _fail(f"calibration.seeds = {seeds!r}: every case needs runs; allowed a count of 1 or more, or a "
+              "non-empty list of seeds")
+    if sequential:
+        if len(params) != 1:
+            _fail(f"calibration.parameters has {len(params)} keys: the sequential design fits one "
+                  "(log scale); allowed exactly one dotted scene key -> [low, high]")
+        (k, (lo, hi)), = params.items()
+        init = design.get("initial") or []
+        if len(init) < 2:
+            _fail(f"calibration.design.initial = {init}: the sequential design's round 0 is empty or a single "
+                  f"point; allowed two values or more inside calibration.parameters.{k} = [{lo:g}, {hi:g}]")
+        bad = [v for v in init if not float(lo) <= float(v) <= float(hi)]
+        if bad:
+            _fail(f"calibration.design.initial has {bad[0]:g} outside calibration.parameters.{k} = "
+                  f"[{lo:g}, {hi:g}]: allowed values inside the range")
+        _check_targets(cal)
+    elif int(design.get("points", 10)) < 3:
+        _fail(f"calibration.design.points = {design.get('points')}: the design is empty or too small for "
+              "a surrogate; allowed 3 or more")
+
+
+def _check_targets(cal):
+    """Every fitted case of a sequential design has an experimental value (line or quoted time)."""
+    import pandas as pd
+
+    from .analysis.calibration import sequential_targets
+
+    cases = pd.DataFrame([dict(angle=float(a), opening=float(d)) for a in cal["angles"] for d in cal["openings"]])
+    t = sequential_targets(cases)
+    for (a, d), v in zip(zip(cases.angle, cases.opening), t):
+        if not np.isfinite(v):
+            _fail(f"calibration.angles/openings: the experiment gives no value at angle {a:g}, opening {d:g} "
+                  "(lines at 15 and 60 deg, empty times at 60 deg / 4.5 cm and 0 deg / 2.9 cm): allowed fitted "
+                  "cases at those angles; put others in calibration.checks")
+
+
+def is_sequential(cfg) -> bool:
+    cal = cfg.get("calibration") or {}
+    return (cal.get("design") or {}).get("method") == "sequential"
+
+
+def sequential_settings(cfg) -> dict:
+    """The sequential design's settings, defaults filled: name, bounds, initial, rounds,
+    per_round, tolerance (log10 width of the 95 % interval), min_spacing, budget_core_hours,
+    discrepancy, seed_scatter, seed_tolerance, max_seeds and window (below, start, length,
+    rel_error, wake, longest)."""
+    from .analysis.calibration import DISCREPANCY, SEED_SCATTER
+
+    cal = cfg["calibration"]
+    design = cal["design"]
+    (name, bounds), = free_parameters(cal).items()
+    out = {k: design.get(k, v) for k, v in SEQUENTIAL_DEFAULTS.items()}
+    out.update(name=name, bounds=tuple(map(float, bounds)), initial=[float(v) for v in design["initial"]],
+               discrepancy=float(cal.get("discrepancy", DISCREPANCY)),
+               seed_scatter=float(cal.get("seed_scatter", SEED_SCATTER)),
+               seed_tolerance=float(cal.get("seed_tolerance", 0.02)), max_seeds=int(cal.get("max_seeds", 3)),
+               window={**WINDOW_DEFAULTS, **(cal.get("window") or {})})
+    return out
+
+
+def per_round(settings, k) -> int:
+    """Points round k (1, 2, ...) proposes: ``design.per_round``, one number for every round or
+    a list, one per round after round 0 (its last entry for any round beyond it)."""
+    p = settings["per_round"]
+    return int(p if isinstance(p, int) else p[min(k, len(p)) - 1])
+
+
+def _case_key(angle, opening):
+    return f"{fmt(angle)}/{fmt(opening)}"
+
+
+def sequential_runs(cfg, round_no=0, proposal=None) -> list[dict]:
+    """The runs of one round: round 0 the design's initial values, a later round the points of
+    the previous round's ``proposal`` (its ``points``, ``seeds`` per case, ``window_length``), at
+    every case of ``calibration_cases``. A case whose opening is below ``window.below`` runs
+    until its window is complete (``time.stop_after_fraction`` = window start + length)."""
+    s = sequential_settings(cfg)
+    cal = cfg["calibration"]
+    w = s["window"]
+    base_seeds = list(_seeds(cal))
+    if round_no == 0:
+        values, seeds, length = s["initial"], {}, float(w["length"])
+    else:
+        values, seeds, length = proposal["points"], proposal.get("seeds", {}), float(proposal["window_length"])
+    out = []
+    for i, v in enumerate(values):
+        for case in calibration_cases(cfg):
+            n = int(seeds.get(_case_key(case["angle"], case["opening"]), len(base_seeds)))
+            over = deep_merge(cal.get("model"), {})
+            set_dotted(over, s["name"], float(v))
+            windowed = float(case["opening"]) < float(w["below"])
+            if windowed:
+                set_dotted(over, "time.stop_after_fraction", round(float(w["start"]) + length, 6))
+            for seed in (base_seeds + list(range(max(base_seeds) + 1, max(base_seeds) + 1 + n)))[:n]:
+                out.append(dict(case, seed=int(seed), point=100 * round_no + i, round=round_no,
+                                values={s["name"]: float(v)}, over=over,
+                                window_start=float(w["start"]) if windowed else math.nan))
+    return out
+
+
+def _sequential_scenes(cfg, round_no=0, proposal=None):
+    for r, scene in _resolved(sequential_runs(cfg, round_no, proposal), lambda r: calibration_scene(cfg, r),
+                              lambda r: f"calibration round {r['round']} point {r['values']} "
+                                        f"angle={r['angle']} opening={r['opening']} seed={r['seed']}"):
+        yield dict(r, model=scene["material"]["model"]), scene
+
+
+def sequential_round_files(cfg, round_no=0, proposal=None) -> dict:
+    """{path: resolved scene} of one round's runs, in the campaign's run layout."""
+    return _files(cfg, _sequential_scenes(cfg, round_no, proposal))
+
+
+def sequential_listing(cfg, proposals=()) -> list[dict]:
+    """One row per run of round 0 and of the rounds the ``proposals`` (of rounds 0, 1, ... in
+    order; a done one ends the list) ask for: round, point, role, angle, opening, seed, scene
+    hash, path, window_start (NaN: whole discharge) and the parameter's value."""
+    root = results_root(cfg)
+    rows = []
+    rounds = [(0, None)] + [(k + 1, p) for k, p in enumerate(proposals)]
+    for k, p in rounds:
+        if p is not None and p.get("done"):
+            break
+        for r, scene in _sequential_scenes(cfg, k, p):
+            h = scene_hash(scene)
+            rows.append(dict(round=k, point=r["point"], role=r["role"], angle=float(r["angle"]),
+                             opening=float(r["opening"]), seed=r["seed"], model=r["model"], scene_hash=h,
+                             path=run_path(r, root, h), window_start=r["window_start"], **r["values"]))
+    return rows
+
+
+# What a full-size calibration run costs on this machine, from the README's measured runs
+# ("Calibration", 2026-12-17): one thread computes 4.67 M particle-steps/s of disks (the
+# 60 deg / 4.5 cm run: 676 s, emptying in 16.43 s) and about 20 M of the thesis' spheres
+# ("Performance"); at 2.9 cm the stops between a jam and the tap that freed it took 58 % of the
+# simulated time (15 deg, mu_p kappa = 0.0125), so a run there simulates 1 / (1 - 0.58) = 2.4
+# times its flowing time.
+MEASURED_PARTICLE_STEPS_PER_CORE_S = {"disk": 4.67e6, "sphere": 2.0e7}
+STOPPED_SHARE_SMALL_OPENING = 0.58
+SMALL_OPENING = 0.035  # m: below it the stops are counted
+
+
+def _flow_seconds(scene) -> float:
+    """Seconds of flow a run of ``scene`` needs to empty its fill: the fill over the
+    experiment's flux at its case (the calibration aims there), or over the thesis' plastic
+    line where the experiment gives none."""
+    import pandas as pd
+
+    from .analysis.calibration import sequential_targets, total_mass_g
+
+    h, n = scene["hopper"], scene["particles"]["count"]
+    t = sequential_targets(pd.DataFrame([dict(angle=float(h["angle"]), opening=float(h["opening"]))]))[0]
+    if not np.isfinite(t):
+        return expected_discharge_time(n, h["opening"])
+    return total_mass_g() / t * n / 8750.0
+
+
+def measured_run_core_hours(scene) -> float:
+    """Core-hours of one run of ``scene`` at the measured throughput of its shape: the fill (1 s
+    of every particle), then its flowing seconds (``_flow_seconds``, times the measured stop
+    factor below ``SMALL_OPENING``) with on average half its particles in the hopper (the part
+    to ``time.stop_after_fraction`` f, with 1 - f/2 of them, for a run stopped there)."""
+    n = scene["particles"]["count"]
+    f = scene["time"].get("stop_after_fraction") or 1.0
+    sim = f * _flow_seconds(scene)
+    if scene["hopper"]["opening"] < SMALL_OPENING:
+        sim /= 1.0 - STOPPED_SHARE_SMALL_OPENING
+    steps = n * (1.0 + (1.0 - f / 2.0) * sim) / scene_dt(scene)
+    return steps / MEASURED_PARTICLE_STEPS_PER_CORE_S[scene["particles"]["shape"]] / 3600.0
+
+
+def _hours(scenes) -> float:
+    return sum(measured_run_core_hours(sc) for sc in scenes)
+
+
+def _steps(scenes) -> float:
+    return sum(expected_particle_steps(sc, scene_dt(sc)) for sc in scenes)
+
+
+def sequential_cost(cfg, throughput=PARTICLE_STEPS_PER_CORE_S) -> dict:
+    """The planned cost of the sequential design: round 0 as given, and each later round at
+    ``per_round`` points with the design's seeds and round 0's window (rounds that stop early
+    cost less; more seeds where a case needs them come out of the budget, which the proposals
+    keep to). ``core_hours``: at the measured throughput (``measured_run_core_hours``), what the
+    budget is checked against; ``scheduled_core_hours``: the generous scheduling bound
+    (``expected_particle_steps`` at ``throughput``), what cluster jobs ask for."""
+    s = sequential_settings(cfg)
+    first = sequential_round_files(cfg, 0)
+    points = len(s["initial"]) + sum(per_round(s, k) for k in range(1, int(s["rounds"])))
+    scale = points / len(s["initial"])
+    return {"rounds": int(s["rounds"]), "points": points, "runs": int(round(len(first) * scale)),
+            "round0_runs": len(first), "core_hours": _hours(first.values()) * scale,
+            "core_hours_per_point": _hours(first.values()) / len(s["initial"]),
+            "scheduled_core_hours": _steps(first.values()) * scale / throughput / 3600,
+            "particle_steps": _steps(first.values()) * scale,
+            "budget_core_hours": float(s["budget_core_hours"])}
+
+
+def next_round(cfg, round_no, cal, proposals) -> dict:
+    """What the checkpoint of round ``round_no`` writes, from its fit ``cal`` (a
+    SequentialCalibration of every run so far) and the ``proposals`` of the rounds before it:
+    the fit's summary and the next round (done, reason, points, seeds per case, window_length),
+    kept within the rounds and the budget (the planned cost of the runs so far and of the next
+    round: seeds are cut to one, then points, before the budget is passed)."""
+    from .analysis.calibration import propose, window_length
+
+    s = sequential_settings(cfg)
+    name = s["name"]
+    obs = cal.observations
+    done_values = sorted(set(obs[name].astype(float)))
+    nxt = propose(cal, done_values, per_round(s, round_no + 1), float(s["tolerance"]), float(s["min_spacing"]))
+    if not nxt["done"] and round_no + 1 >= int(s["rounds"]):
+        nxt = dict(nxt, done=True, points=[], reason=f"{s['rounds']} rounds run; {nxt['reason']}")
+    # Seeds: one where a case's run scatter is within the seed tolerance, more where it is not.
+    seeds = {}
+    for r in cal.cases.itertuples():
+        need = int(np.ceil((r.scatter / s["seed_tolerance"]) ** 2 - 1e-9))
+        seeds[_case_key(r.angle, r.opening)] = int(min(max(need, 1), s["max_seeds"]))
+    # The window: long enough for the requested error at the dispersion the window runs measured.
+    w = s["window"]
+    c2 = obs.c2.to_numpy(float) if "c2" in obs else np.array([])
+    c2 = c2[np.isfinite(c2)]
+    fill = int(calibration_scene(cfg, sequential_runs(cfg, 0)[0])["particles"]["count"])
+    length = (window_length(float(np.mean(c2)), float(w["rel_error"]), fill, float(w["start"]), float(w["longest"]))
+              if c2.size else float(proposals[-1]["window_length"] if proposals else w["length"]))
+    spent = _hours(sequential_round_files(cfg, 0).values())
+    for k, p in enumerate(proposals):
+        spent += _hours(sequential_round_files(cfg, k + 1, p).values())
+    budget = float(s["budget_core_hours"])
+    plan = dict(nxt, seeds=seeds, window_length=length)
+    if not plan["done"]:
+        def cost(p):
+            return _hours(sequential_round_files(cfg, round_no + 1, p).values())
+        if spent + cost(plan) > budget:
+            plan["seeds"] = {k: 1 for k in seeds}
+        while plan["points"] and spent + cost(plan) > budget:
+            plan["points"] = plan["points"][:-1]
+        if not plan["points"]:
+            plan = dict(plan, done=True, reason=f"the budget ({s['budget_core_hours']:g} core-hours) is spent; "
+                                                f"{nxt['reason']}")
+    planned = spent + (0.0 if plan["done"] else cost(plan))
+    est, (lo, hi) = cal.estimate[name], cal.interval[name]
+    cases = [dict(angle=float(r.angle), opening=float(r.opening), role=r.role, target=float(r.target),
+                  prediction=float(r.prediction), lo=float(r.lo), hi=float(r.hi), scatter=float(r.scatter),
+                  runs=int(r.runs), censored=int(r.censored_runs)) for r in cal.cases.itertuples()]
+    return dict(round=int(round_no), parameter=name, estimate=float(est), interval=[float(lo), float(hi)],
+                chi2_dof=float(cal.chi2 / cal.dof), chi2_dof_scatter_only=float(cal.chi2_scatter_only / cal.dof),
+                discrepancy=float(cal.discrepancy), window_c2=float(np.mean(c2)) if c2.size else None,
+                cases=cases, done=bool(plan["done"]), reason=plan["reason"],
+                points=[float(v) for v in plan["points"]], seeds=plan["seeds"],
+                window_length=float(plan["window_length"]),
+                planned_core_hours=float(planned))

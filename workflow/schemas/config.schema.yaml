@@ -139,30 +139,44 @@ properties:
       model: {type: object, default: {},
               description: "scene keys of the model being calibrated, laid on scene: (e.g. particles.shape: disk, material.model: elastic, plates.load: 0.2); the reference runs leave them out"}
       parameters:
-        description: "free parameters: dotted scene key -> [low, high]"
+        description: "free parameters: dotted scene key -> [low, high]; null removes a key an earlier config file gave (an overlay's way to fix it)"
         type: object
         minProperties: 1
         additionalProperties:
-          type: array
-          minItems: 2
-          maxItems: 2
-          items: {type: number}
+          oneOf:
+            - {type: "null"}
+            - type: array
+              minItems: 2
+              maxItems: 2
+              items: {type: number}
       design:
         type: object
         additionalProperties: false
         properties:
-          points: {type: integer, minimum: 3, default: 10}
-          method: {enum: [lhs, sobol], default: lhs}
+          points: {type: integer, default: 10, description: "lhs, sobol: design points (3 or more; campaign.check_calibration says so in one line)"}
+          method: {enum: [lhs, sobol, sequential], default: lhs,
+                   description: "lhs or sobol: one space-filling design, Gaussian-process surrogates; sequential: one parameter on a log scale in rounds of fit -> propose -> run (docs/calibration.md)"}
           seed: {type: integer, minimum: 0, default: 0}
+          initial: {type: array, items: {type: number}, description: "sequential: the parameter's values of round 0 (two or more, inside its range)"}
+          rounds: {type: integer, minimum: 1, default: 3, description: "sequential: rounds at most, round 0 included"}
+          per_round:
+            description: "sequential: points a later round proposes (1: the estimate; 2 or more: its interval's ends and between), one number or a list, one per round after round 0"
+            default: 2
+            oneOf:
+              - {type: integer, minimum: 1}
+              - {type: array, minItems: 1, items: {type: integer, minimum: 1}}
+          tolerance: {type: number, exclusiveMinimum: 0, default: 0.2, description: "sequential: done when the 95 % interval spans at most this in log10 of the parameter"}
+          min_spacing: {type: number, exclusiveMinimum: 0, default: 0.05, description: "sequential: log10 distance under which a proposed point is one already run"}
+          budget_core_hours: {type: number, exclusiveMinimum: 0, default: 12.0, description: "sequential: the planned cost (campaign.calibration_cost) may not pass it; a proposal that would is cut (seeds, then points)"}
         default: {}
       seeds:
-        description: "n (seeds 0 to n - 1) or a list of seeds, run at every design point and case"
+        description: "n (seeds 0 to n - 1) or a list of seeds, run at every design point and case (at least one: campaign.check_calibration)"
         oneOf:
-          - {type: integer, minimum: 1}
-          - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
-      angles: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 80},
-               description: "degrees; the experiment's Beverloo lines are at 15 and 60"}
-      openings: {type: array, minItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "m"}
+          - {type: integer}
+          - {type: array, items: {type: integer, minimum: 0}}
+      angles: {type: array, items: {type: number, minimum: 0, maximum: 80},
+               description: "degrees; the experiment's Beverloo lines are at 15 and 60 (one angle or more)"}
+      openings: {type: array, items: {type: number, exclusiveMinimum: 0}, description: "m (two or more for lhs, sobol; one or more for sequential)"}
       checks:
         description: "cases run at every design point but never fitted: their empty time is predicted (the thesis' quoted 0 deg / 2.9 cm)"
         type: array
@@ -204,3 +218,22 @@ properties:
           predict: {type: array, items: {type: number}, default: [60]}
         default: {}
       bootstrap: {type: integer, minimum: 10, default: 200, description: "bootstrap replicates over seeds for the 95 % intervals"}
+      discrepancy: {type: number, minimum: 0, default: 0.03,
+                    description: "sequential: the model-discrepancy term, relative: each residual to the experiment is weighted by sqrt(scatter^2 + discrepancy^2) (docs/calibration.md)"}
+      seed_scatter: {type: number, exclusiveMinimum: 0, default: 0.004,
+                     description: "sequential: relative sd of one whole-discharge run between seeds (measured at full size: 0.1-0.4 %), the floor of every run's scatter"}
+      seed_tolerance: {type: number, exclusiveMinimum: 0, default: 0.02,
+                       description: "sequential: a case whose one-run scatter is within it runs one seed a point; others ceil((scatter / tolerance)^2), at most max_seeds"}
+      max_seeds: {type: integer, minimum: 1, default: 3}
+      window:
+        type: object
+        additionalProperties: false
+        description: "sequential: the windowed observable of small openings: the flowing-time flux over the exits from start to start + length of the fill, stops and release wakes off the clock; the run stops when its window is complete"
+        properties:
+          below: {type: number, exclusiveMinimum: 0, default: 0.035, description: "m: cases with a smaller opening use the window"}
+          start: {type: number, minimum: 0, maximum: 0.5, default: 0.05, description: "fraction of the fill out before the window starts"}
+          length: {type: number, exclusiveMinimum: 0, maximum: 0.9, default: 0.2, description: "round 0's window (fraction of the fill); later rounds' from the measured exits (rel_error)"}
+          rel_error: {type: number, exclusiveMinimum: 0, default: 0.03, description: "relative standard error of a window's flux that sets the later rounds' length"}
+          wake: {type: number, minimum: 0, default: 0.5, description: "s after each release off the clock, its exits not counted"}
+          longest: {type: number, exclusiveMinimum: 0, maximum: 0.95, default: 0.6}
+        default: {}

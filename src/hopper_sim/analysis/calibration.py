@@ -652,8 +652,11 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
     import yaml
 
     calib = cfg["calibration"]
-    names = list(calib["parameters"])
-    bounds = [tuple(map(float, calib["parameters"][k])) for k in names]
+    from ..campaign import free_parameters
+
+    params = free_parameters(calib)
+    names = list(params)
+    bounds = [tuple(map(float, params[k])) for k in names]
     ratio = calib.get("flux_ratio", 1.0)
     n_boot = int(calib.get("bootstrap", 200))
     obs = observations(runs, listing, calib.get("observable", "steady_rate"))
@@ -675,3 +678,506 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
         "# snakemake -j2 --configfile THIS_FILE runs it.\n"
         + yaml.safe_dump(cal_preset, sort_keys=False, allow_unicode=True, width=100))
     return fits
+
+
+# --- the sequential calibration of one parameter on a log scale (issue 38) ----------------------
+#
+# What the experiment measured is fixed at its measured values (the disks' friction, elasticity,
+# restitution: the calibration's ``model:``); what it did not measure, the plate coupling
+# mu_p kappa, is fitted on a log scale in rounds of fit -> propose -> run (the workflow's
+# checkpoint calibration_round; docs/calibration.md). Per case, log flux is a low-order polynomial
+# of x = log10(parameter) fitted by maximum likelihood, each run weighted by its own scatter (the
+# window's batch-means error, or the measured seed scatter where a run has no window), and a run
+# that did not deliver its observable (it jammed for good, or reached max_time, before its window
+# or its discharge was complete) entering as an upper bound on its flux (a Tobit term,
+# log Phi((log u - m) / s)). The estimate minimises the residuals to the experiment's values in
+# log flux, each weighted by sqrt(scatter^2 + discrepancy^2): the model-discrepancy term, a few
+# per cent, states how far a model that is right in kind may miss the experiment; without it a
+# scatter of 0.1-0.4 % (the full-size seeds) lets the weights, not the model, decide.
+
+DISCREPANCY = 0.03   # relative; see docs/calibration.md
+SEED_SCATTER = 0.004  # relative sd of one full-size run's whole-discharge flux between seeds (0.1-0.4 %)
+
+
+def _merge(intervals):
+    """Overlapping [a, b] intervals merged, sorted."""
+    out = []
+    for a, b in sorted((float(a), float(b)) for a, b in intervals if b > a):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return out
+
+
+def _clock(t, lost):
+    """Flowing time at each t: t less the merged ``lost`` intervals before it."""
+    t = np.asarray(t, float)
+    out = t.copy()
+    for a, b in lost:
+        out -= np.clip(t - a, 0.0, b - a)
+    return out
+
+
+def lost_time(jam_time, restart_time, wake):
+    """The time that is not flow: each stop from a jam to the release after which particles left
+    again, and the ``wake`` s after each such release (the particles a release shakes loose are
+    its doing); merged. A last jam that no release freed is not in it."""
+    from .flux import downtime_intervals
+
+    stops = downtime_intervals(jam_time, restart_time)
+    wakes = [(r, r + wake) for r in np.asarray(restart_time, float)[1:]] if wake > 0 else []
+    return _merge([*map(tuple, stops), *wakes])
+
+
+def dispersion(clock, batch=None) -> float:
+    """c^2 of a stretch of exits on the flowing clock (sorted times of successive exits): the
+    relative variance of the time per exit, by batch means, times the batch size, so that the
+    relative standard error of a mean flux over n exits is sqrt(c^2 / n); 1 for Poisson exits.
+    NaN with fewer than 4 batches."""
+    d = np.diff(np.asarray(clock, float))
+    n = d.size
+    b = int(batch or max(10, n // 20))
+    k = n // b
+    if k < 4:
+        return float("nan")
+    durations = d[: k * b].reshape(k, b).sum(axis=1)
+    return float(b * np.var(durations, ddof=1) / np.mean(durations) ** 2)
+
+
+def window_length(c2, rel_error, fill, start=0.05, longest=0.6, step=0.05) -> float:
+    """The window (fraction of the fill's particles) whose flux has relative standard error
+    ``rel_error`` for exits of dispersion ``c2``: n = c2 / rel_error^2 exits, rounded up to a
+    multiple of ``step``, at most ``longest`` (and ending before the fill is out)."""
+    if not (rel_error > 0 and np.isfinite(c2) and c2 > 0):
+        raise ValueError(f"window_length needs rel_error > 0 and a finite c2 > 0 (got {rel_error}, {c2})")
+    w = float(np.ceil(c2 / rel_error ** 2 / fill / step - 1e-9) * step)
+    return float(min(max(w, step), longest, 1.0 - start))
+
+
+def window_flux(exit_time, exit_area, fill, start, end, jam_time=(), restart_time=(0.0,), wake=0.5,
+                end_time=None) -> dict:
+    """The flux (amount per flowing second) over the exits from the one that completes ``start``
+    of the fill's ``fill`` particles to the one that completes ``end``: stops and release wakes
+    (``lost_time``) off the clock, exits inside a wake not counted. ``complete``: the run got that
+    far. Otherwise ``bound``: what left in the window (from the start, where the window had not
+    begun) over the flowing time to ``end_time`` counting the last, unfreed stop as time, an
+    upper bound on the window's flux for a run that jammed for good (the window would never
+    complete). ``c2``: the window's dispersion (``dispersion``), ``rel_se`` = sqrt(c2 / exits)
+    (c2 = 1, Poisson, where the window has too few exits for batch means)."""
+    t = np.sort(np.asarray(exit_time, float))
+    area = np.asarray(exit_area, float)[np.argsort(np.asarray(exit_time, float), kind="stable")]
+    lost = lost_time(jam_time, restart_time, wake)
+    in_wake = np.zeros(t.size, bool)
+    for a, b in lost:
+        in_wake |= (t > a) & (t <= b)
+    clock = _clock(t, lost)
+    i0, i1 = int(np.ceil(start * fill)), int(np.ceil(end * fill))
+    out = dict(complete=t.size >= i1 > i0, flux=np.nan, bound=np.nan, c2=np.nan, rel_se=np.nan, exits=0)
+    if out["complete"]:
+        sel = np.arange(i0, i1)  # exits i0 + 1 .. i1 (0-based i0 .. i1 - 1), after the start's exit
+        keep = sel[~in_wake[sel]]
+        tau = clock[i1 - 1] - clock[max(i0 - 1, 0)]
+        out.update(flux=float(area[keep].sum() / tau) if tau > 0 else np.nan, exits=int(keep.size))
+        out["c2"] = dispersion(clock[sel][~in_wake[sel]])
+        # too few exits for batch means: the Poisson value, c^2 = 1
+        out["rel_se"] = float(np.sqrt((out["c2"] if np.isfinite(out["c2"]) else 1.0) / max(keep.size, 1)))
+        return out
+    end_t = float(end_time if end_time is not None else (t[-1] if t.size else 0.0))
+    begun = t.size > i0 and i0 > 0
+    first = i0 if begun else 0
+    t0 = clock[i0 - 1] if begun else 0.0
+    sel = np.arange(first, t.size)
+    keep = sel[~in_wake[sel]]
+    tau = float(_clock([end_t], lost)[0] - t0)
+    out["bound"] = float(area[keep].sum() / tau) if tau > 0 else np.nan
+    out["exits"] = int(keep.size)
+    return out
+
+
+def run_observation(ds, observable="flowing_time") -> dict:
+    """One whole-discharge run's observation for the sequential fit, as the experiment's mass
+    flux (g/s): its fill over its empty time (``observable`` empty_time) or over that time less
+    the stops that a release ended (flowing_time). A run that did not empty is censored: what
+    left over the time it ran (the same stops off the clock; a last, unfreed stop counts as
+    time) is an upper bound on the flux it would have had."""
+    from .flux import downtime_intervals, whole_discharge_area_flux
+
+    status = ds.attrs["status"]
+    if bool(ds.emptied):
+        f = whole_discharge_area_flux(ds, jams=observable == "empty_time")
+        return dict(flux=float(experiment_flux(f)), censored=False, bound=np.nan, rel_se=np.nan, c2=np.nan,
+                    status=status)
+    duration = float(ds.end_time)
+    if observable != "empty_time":
+        stops = downtime_intervals(ds.jam_time.values, ds.restart_time.values)
+        duration -= float(np.sum(stops[:, 1] - stops[:, 0])) if len(stops) else 0.0
+    area = float(np.sum(np.pi * ds.exit_radius.values ** 2))
+    bound = float(experiment_flux(area / duration)) if duration > 0 and area > 0 else np.nan
+    return dict(flux=np.nan, censored=True, bound=bound, rel_se=np.nan, c2=np.nan, status=status)
+
+
+def window_observation(ds, start, wake=0.5) -> dict:
+    """``window_flux`` of a run stopped after part of its fill (the window ends where its scene's
+    ``time.stop_after_fraction`` stopped it), as the experiment's mass flux (g/s): an observation
+    where the window is complete, an upper bound (censored) where the run ended before."""
+    from ..io.netcdf import scene_of
+
+    end = float(scene_of(ds)["time"]["stop_after_fraction"])
+    w = window_flux(ds.exit_time.values, np.pi * ds.exit_radius.values ** 2, ds.sizes["atom"], start, end,
+                    ds.jam_time.values, ds.restart_time.values, wake, float(ds.end_time))
+    return dict(flux=float(experiment_flux(w["flux"])) if w["complete"] else np.nan,
+                censored=not w["complete"], bound=float(experiment_flux(w["bound"])),
+                rel_se=w["rel_se"], c2=w["c2"], status=ds.attrs["status"])
+
+
+def sequential_targets(cases: pd.DataFrame) -> np.ndarray:
+    """The experiment's flux (g/s) at each case: its fill over its quoted empty time where the
+    thesis quotes one (60 deg / 4.5 cm: 15.87 s, 0 deg / 2.9 cm: 53 s), its Beverloo line
+    elsewhere; NaN where it gives neither."""
+    t = experiment_targets(cases)
+    for q in empty_time_reference():
+        hit = np.isclose(cases.angle.astype(float), q["angle_deg"]) & np.isclose(100 * cases.opening.astype(float),
+                                                                                 q["opening"])
+        t[np.asarray(hit)] = total_mass_g() / float(q["experiment"])
+    return t
+
+
+@dataclass
+class Response:
+    """One case's log flux against x = log10(parameter): a polynomial (coefficients, lowest
+    first) fitted by maximum likelihood with censored runs, its covariance, and the case's
+    scatter of one run (relative). ``predict(u)`` on the unit interval of x over the bounds,
+    as ``Calibration.predict`` asks of a surrogate; ``flux(x)`` in g/s."""
+    coef: np.ndarray
+    cov: np.ndarray
+    scatter: float
+    x_bounds: tuple
+    runs: int
+    censored: int
+
+    def log_flux(self, x, return_sd=False):
+        x = np.asarray(x, float)
+        basis = np.stack([x ** k for k in range(len(self.coef))], axis=-1)
+        m = basis @ self.coef
+        if not return_sd:
+            return m
+        return m, np.sqrt(np.clip(np.einsum("...i,ij,...j->...", basis, self.cov, basis), 0.0, None))
+
+    def flux(self, x):
+        return np.exp(self.log_flux(x))
+
+    def predict(self, u):
+        u = np.asarray(u, float).reshape(-1)
+        lo, hi = self.x_bounds
+        return self.flux(lo + u * (hi - lo))
+
+
+def fit_response(x, log_y, sd, censored, degree=1) -> tuple:
+    """(coefficients, covariance) of log y = sum_k c_k x^k by maximum likelihood: a normal term
+    per observed run (sd its scatter in log y), log Phi((log u - m) / sd) per censored one (its
+    log y the log of its bound u). Starts from weighted least squares on the observed runs."""
+    from scipy import optimize, stats
+
+    x, log_y, sd = (np.asarray(v, float) for v in (x, log_y, sd))
+    cens = np.asarray(censored, bool)
+    basis = np.stack([x ** k for k in range(degree + 1)], axis=1)
+    w = 1.0 / sd ** 2
+    obs = ~cens
+    a = basis[obs] * np.sqrt(w[obs])[:, None]
+    c0 = np.linalg.lstsq(a, log_y[obs] * np.sqrt(w[obs]), rcond=None)[0]
+
+    def nll(c):
+        m = basis @ c
+        z = (log_y - m) / sd
+        return 0.5 * np.sum(z[obs] ** 2) - np.sum(stats.norm.logcdf(z[cens]))
+
+    c = optimize.minimize(nll, c0, method="Nelder-Mead" if degree == 0 else "BFGS").x if cens.any() else c0
+    # Fisher information: w for an observed run, lambda (z + lambda) / sd^2 for a censored one
+    z = (log_y - basis @ c) / sd
+    lam = np.exp(stats.norm.logpdf(z) - stats.norm.logcdf(z))
+    info_w = np.where(obs, w, lam * (z + lam) / sd ** 2)
+    info = basis.T @ (basis * info_w[:, None])
+    cov = np.linalg.pinv(info)
+    return c, cov
+
+
+@dataclass
+class SequentialCalibration(Calibration):
+    """A ``Calibration`` of one parameter on a log scale: ``surrogates`` are the cases'
+    ``Response``s; also the discrepancy used, the runs' table with their observations, and chi^2
+    per degree of freedom with the discrepancy and without it (the seed scatter alone)."""
+    discrepancy: float = DISCREPANCY
+    chi2_scatter_only: float = np.nan
+    dof: int = 1
+    observations: pd.DataFrame | None = None
+
+    def predict(self, values) -> np.ndarray:
+        x = np.log10(values[self.names[0]])
+        return np.array([float(r.flux(x)) for r in self.surrogates])
+
+
+def _degree(xs):
+    """Linear in log10 of the parameter up to 3 distinct points, quadratic from 4."""
+    return 1 if len(set(np.round(xs, 6))) < 4 else 2
+
+
+def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISCREPANCY,
+                   seed_scatter=SEED_SCATTER, n_draws=400, rng=0) -> SequentialCalibration:
+    """Fit one parameter ``name`` (log scale, ``bounds`` = (lo, hi), lo > 0) to the experiment's
+    values (``sequential_targets``) at the fitted cases of ``cases`` (angle, opening, role).
+
+    ``obs``: one row per run: angle, opening, point, seed, ``name``, flux (g/s, NaN if
+    censored), censored (bool), bound (g/s: the upper bound of a censored run), rel_se (the
+    run's own relative error, NaN where it has none: then ``seed_scatter``). A case's scatter
+    of one run is the rms of its runs' errors (at least ``seed_scatter``), or the sd of its
+    replicate seeds where that is larger. Estimate: the x = log10(value) on a fine grid over the
+    bounds minimising chi^2 = sum_c (m_c(x) - log t_c)^2 / (s_c^2 + discrepancy^2). Interval:
+    the 2.5-97.5 % range of the minimisers of ``n_draws`` draws, each drawing every response's
+    coefficients from their likelihood's normal approximation and each target from
+    N(log t_c, s_c^2 + discrepancy^2) widened by the Birge ratio where chi^2 / dof > 1."""
+    lo, hi = map(float, bounds)
+    if not 0 < lo < hi:
+        raise ValueError(f"calibration.parameters.{name} = [{lo:g}, {hi:g}]: on a log scale allowed only "
+                         "0 < low < high")
+    rng = np.random.default_rng(rng)
+    cases = (case_table(obs) if cases is None else cases).reset_index(drop=True)
+    t = sequential_targets(cases)
+    fitted = (cases.role.to_numpy() == "fit") & np.isfinite(t)
+    if not fitted.any():
+        raise ValueError("no case to fit: none of the fitted cases has an experimental value")
+    xb = (np.log10(lo), np.log10(hi))
+    responses = []
+    for a, d in zip(cases.angle, cases.opening):
+        g = obs[np.isclose(obs.angle, a) & np.isclose(obs.opening, d)]
+        cens = g.censored.to_numpy(bool)
+        if (~cens).sum() < 2:
+            raise ValueError(f"case angle={a:g} opening={d:g} has {(~cens).sum()} runs with an observation "
+                             f"({cens.sum()} censored); a response needs 2 at distinct points")
+        rel = np.where(np.isfinite(g.rel_se.to_numpy(float)), g.rel_se.to_numpy(float), seed_scatter)
+        rel = np.maximum(rel, 1e-4)
+        scatter = float(max(np.sqrt(np.mean(rel[~cens] ** 2)), seed_scatter))
+        reps = g[~cens].groupby("point").flux.apply(lambda v: np.std(np.log(v), ddof=1) if len(v) > 1 else np.nan)
+        if reps.notna().any():
+            scatter = max(scatter, float(np.sqrt(np.nanmean(reps ** 2))))
+        x = np.log10(g[name].to_numpy(float))
+        log_y = np.log(np.where(cens, g.bound.to_numpy(float), g.flux.to_numpy(float)))
+        sd = np.maximum(rel, scatter)
+        coef, cov = fit_response(x, log_y, sd, cens, _degree(x[~cens]))
+        responses.append(Response(coef, cov, scatter, xb, len(g), int(cens.sum())))
+    idx = np.flatnonzero(fitted)
+    scat = np.array([r.scatter for r in responses])
+    grid = np.linspace(*xb, 2001)
+    logt = np.log(np.where(np.isfinite(t), t, 1.0))
+    pred_grid = np.stack([r.log_flux(grid) for r in responses], axis=1)  # (grid, cases)
+
+    def chi2_of(pred, target, var):
+        return np.sum((pred[:, idx] - target[idx]) ** 2 / var[idx], axis=1)
+
+    var = scat ** 2 + discrepancy ** 2
+    values = chi2_of(pred_grid, logt, var)
+    best = int(np.argmin(values))
+    x_hat, chi2 = float(grid[best]), float(values[best])
+    dof = max(1, idx.size - 1)
+    chi2_scatter = float(np.sum((pred_grid[best, idx] - logt[idx]) ** 2 / scat[idx] ** 2))
+    birge = max(1.0, float(np.sqrt(chi2 / dof)))
+    boot, boot_pred = [], []
+    for _ in range(n_draws):
+        coefs = [rng.multivariate_normal(r.coef, r.cov) for r in responses]
+        pg = np.stack([np.stack([grid ** k for k in range(len(c))], 1) @ c for c in coefs], axis=1)
+        tb = logt + rng.normal(0.0, birge * np.sqrt(var))
+        j = int(np.argmin(chi2_of(pg, tb, var)))
+        boot.append(grid[j])
+        boot_pred.append(np.exp(pg[j]))
+    boot = 10 ** np.array(boot).reshape(-1, 1)
+    boot_pred = np.array(boot_pred).reshape(-1, len(cases))
+    q = [50 * (1 - LEVEL), 50 * (1 + LEVEL)]
+    interval = {name: tuple(np.percentile(boot[:, 0], q)) if n_draws else (np.nan, np.nan)}
+    plo, phi = (np.percentile(boot_pred, q, axis=0) if n_draws else (np.full(len(cases), np.nan),) * 2)
+    pred = np.exp(pred_grid[best])
+    table = cases.copy()
+    table["target"] = t
+    table["flux_ratio"] = 1.0
+    table["sigma"] = np.sqrt(var) * pred  # g/s, the weight of each residual
+    table["scatter"] = scat
+    table["discrepancy"] = discrepancy
+    table["fitted"] = fitted
+    table["prediction"] = pred
+    table["lo"], table["hi"] = plo, phi
+    table["residual"] = t - pred
+    table["z"] = (logt - np.log(pred)) / np.sqrt(var)
+    table["runs"] = [r.runs for r in responses]
+    table["censored_runs"] = [r.censored for r in responses]
+    return SequentialCalibration([name], [(lo, hi)], {name: float(10 ** x_hat)}, interval, chi2, table, boot,
+                                 boot_pred, responses, 1.0, birge, discrepancy=discrepancy,
+                                 chi2_scatter_only=chi2_scatter, dof=dof, observations=obs)
+
+
+def propose(cal: SequentialCalibration, done_values, per_round=2, tolerance=0.2, min_spacing=0.05) -> dict:
+    """The next round of a sequential design: {'done': bool, 'reason': str, 'points': [values]}.
+    Done when the 95 % interval's width in log10 of the parameter is at most ``tolerance``.
+    Otherwise ``per_round`` points: the estimate (one point), or the ends of its interval
+    (two; more: spread evenly between them), each within the bounds, none within
+    ``min_spacing`` (log10) of a point already run or proposed: the responses are then fitted
+    where the estimate can lie."""
+    name = cal.names[0]
+    lo, hi = cal.bounds[0]
+    x_hat = np.log10(cal.estimate[name])
+    ilo, ihi = np.log10(cal.interval[name])
+    width = float(ihi - ilo)
+    if width <= tolerance:
+        return dict(done=True, reason=f"the 95 % interval spans {width:.3f} in log10 {name}, within the "
+                                      f"tolerance {tolerance:g}", points=[], width=width)
+    cands = [x_hat] if per_round == 1 else list(np.linspace(ilo, ihi, per_round))
+    # as the interval shrinks the candidates close in on the estimate; never outside the bounds
+    seen = list(np.log10(np.asarray(done_values, float)))
+    out = []
+    for x in cands:
+        x = float(np.clip(x, np.log10(lo), np.log10(hi)))
+        if all(abs(x - s) >= min_spacing for s in seen):
+            out.append(float(f"{10 ** x:.4g}"))
+            seen.append(x)
+    if not out:  # every candidate has been run: run the estimate itself, if that is new
+        x = float(np.clip(x_hat, np.log10(lo), np.log10(hi)))
+        if all(abs(x - s) >= min_spacing / 5 for s in seen):
+            out = [float(f"{10 ** x:.4g}")]
+    if not out:
+        return dict(done=True, reason="every proposed point has been run already", points=[], width=width)
+    return dict(done=False, reason=f"the 95 % interval spans {width:.3f} in log10 {name} (tolerance "
+                                   f"{tolerance:g})", points=out, width=width)
+
+
+# --- the sequential design's workflow steps (workflow/scripts/calibrate_round.py, calibrate.py) --
+
+def sequential_observations(listing: pd.DataFrame, name, observable="flowing_time", wake=0.5,
+                            scenes=None) -> pd.DataFrame:
+    """The listing (``campaign.sequential_listing``) with each run's observation: a windowed
+    run's ``window_observation``, another's ``run_observation``. Each file is opened and checked
+    (``io.run_checks``), and, given ``scenes`` {path: scene}, compared with its scene."""
+    from ..io.run_checks import check_run, check_scene_matches, open_run
+
+    rows = []
+    for r in listing.to_dict("records"):
+        ds = open_run(r["path"])
+        check_run(ds, r["path"])
+        if scenes is not None:
+            check_scene_matches(ds, scenes[r["path"]], r["path"])
+        o = (window_observation(ds, r["window_start"], wake) if np.isfinite(r["window_start"])
+             else run_observation(ds, observable))
+        rows.append({**r, **o})
+    return pd.DataFrame(rows)
+
+
+def _sequential_fit(cfg, proposals, n_draws):
+    """(settings, observations, fit) of every run of round 0 and the rounds ``proposals`` ask for."""
+    from .. import campaign
+
+    s = campaign.sequential_settings(cfg)
+    calib = cfg["calibration"]
+    listing = pd.DataFrame(campaign.sequential_listing(cfg, proposals))
+    obs = sequential_observations(listing, s["name"], calib.get("observable", "flowing_time"), s["window"]["wake"])
+    cases = pd.DataFrame(campaign.calibration_cases(cfg)).astype({"angle": float, "opening": float})
+    fit = fit_sequential(obs, s["name"], s["bounds"], cases, s["discrepancy"], s["seed_scatter"], n_draws=n_draws)
+    return s, obs, fit
+
+
+def write_round(cfg, round_no, previous, out):
+    """The checkpoint of round ``round_no``: fit every run so far (rounds 0 .. round_no, the
+    earlier rounds' proposal files ``previous`` in order) and write the next round's proposal
+    (``campaign.next_round``) to ``out`` (YAML)."""
+    import yaml
+
+    from .. import campaign
+
+    proposals = [yaml.safe_load(Path(p).read_text()) for p in previous]
+    _, obs, fit = _sequential_fit(cfg, proposals, n_draws=int(cfg["calibration"].get("bootstrap", 200)))
+    nxt = campaign.next_round(cfg, round_no, fit, proposals)
+    cens = obs[obs.censored]
+    nxt["censored_runs"] = [dict(path=str(r["path"]), status=str(r["status"]), bound_g_s=float(r["bound"]))
+                            for r in cens.to_dict("records")]
+    Path(out).write_text(
+        f"# Round {round_no} of the sequential calibration (hopper_sim.campaign.next_round): the fit of\n"
+        f"# every run of rounds 0-{round_no} and what round {round_no + 1} runs (done: nothing more).\n"
+        + yaml.safe_dump(nxt, sort_keys=False, width=100))
+    print(f"round {round_no}: {fit.names[0]} = {fit.estimate[fit.names[0]]:.4g} "
+          f"[{fit.interval[fit.names[0]][0]:.4g}, {fit.interval[fit.names[0]][1]:.4g}], "
+          f"chi2/dof {fit.chi2 / fit.dof:.2f} ({fit.chi2_scatter_only / fit.dof:.1f} on the seed scatter alone); "
+          + ("done: " if nxt["done"] else f"next: {nxt['points']}; ") + nxt["reason"])
+    return nxt
+
+
+def _git_commit():
+    import subprocess
+
+    try:
+        res = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parent, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=Path(__file__).resolve().parent, timeout=10).stdout.strip()
+        return (res.stdout.strip() + (" (with local changes)" if dirty else "")) if res.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def sequential_header(cfg, fit, rounds, code=None, command=None) -> str:
+    """The calibrated preset's header: the command that made it, the design as it ran (rounds,
+    points, seeds, cases), the estimate with its interval and chi^2, and the code (package
+    version, git commit, physics and analysis fingerprints)."""
+    import hopper_sim
+
+    from .. import campaign
+
+    s = campaign.sequential_settings(cfg)
+    name = fit.names[0]
+    lo, hi = fit.interval[name]
+    obs = fit.observations
+    points = sorted(set(obs[name].astype(float)))
+    c = fit.cases
+    cases = ", ".join(f"{a:g} deg / {100 * d:g} cm{'' if r == 'fit' else ' (check)'}"
+                      for a, d, r in zip(c.angle, c.opening, c.role))
+    per_case = "; ".join(f"{a:g}/{100 * d:g} cm: {p:.1f} g/s (experiment {t:.1f})"
+                         for a, d, p, t in zip(c.angle, c.opening, c.prediction, c.target))
+    mu_p = (cfg["calibration"].get("model") or {}).get("plates", {}).get("friction")
+    product = (f"; mu_p kappa = {mu_p * fit.estimate[name]:.4g} [{mu_p * lo:.4g}, {mu_p * hi:.4g}]"
+               if name == "plates.wedge" and mu_p is not None else "")
+    last = rounds[-1] if rounds else {}
+    lines = [
+        "Written by the workflow, never by hand (hopper_sim.analysis.calibration.run_sequential_calibration):",
+        f"  {command or 'snakemake -j2 calibrate --configfile <config files>'}",
+        "  then: snakemake -j1 calibrated_config --configfile <the same files> (copies it to config/calibrated.yaml)",
+        f"Design: sequential, {name} on a log scale in [{s['bounds'][0]:g}, {s['bounds'][1]:g}]; {len(rounds)} round(s), "
+        f"{len(points)} points ({', '.join(f'{v:.4g}' for v in points)}), {len(obs)} runs "
+        f"({int(obs.censored.sum())} censored); cases {cases}; "
+        f"discrepancy {fit.discrepancy:g}; stopped: {last.get('reason', '')}",
+        f"Estimate: {name} = {fit.estimate[name]:.4g}, 95 % interval [{lo:.4g}, {hi:.4g}]{product}; "
+        f"chi2/dof = {fit.chi2 / fit.dof:.2f} ({fit.chi2_scatter_only / fit.dof:.1f} on the seed scatter alone)",
+        f"Predicted: {per_case}",
+        f"Code: hopper_sim {getattr(hopper_sim, '__version__', '?')}, commit {_git_commit() or 'unknown'}"
+        + (f", physics {code['physics']}, analysis {code['analysis']}" if code else ""),
+    ]
+    import textwrap
+
+    out = []
+    for line in lines:
+        out += textwrap.wrap(line, 98, subsequent_indent="  ") or [""]
+    return "".join(f"# {line}\n" for line in out)
+
+
+def run_sequential_calibration(cfg, round_files, parameters, points, fidelity, preset, code=None,
+                               command=None) -> SequentialCalibration:
+    """The calibrate rule's work for a sequential design: the fit of every run of the rounds
+    (``round_files``: each round's proposal, the last one done), written as the parameter,
+    point and fidelity tables and the calibrated preset with its header (``sequential_header``)."""
+    import yaml
+
+    rounds = [yaml.safe_load(Path(p).read_text()) for p in round_files]
+    _, _, fit = _sequential_fit(cfg, rounds, n_draws=int(cfg["calibration"].get("bootstrap", 200)))
+    fits = {"all": fit}
+    parameter_table(fits).to_csv(parameters, index=False)
+    pts = point_table(fits)
+    pts.to_csv(points, index=False)
+    fidelity_table(fit).to_csv(fidelity, index=False)
+    body = yaml.safe_dump(calibrated_preset(cfg, fit), sort_keys=False, allow_unicode=True, width=100)
+    Path(preset).write_text(sequential_header(cfg, fit, rounds, code, command)
+                            + "# snakemake -j2 --configfile THIS_FILE runs it.\n" + body)
+    return fit
