@@ -354,3 +354,231 @@ def test_the_observable_picks_the_runs_steady_or_whole_discharge_rate():
         cal.observations(runs.drop(columns="whole_area_rate"), listing, "empty_time")
     with pytest.raises(ValueError, match="1 calibration runs are missing from the runs table, e.g. pb"):
         cal.observations(runs[runs.scene_hash == "a"], listing)
+
+
+# --- the sequential design (issue 38): one parameter on a log scale, in rounds ------------------
+
+SEQ_NAME = "plates.wedge"
+SEQ_BOUNDS = (0.002, 0.05)
+SEQ_TRUE = 0.011
+SEQ_CASES = pd.DataFrame(dict(angle=[15.0, 15.0, 60.0, 60.0], opening=[0.029, 0.045, 0.029, 0.045],
+                              role=["fit"] * 4))
+ELASTICITY = -0.15  # d ln flux / d ln mu_p kappa, as the hand runs measured
+
+
+def seq_law(value, angle, opening, miss=0.0):
+    """Flux (g/s): the experiment's value at SEQ_TRUE, a power law of the parameter; ``miss``
+    moves the 15 deg cases up and the 60 deg ones down by that fraction (a model wrong in kind)."""
+    t = cal.sequential_targets(pd.DataFrame(dict(angle=[angle], opening=[opening])))[0]
+    return t * (value / SEQ_TRUE) ** ELASTICITY * (1 + (miss if angle == 15.0 else -miss))
+
+
+def seq_runs(values, rng, noise=(0.02, 0.004), miss=0.0, point0=0):
+    """One run a value and case: windowed (2.9 cm) runs scatter by noise[0], whole ones by noise[1]."""
+    rows = []
+    for i, v in enumerate(values):
+        for c in SEQ_CASES.itertuples():
+            sd = noise[0] if c.opening < 0.035 else noise[1]
+            rows.append(dict(point=point0 + i, angle=c.angle, opening=c.opening, seed=0, role="fit",
+                             flux=seq_law(v, c.angle, c.opening, miss) * np.exp(sd * rng.normal()),
+                             censored=False, bound=np.nan, rel_se=sd if c.opening < 0.035 else np.nan,
+                             **{SEQ_NAME: v}))
+    return pd.DataFrame(rows)
+
+
+def test_the_sequential_design_converges_on_a_known_parameter():
+    """Round 0 at two values far from the truth; each round fits, proposes the ends of the
+    interval, and runs them: the interval closes in on the truth and the design stops."""
+    rng = np.random.default_rng(11)
+    obs = seq_runs([0.004, 0.03], rng)
+    widths, done = [], False
+    for k in range(1, 6):
+        fit = cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=200, rng=k)
+        lo, hi = fit.interval[SEQ_NAME]
+        widths.append(np.log10(hi / lo))
+        nxt = cal.propose(fit, sorted(set(obs[SEQ_NAME])), per_round=2, tolerance=0.2)
+        if nxt["done"]:
+            done = True
+            break
+        assert all(SEQ_BOUNDS[0] <= v <= SEQ_BOUNDS[1] for v in nxt["points"]) and len(nxt["points"]) >= 1
+        obs = pd.concat([obs, seq_runs(nxt["points"], rng, point0=100 * k)], ignore_index=True)
+    assert done and k <= 4
+    assert lo <= SEQ_TRUE <= hi and widths[-1] <= 0.2
+    assert abs(np.log10(fit.estimate[SEQ_NAME] / SEQ_TRUE)) < 0.08
+    assert fit.cases.fitted.all() and np.all(np.abs(fit.cases.prediction / fit.cases.target - 1) < 0.03)
+
+
+def test_a_censored_run_pushes_the_estimate_away_from_where_it_jammed():
+    """A run that jammed for good at a large value says the flux there is below its bound: the
+    response falls faster, so the experiment's flux is reached at a smaller value; dropping the
+    run would lose that. A bound above the fitted response changes next to nothing."""
+    rng = np.random.default_rng(3)
+    obs = seq_runs([0.004, 0.008, 0.016], rng, noise=(0.02, 0.02))
+    base = cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=0)
+    jam = seq_runs([0.04], rng, point0=9)
+    low = jam.assign(censored=True, bound=jam.flux * 0.7, flux=np.nan)  # far below the law there
+    pushed = cal.fit_sequential(pd.concat([obs, low]), SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=0)
+    assert pushed.estimate[SEQ_NAME] < 0.93 * base.estimate[SEQ_NAME]
+    assert (pushed.cases.censored_runs == 1).all()
+    high = jam.assign(censored=True, bound=jam.flux * 1.3, flux=np.nan)  # consistent with the law
+    same = cal.fit_sequential(pd.concat([obs, high]), SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=0)
+    assert same.estimate[SEQ_NAME] == pytest.approx(base.estimate[SEQ_NAME], rel=0.03)
+
+
+def test_the_discrepancy_term_keeps_the_weights_from_deciding():
+    """A model that misses the experiment's angle dependence by 3 % either way: on the seed
+    scatter alone (0.4 %) chi^2/dof is in the tens, whatever the parameter; with the stated
+    3 % discrepancy it is about 1, and the estimate stays where the levels balance."""
+    rng = np.random.default_rng(5)
+    obs = seq_runs([0.004, 0.008, 0.016, 0.03], rng, noise=(0.004, 0.004), miss=0.03)
+    obs["rel_se"] = np.nan
+    fit = cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, discrepancy=0.03, n_draws=0)
+    bare = cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, discrepancy=0.0, n_draws=0)
+    assert fit.chi2_scatter_only / fit.dof > 20 and bare.chi2 / bare.dof > 20
+    assert fit.chi2 / fit.dof < 2
+    assert abs(np.log10(fit.estimate[SEQ_NAME] / SEQ_TRUE)) < 0.05
+    assert (fit.cases.discrepancy == 0.03).all() and np.allclose(fit.cases.sigma / fit.cases.prediction,
+                                                                 np.hypot(fit.cases.scatter, 0.03))
+
+
+def poisson_exits(rng, n, rate, burst=1):
+    """n exit times of a steady flow: Poisson events of ``burst`` particles each."""
+    events = np.cumsum(rng.exponential(burst / rate, int(np.ceil(n / burst))))
+    return np.repeat(events, burst)[:n]
+
+
+@pytest.mark.parametrize("burst", [1, 3])
+def test_the_window_length_gives_the_requested_relative_error(burst):
+    """Exits measured once give c^2 (1 for Poisson exits, about the burst size for bursts); the
+    window it sets has the requested relative error over repeated flows."""
+    rng = np.random.default_rng(burst)
+    n, eps = 8750, 0.03
+    probe = poisson_exits(rng, n, 150.0, burst)
+    first = cal.window_flux(probe, np.ones(n), n, 0.05, 0.6)
+    assert first["c2"] == pytest.approx(burst, rel=0.3)
+    w = cal.window_length(first["c2"], eps, n)
+    expected = np.sqrt(first["c2"] / (w * n))
+    need = first["c2"] / eps ** 2 / n  # the window's fraction of the fill, rounded up to 0.05
+    assert expected <= eps and need <= w < need + 0.05 + 1e-9
+    fluxes = [cal.window_flux(poisson_exits(rng, n, 150.0, burst), np.ones(n), n, 0.05, 0.05 + w)["flux"]
+              for _ in range(300)]
+    rel = np.std(fluxes) / np.mean(fluxes)
+    assert 0.7 * expected < rel < 1.2 * eps and np.mean(fluxes) == pytest.approx(150.0, rel=0.01)
+
+
+def test_the_window_takes_stops_and_release_wakes_off_the_clock():
+    """A jam standing 5 s, freed by a tap that shakes 20 disks out at once: the window's flux is
+    the flow's rate, where the clock alone gives half of it; a run that jams for good inside the
+    window gives an upper bound, never a flux."""
+    rng = np.random.default_rng(0)
+    n, rate = 2000, 100.0
+    flow = poisson_exits(rng, n, rate)
+    jam, tap = float(flow[499]), float(flow[499]) + 5.0
+    t = np.concatenate([flow[:500], tap + np.linspace(0.01, 0.1, 20), flow[500:] + 5.1])[:n]
+    w = cal.window_flux(t, np.ones(n), n, 0.05, 0.5, jam_time=[jam], restart_time=[0.0, tap], wake=0.5)
+    naive = cal.window_flux(t, np.ones(n), n, 0.05, 0.5)
+    assert w["complete"] and w["flux"] == pytest.approx(rate, rel=0.08)
+    assert naive["flux"] < 0.75 * rate
+    # jammed for good at 30 % of the fill, standing 10 s until the release rule gave up
+    stuck = t[:600]
+    b = cal.window_flux(stuck, np.ones(600), n, 0.05, 0.5, jam_time=[jam, stuck[-1]], restart_time=[0.0, tap],
+                        wake=0.5, end_time=float(stuck[-1]) + 10.0)
+    assert not b["complete"] and np.isnan(b["flux"]) and b["bound"] < 0.5 * rate
+
+
+def test_a_run_stops_once_its_window_is_out():
+    """time.stop_after_fraction: the run stops (status max_time, censored) at the check where
+    that part of the fill has left, and not before."""
+    from hopper_sim.scene import config as scene_config
+    from hopper_sim.scene.flow_rules import STOP, DischargeRules, FlowMonitor
+
+    cfg = scene_config.resolve({"time": {"stop_after_fraction": 0.25}})
+    j = cfg["jam"]
+    rules = DischargeRules(cfg, 1000, FlowMonitor(j["window"], j["speed"], j["max_failed_kicks"]))
+    exits = []
+    for k in range(1, 400):
+        exits.append(0.01 * k)
+        rules.monitor.exits(0.01 * k)
+        v = rules.after_check(0.01 * k, exits, 1, 1000 - k, 0.3, lambda: 0.0)
+        if v.action == STOP:
+            break
+    assert len(exits) == 250 and v.status == "max_time"
+    plain = scene_config.resolve({})
+    assert "stop_after_fraction" not in plain["time"]  # unset: no key, the scene's identity kept
+
+
+SEQ_CFG = {"preset": {"name": "t"}, "calibration": {
+    "scene": {"container": {"width": 0.10, "height": 0.20}, "particles": {"count": 60}},
+    "model": {"particles": {"shape": "disk"}, "material": {"model": "elastic"},
+              "plates": {"load": 0.0, "friction": 0.5}},
+    "parameters": {"friction.particle": None, "plates.wedge": [0.002, 0.05]},
+    "design": {"method": "sequential", "initial": [0.006, 0.02], "rounds": 3, "per_round": [2, 1]},
+    "seeds": 1, "angles": [15, 60], "openings": [0.029, 0.045], "checks": [{"angle": 0, "opening": 0.029}]}}
+
+
+def test_the_sequential_rounds_are_campaign_runs_windowed_at_small_openings():
+    files = campaign.calibration_run_files(SEQ_CFG)
+    assert len(files) == 2 * 5  # round 0: two values x (4 cases + the check), one seed
+    for sc in files.values():
+        small = sc["hopper"]["opening"] < 0.035
+        assert sc["time"].get("stop_after_fraction") == (0.25 if small else None)
+        assert sc["plates"]["load"] == 0.0 and sc["plates"]["wedge"] in (0.006, 0.02)
+    proposal = {"points": [0.01], "seeds": {"60/0.045": 2}, "window_length": 0.3}
+    nxt = campaign.sequential_round_files(SEQ_CFG, 1, proposal)
+    assert len(nxt) == 6 and not set(nxt) & set(files)
+    assert {sc["time"].get("stop_after_fraction") for sc in nxt.values()} == {0.35, None}
+    listing = pd.DataFrame(campaign.sequential_listing(SEQ_CFG, [proposal, {"done": True}]))
+    assert len(listing) == 16 and sorted(listing["round"].unique()) == [0, 1]
+    assert listing.window_start.isna().sum() == 2 * 2 + 3  # the 4.5 cm runs
+    cost = campaign.calibration_cost(SEQ_CFG)
+    assert cost["points"] == 5 and cost["runs"] == 25 and cost["round0_runs"] == 10
+
+
+def test_the_full_size_sequential_design_fits_the_budget():
+    """config/calibrate_sequential.yaml on config/thesis.yaml: the measured friction fixed, the
+    wedge alone free on a log scale, at most 12 core-hours at the measured throughput."""
+    from pathlib import Path
+
+    import yaml
+    from snakemake.utils import update_config
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = yaml.safe_load((root / "config" / "thesis.yaml").read_text())
+    update_config(cfg, yaml.safe_load((root / "config" / "calibrate_sequential.yaml").read_text()))
+    assert campaign.free_parameters(cfg["calibration"]) == {"plates.wedge": [0.002, 0.05]}
+    files = campaign.calibration_run_files(cfg)
+    measured = thesis_values()["apparatus"]["friction_measured"]
+    for sc in files.values():
+        assert sc["particles"]["count"] == 8750 and sc["container"]["width"] == 0.43
+        assert measured[0] <= sc["friction"]["particle"] <= measured[1]
+        assert sc["particles"]["shape"] == "disk" and sc["plates"]["load"] == 0.0
+    cost = campaign.calibration_cost(cfg)
+    assert cost["core_hours"] <= 12.0 and cost["runs"] == 25
+    assert all(p.startswith("results/thesis_sequential/") for p in files)
+
+
+def seq_bad(**over):
+    c = {**SEQ_CFG["calibration"], **over}
+    return {**SEQ_CFG, "calibration": c}
+
+
+@pytest.mark.parametrize("over, message", [
+    (dict(parameters={"plates.wedge": [0.0, 0.05]}),
+     r"calibration.parameters.plates.wedge = \[0, 0.05\]: on a log scale .* allowed only 0 < low < high"),
+    (dict(parameters={"friction.particle": [-0.1, 0.9]}, design={"points": 5}),
+     r"calibration.parameters.friction.particle = \[-0.1, 0.9\]: .* allowed 0 <= low < high"),
+    (dict(design={"method": "sequential", "initial": []}), r"calibration.design.initial = \[\]: .* allowed two values"),
+    (dict(design={"method": "sequential", "initial": [0.001, 0.02]}), r"calibration.design.initial has 0.001 outside"),
+    (dict(design={"points": 0}, parameters={"friction.particle": [0.2, 0.9]}),
+     r"calibration.design.points = 0: .* allowed 3 or more"),
+    (dict(seeds=0), r"calibration.seeds = 0: every case needs runs"),
+    (dict(seeds=[]), r"calibration.seeds = \[\]: every case needs runs"),
+    (dict(openings=[]), r"calibration.openings is empty: allowed a list of one opening or more"),
+    (dict(angles=[30]), r"the experiment gives no value at angle 30, opening 0.029 .* put others in calibration.checks"),
+])
+def test_bad_calibration_input_is_one_line_naming_the_key(over, message):
+    from hopper_sim.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=message) as err:
+        campaign.calibration_run_files(seq_bad(**over))
+    assert "\n" not in str(err.value)

@@ -496,7 +496,7 @@ def check_calibration(cfg):
         lo, hi = (float(v) for v in rng)
         if not lo < hi:
             _fail(f"calibration.parameters.{k} = [{lo:g}, {hi:g}]: the range must have low < high")
-        if any(w in k.rsplit(".", 1)[-1] for w in NON_NEGATIVE) and lo < 0:
+        if any(w in k for w in NON_NEGATIVE) and lo < 0:
             _fail(f"calibration.parameters.{k} = [{lo:g}, {hi:g}]: {k} is never negative; allowed 0 <= low < high")
         if sequential and lo <= 0:
             _fail(f"calibration.parameters.{k} = [{lo:g}, {hi:g}]: on a log scale (design.method: sequential) "

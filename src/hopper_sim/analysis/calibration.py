@@ -737,7 +737,7 @@ def dispersion(clock, batch=None) -> float:
     NaN with fewer than 4 batches."""
     d = np.diff(np.asarray(clock, float))
     n = d.size
-    b = int(batch or max(10, n // 20))
+    b = int(batch or max(10, n // 50))
     k = n // b
     if k < 4:
         return float("nan")
