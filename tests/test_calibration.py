@@ -420,6 +420,14 @@ def test_a_censored_run_pushes_the_estimate_away_from_where_it_jammed():
     pushed = cal.fit_sequential(pd.concat([obs, low]), SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=0)
     assert pushed.estimate[SEQ_NAME] < 0.93 * base.estimate[SEQ_NAME]
     assert (pushed.cases.censored_runs == 1).all()
+    # a case whose runs jammed at all but one point is left out of the fit, and says so
+    two = seq_runs([0.004, 0.016], rng)
+    small = two.opening < 0.035
+    two.loc[small & (two[SEQ_NAME] == 0.016), ["censored", "bound", "flux"]] = [True, 10.0, np.nan]
+    part = cal.fit_sequential(two, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=20)
+    left = part.cases[part.cases.opening < 0.035]
+    assert (~left.fitted).all() and left.note.str.contains("1 observed, 1 censored").all()
+    assert part.cases[part.cases.opening > 0.035].fitted.all() and np.isnan(left.prediction).all()
     high = jam.assign(censored=True, bound=jam.flux * 1.3, flux=np.nan)  # consistent with the law
     same = cal.fit_sequential(pd.concat([obs, high]), SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=0)
     assert same.estimate[SEQ_NAME] == pytest.approx(base.estimate[SEQ_NAME], rel=0.03)

@@ -73,6 +73,19 @@ def test_full_size_calibration_overlay_dry_run(tmp_path):
     assert "results/thesis_full_size/calibrated.yaml" in res.stdout
 
 
+def test_sequential_calibration_overlay_dry_run(tmp_path):
+    """config/calibrate_sequential.yaml read after config/thesis.yaml: round 0's runs, the
+    checkpoint of round 0 and the fit resolve; the plan and its cost are printed."""
+    presets = [ROOT / "config" / "thesis.yaml", ROOT / "config" / "calibrate_sequential.yaml"]
+    res = snakemake(tmp_path, "-n", "calibrate", "--configfile", *map(str, presets))
+    counts = job_counts(res.stdout)
+    assert counts["simulate"] == 10 and counts["calibration_round"] == 1 and counts["calibration_fit"] == 1
+    assert "results/thesis_sequential/calibration/round~0.yaml" in res.stdout
+    line = next(x for x in res.stderr.splitlines() if x.startswith("calibration: sequential design"))
+    hours = float(re.search(r"planned ([0-9.]+) core-hours", line).group(1))
+    assert "plates.wedge" in line and "3 rounds at most, 5 points, 25 runs" in line and hours <= 12
+
+
 def test_slurm_profile_dry_run(tmp_path):
     res = snakemake(tmp_path, "-n", "--profile", str(ROOT / "profiles" / "slurm"), "--configfile",
                     str(ROOT / "config" / "thesis.yaml"))
@@ -382,3 +395,46 @@ def test_adding_a_seed_reruns_only_the_new_run_and_aggregates(micro, tmp_path):
     counts = job_counts(snakemake(micro, "-n", "--configfile", str(more)).stdout)
     assert counts["simulate"] == 2  # 0.032 and 0.04 m; 0.026 m seed 1 exists (survival study)
     assert counts["tables"] == 1 and counts["report"] == 1
+
+
+# A tiny sequential calibration: friction on a log scale, 60 deg at a windowed and a whole
+# opening, two rounds (2 values, then 1): 6 runs of 60 particles.
+SEQUENTIAL = dict(CALIBRATION, parameters={"friction.particle": [0.1, 0.9]}, angles=[60], openings=[0.025, 0.045],
+                  design=dict(method="sequential", initial=[0.2, 0.6], rounds=2, per_round=1, tolerance=0.05),
+                  window=dict(below=0.03, start=0.05, length=0.5), reference=False)
+
+
+def test_the_sequential_calibration_runs_its_rounds_and_resumes(tmp_path):
+    cfg, preset = with_study(tmp_path, "calibration", SEQUENTIAL)
+    counts = job_counts(snakemake(tmp_path, "-n", "calibrate", "--configfile", str(preset)).stdout)
+    assert counts["simulate"] == 4 and counts["calibration_round"] == 1  # round 1 is known after round 0
+    snakemake(tmp_path, "-j2", "calibrate", "--configfile", str(preset))
+    root = tmp_path / "results" / "micro"
+    r0 = yaml.safe_load((root / "calibration" / "round~0.yaml").read_text())
+    r1 = yaml.safe_load((root / "calibration" / "round~1.yaml").read_text())
+    assert not r0["done"] and len(r0["points"]) == 1 and r1["done"] and "2 rounds run" in r1["reason"]
+    # one seed where a case's runs scatter less than the seed tolerance, more where they do not
+    # (a window of 27 exits: about 19 %)
+    assert r0["seeds"]["60/0.045"] == 1 and r0["seeds"]["60/0.025"] == 3
+    assert len(list((root / "runs").rglob("*.nc"))) == 4 + sum(r0["seeds"].values())
+    small = [p for p in (root / "runs").rglob("*.nc") if "opening~0.025" in str(p)]
+    with netCDF4.Dataset(small[0]) as nc:  # stopped once its window was out (or jammed before)
+        assert nc.status in ("max_time", "jammed", "emptied")
+    par = pd.read_csv(root / "tables" / "calibration.csv")
+    assert par.parameter.tolist() == ["friction.particle"] and 0.1 <= par.estimate[0] <= 0.9
+    text = (root / "calibrated.yaml").read_text()
+    assert text.startswith("# Written by the workflow, never by hand")
+    assert "Design: sequential" in text and "Estimate: friction.particle =" in text and "Code: hopper_sim" in text
+    out = yaml.safe_load(text)
+    assert out["scene"]["friction"]["particle"] == pytest.approx(par.estimate[0], rel=1e-3)
+    # Resumable: nothing left to do; stopped after round 0's runs (round 1's fit and the final
+    # fit never written), the same command runs round 1's fit and the final fit, no simulation.
+    res = snakemake(tmp_path, "-n", "calibrate", "--configfile", str(preset))
+    assert "Nothing to be done" in res.stdout + res.stderr
+    for p in [root / "calibration" / "round~1.yaml", root / "calibrated.yaml", *(root / "tables").glob("calibration*")]:
+        p.unlink()
+    counts = job_counts(snakemake(tmp_path, "-n", "calibrate", "--configfile", str(preset)).stdout)
+    assert "simulate" not in counts and counts["calibration_round"] == 1 and counts["calibration_fit"] == 1
+    # config/calibrated.yaml is the rule's copy of the fit's preset
+    snakemake(tmp_path, "-j1", "calibrated_config", "--configfile", str(preset))
+    assert (tmp_path / "config" / "calibrated.yaml").read_text() == text

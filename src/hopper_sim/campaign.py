@@ -724,7 +724,8 @@ def next_round(cfg, round_no, cal, proposals) -> dict:
     # Seeds: one where a case's run scatter is within the seed tolerance, more where it is not.
     seeds = {}
     for r in cal.cases.itertuples():
-        need = int(np.ceil((r.scatter / s["seed_tolerance"]) ** 2 - 1e-9))
+        # a case without a response (too few observed runs) gains nothing from seeds at a point
+        need = int(np.ceil((r.scatter / s["seed_tolerance"]) ** 2 - 1e-9)) if np.isfinite(r.scatter) else 1
         seeds[_case_key(r.angle, r.opening)] = int(min(max(need, 1), s["max_seeds"]))
     # The window: long enough for the requested error at the dispersion the window runs measured.
     w = s["window"]
@@ -752,7 +753,8 @@ def next_round(cfg, round_no, cal, proposals) -> dict:
     est, (lo, hi) = cal.estimate[name], cal.interval[name]
     cases = [dict(angle=float(r.angle), opening=float(r.opening), role=r.role, target=float(r.target),
                   prediction=float(r.prediction), lo=float(r.lo), hi=float(r.hi), scatter=float(r.scatter),
-                  runs=int(r.runs), censored=int(r.censored_runs)) for r in cal.cases.itertuples()]
+                  runs=int(r.runs), censored=int(r.censored_runs), note=str(r.note))
+             for r in cal.cases.itertuples()]
     return dict(round=int(round_no), parameter=name, estimate=float(est), interval=[float(lo), float(hi)],
                 chi2_dof=float(cal.chi2 / cal.dof), chi2_dof_scatter_only=float(cal.chi2_scatter_only / cal.dof),
                 discrepancy=float(cal.discrepancy), window_c2=float(np.mean(c2)) if c2.size else None,

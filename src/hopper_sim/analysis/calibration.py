@@ -931,7 +931,9 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
     censored), censored (bool), bound (g/s: the upper bound of a censored run), rel_se (the
     run's own relative error, NaN where it has none: then ``seed_scatter``). A case's scatter
     of one run is the rms of its runs' errors (at least ``seed_scatter``), or the sd of its
-    replicate seeds where that is larger. Estimate: the x = log10(value) on a fine grid over the
+    replicate seeds where that is larger. A case with observations at fewer than 2 points (its
+    runs censored) has no response: it is left out of the fit and its ``note`` says why.
+    Estimate: the x = log10(value) on a fine grid over the
     bounds minimising chi^2 = sum_c (m_c(x) - log t_c)^2 / (s_c^2 + discrepancy^2). Interval:
     the 2.5-97.5 % range of the minimisers of ``n_draws`` draws, each drawing every response's
     coefficients from their likelihood's normal approximation and each target from
@@ -947,13 +949,17 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
     if not fitted.any():
         raise ValueError("no case to fit: none of the fitted cases has an experimental value")
     xb = (np.log10(lo), np.log10(hi))
-    responses = []
+    responses, notes = [], []
     for a, d in zip(cases.angle, cases.opening):
         g = obs[np.isclose(obs.angle, a) & np.isclose(obs.opening, d)]
         cens = g.censored.to_numpy(bool)
-        if (~cens).sum() < 2:
-            raise ValueError(f"case angle={a:g} opening={d:g} has {(~cens).sum()} runs with an observation "
-                             f"({cens.sum()} censored); a response needs 2 at distinct points")
+        if len(set(np.round(g[name][~cens].astype(float), 12))) < 2:
+            # not dropped silently: the case is left out of this fit, and its note says why
+            responses.append(None)
+            notes.append(f"{int((~cens).sum())} observed, {int(cens.sum())} censored run(s): a response needs "
+                         "observations at 2 points; not fitted")
+            continue
+        notes.append("")
         rel = np.where(np.isfinite(g.rel_se.to_numpy(float)), g.rel_se.to_numpy(float), seed_scatter)
         rel = np.maximum(rel, 1e-4)
         scatter = float(max(np.sqrt(np.mean(rel[~cens] ** 2)), seed_scatter))
@@ -965,11 +971,16 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
         sd = np.maximum(rel, scatter)
         coef, cov = fit_response(x, log_y, sd, cens, _degree(x[~cens]))
         responses.append(Response(coef, cov, scatter, xb, len(g), int(cens.sum())))
+    fitted &= np.array([r is not None for r in responses])
+    if not fitted.any():
+        raise ValueError("no case to fit: " + "; ".join(f"angle={a:g} opening={d:g}: {n}" for a, d, n in
+                                                          zip(cases.angle, cases.opening, notes) if n))
     idx = np.flatnonzero(fitted)
-    scat = np.array([r.scatter for r in responses])
+    scat = np.array([r.scatter if r is not None else np.nan for r in responses])
     grid = np.linspace(*xb, 2001)
     logt = np.log(np.where(np.isfinite(t), t, 1.0))
-    pred_grid = np.stack([r.log_flux(grid) for r in responses], axis=1)  # (grid, cases)
+    pred_grid = np.stack([r.log_flux(grid) if r is not None else np.full(grid.size, np.nan) for r in responses],
+                         axis=1)  # (grid, cases)
 
     def chi2_of(pred, target, var):
         return np.sum((pred[:, idx] - target[idx]) ** 2 / var[idx], axis=1)
@@ -983,8 +994,9 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
     birge = max(1.0, float(np.sqrt(chi2 / dof)))
     boot, boot_pred = [], []
     for _ in range(n_draws):
-        coefs = [rng.multivariate_normal(r.coef, r.cov) for r in responses]
-        pg = np.stack([np.stack([grid ** k for k in range(len(c))], 1) @ c for c in coefs], axis=1)
+        coefs = [rng.multivariate_normal(r.coef, r.cov) if r is not None else None for r in responses]
+        pg = np.stack([np.stack([grid ** k for k in range(len(c))], 1) @ c if c is not None
+                       else np.full(grid.size, np.nan) for c in coefs], axis=1)
         tb = logt + rng.normal(0.0, birge * np.sqrt(var))
         j = int(np.argmin(chi2_of(pg, tb, var)))
         boot.append(grid[j])
@@ -1006,8 +1018,11 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
     table["lo"], table["hi"] = plo, phi
     table["residual"] = t - pred
     table["z"] = (logt - np.log(pred)) / np.sqrt(var)
-    table["runs"] = [r.runs for r in responses]
-    table["censored_runs"] = [r.censored for r in responses]
+    table["runs"] = [int((np.isclose(obs.angle, a) & np.isclose(obs.opening, d)).sum())
+                     for a, d in zip(cases.angle, cases.opening)]
+    table["censored_runs"] = [int((np.isclose(obs.angle, a) & np.isclose(obs.opening, d) & obs.censored).sum())
+                              for a, d in zip(cases.angle, cases.opening)]
+    table["note"] = notes
     return SequentialCalibration([name], [(lo, hi)], {name: float(10 ** x_hat)}, interval, chi2, table, boot,
                                  boot_pred, responses, 1.0, birge, discrepancy=discrepancy,
                                  chi2_scatter_only=chi2_scatter, dof=dof, observations=obs)
