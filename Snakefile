@@ -76,6 +76,7 @@ localrules:
     calibration_round,
     calibrated_config,
     figure_calibration,
+    figure_calibration_rounds,
 
 
 rule all:

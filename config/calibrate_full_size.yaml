@@ -1,3 +1,4 @@
+# Superseded by config/calibrate_sequential.yaml (docs/calibration.md): 12 core-hours, not ~125.
 # An overlay on config/thesis.yaml: its calibration at full size (README "Calibration"),
 #   snakemake -j2 calibrate --configfile config/thesis.yaml config/calibrate_full_size.yaml
 # The 25 cm box does not keep the full hopper's rate, so every designed run is the thesis' own

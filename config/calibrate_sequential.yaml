@@ -9,10 +9,12 @@
 # only the wedge's load (plates.load: 0), so the face friction is mu_p * kappa * sum |F_n| and
 # mu_p and kappa act only as their product; mu_p is held at 0.5 and kappa (plates.wedge) fitted
 # on a log scale, mu_p kappa = 0.5 * wedge. The README's hand runs (mu = 0.4 and 0.74) bracket it:
-# mu_p kappa = 0.0125 left the fluxes 2-7 % low at mu = 0.4, 0.025 and more left them a fifth low
-# and jammed the 2.9 cm outlets for good; mu from 0.4 to 0.74 slows both angles by 6-7 % with the
-# same angle ratio (1.35 / 1.36), so mu and mu_p kappa are one level parameter for these data and
-# only one of them can be fitted: the one the experiment did not measure.
+# at 4.5 cm mu_p kappa = 0.0125 left the fluxes 2-7 % low at mu = 0.4 and 0.025 left them a fifth
+# low; at 2.9 cm 0.0125 jammed the 15 and 60 deg runs for good (seed 0) where half of it kept the
+# taps freeing the jams (runs that jam for good enter the fit as censored). mu from 0.4 to 0.74
+# slows both angles by 6-7 % with the same angle ratio (1.35 / 1.36), so mu and mu_p kappa are one
+# level parameter for these data and only one of them can be fitted: the one the experiment did
+# not measure.
 # Round 0 runs two values (mu_p kappa = 0.003 and 0.01); round 1 fits them and runs the ends of
 # the estimate's 95 % interval, round 2 the estimate itself; a round stops the design early once
 # that interval is within a factor 10^0.2 = 1.58 of mu_p kappa (5 % in flux at the measured

@@ -16,7 +16,8 @@ CALIB_FILES = list(CALIB_SCENES)
 ALL_RUN_SCENES.update(CALIB_SCENES)  # rule simulate finds a run's scene there
 CALIB_TABLES = {t: f"{ROOT}/tables/{t}.csv" for t in ("calibration", "calibration_points", "calibration_fidelity")}
 CALIB_OUTPUTS = (list(CALIB_TABLES.values()) + [f"{ROOT}/calibrated.yaml"]
-                 + expand(f"{ROOT}/figures/calibration.{{ext}}", ext=["png", "pdf"]))
+                 + expand(f"{ROOT}/figures/{{fig}}.{{ext}}", fig=["calibration", "calibration_rounds"],
+                          ext=["png", "pdf"]))
 SEQUENTIAL = campaign.is_sequential(config)
 CALIB_ROUNDS = f"{ROOT}/calibration"
 
@@ -158,6 +159,7 @@ rule calibration_fit:
         fidelity=report(CALIB_TABLES["calibration_fidelity"],
                         caption="../report/tables/calibration_fidelity.rst", category="Calibration"),
         preset=f"{ROOT}/calibrated.yaml",
+        observations=f"{ROOT}/tables/calibration_observations.csv",
     log:
         f"{LOGS}/analyse/calibration_fit.log",
     params:

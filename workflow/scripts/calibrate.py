@@ -13,9 +13,10 @@ with logged(snakemake):
     if campaign.is_sequential(config):
         run_sequential_calibration(config, list(snakemake.input.rounds), parameters=out.parameters,
                                    points=out.points, fidelity=out.fidelity, preset=out.preset,
+                                   observations_out=out.observations,
                                    code={"analysis": snakemake.params.code, "physics": snakemake.params.physics},
                                    command=snakemake.params.command)
     else:
         run_calibration(pd.read_csv(snakemake.input.runs), pd.DataFrame(campaign.calibration_listing(config)),
                         config, parameters=out.parameters, points=out.points, fidelity=out.fidelity,
-                        preset=out.preset)
+                        preset=out.preset, observations_out=out.observations)

@@ -644,7 +644,7 @@ def _flat(d, prefix=""):
 
 
 def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parameters, points, fidelity,
-                    preset) -> dict:
+                    preset, observations_out=None) -> dict:
     """The calibrate rule's work: join the runs with the design, fit on every fitted case
     ('all') and on the hold-out angles alone ('holdout', when the design has both the fitted
     and the predicted angles), and write the parameter, point and fidelity tables and the
@@ -660,6 +660,8 @@ def run_calibration(runs: pd.DataFrame, listing: pd.DataFrame, cfg: dict, parame
     ratio = calib.get("flux_ratio", 1.0)
     n_boot = int(calib.get("bootstrap", 200))
     obs = observations(runs, listing, calib.get("observable", "steady_rate"))
+    if observations_out is not None:
+        obs.to_csv(observations_out, index=False)
     design, ref = obs[obs.point >= 0], obs[obs.point < 0]
     ref_ratio = reference_ratio(calib) if len(ref) else 1.0
     fits = {"all": calibrate(design, names, bounds, ratio=ratio, n_boot=n_boot, rng=0)}
@@ -892,7 +894,7 @@ def fit_response(x, log_y, sd, censored, degree=1) -> tuple:
         z = (log_y - m) / sd
         return 0.5 * np.sum(z[obs] ** 2) - np.sum(stats.norm.logcdf(z[cens]))
 
-    c = optimize.minimize(nll, c0, method="Nelder-Mead" if degree == 0 else "BFGS").x if cens.any() else c0
+    c = optimize.minimize(nll, c0, method="BFGS").x if cens.any() else c0
     # Fisher information: w for an observed run, lambda (z + lambda) / sd^2 for a censored one
     z = (log_y - basis @ c) / sd
     lam = np.exp(stats.norm.logpdf(z) - stats.norm.logcdf(z))
@@ -1178,8 +1180,8 @@ def sequential_header(cfg, fit, rounds, code=None, command=None) -> str:
     return "".join(f"# {line}\n" for line in out)
 
 
-def run_sequential_calibration(cfg, round_files, parameters, points, fidelity, preset, code=None,
-                               command=None) -> SequentialCalibration:
+def run_sequential_calibration(cfg, round_files, parameters, points, fidelity, preset, observations_out=None,
+                               code=None, command=None) -> SequentialCalibration:
     """The calibrate rule's work for a sequential design: the fit of every run of the rounds
     (``round_files``: each round's proposal, the last one done), written as the parameter,
     point and fidelity tables and the calibrated preset with its header (``sequential_header``)."""
@@ -1191,6 +1193,8 @@ def run_sequential_calibration(cfg, round_files, parameters, points, fidelity, p
     parameter_table(fits).to_csv(parameters, index=False)
     pts = point_table(fits)
     pts.to_csv(points, index=False)
+    if observations_out is not None:
+        fit.observations.to_csv(observations_out, index=False)
     fidelity_table(fit).to_csv(fidelity, index=False)
     body = yaml.safe_dump(calibrated_preset(cfg, fit), sort_keys=False, allow_unicode=True, width=100)
     Path(preset).write_text(sequential_header(cfg, fit, rounds, code, command)

@@ -1,11 +1,11 @@
 """One function per picture of SPEC 5. Each takes ([png, pdf], **inputs by name) and writes both
 files; ``catalogue.FIGURES`` lists which inputs each is drawn from."""
 
-from .calibration import calibration
+from .calibration import calibration, calibration_rounds
 from .flow_field import flow_field
 from .pictures import (avalanche_sizes, beverloo, empty_time, force_chains, jam_probability, jamming_tau,
                        mean_avalanche, release_study, snapshot, survival, tau, work_precision)
 
 __all__ = ["snapshot", "empty_time", "beverloo", "survival", "tau", "mean_avalanche", "avalanche_sizes",
            "jam_probability", "jamming_tau", "release_study", "force_chains", "flow_field", "work_precision",
-           "calibration"]
+           "calibration", "calibration_rounds"]

@@ -61,3 +61,62 @@ def calibration(outputs, points, fidelity):
     for path in outputs:
         fig.savefig(path, dpi=160, bbox_inches="tight")
     plt.close(fig)
+
+
+def calibration_rounds(outputs, observations, parameters, points):
+    """One panel per case of the calibration: every run's flux (g/s, the experiment's
+    definition) against the first free parameter (log scale where the design is sequential),
+    runs that did not deliver their observable drawn at their upper bound (down triangles), the
+    experiment's value with the weight of its residual (line and band), the estimate with its
+    95 % interval (vertical line and band) and the fit's prediction there."""
+    obs, par, pts = pd.read_csv(observations), pd.read_csv(parameters), pd.read_csv(points)
+    par = par[par.fit == "all"].iloc[0] if "fit" in par else par.iloc[0]
+    name = par.parameter
+    pts = pts[pts.fit == "all"] if "fit" in pts else pts
+    if "point" in obs:
+        obs = obs[obs.point >= 0]  # the reference runs (the thesis' model) have no parameter value
+    cases = pts[["angle", "opening"]].drop_duplicates().sort_values(["opening", "angle"])
+    n = len(cases)
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
+    censored = obs["censored"].astype(bool) if "censored" in obs else pd.Series(False, index=obs.index)
+    rounds = obs["round"] if "round" in obs else pd.Series(0, index=obs.index)
+    colours = plt.cm.viridis(np.linspace(0, 0.85, max(1, int(rounds.max()) + 1)))
+    for ax, (a, d) in zip(axes[0], cases.itertuples(index=False)):
+        here = np.isclose(obs.angle, a) & np.isclose(obs.opening, d)
+        for k in sorted(set(rounds[here])):
+            sel = here & (rounds == k)
+            ok, cens = sel & ~censored, sel & censored
+            ax.plot(obs.loc[ok, name], obs.loc[ok, "flux"], "o", ms=4, color=colours[int(k)], label=f"round {k}")
+            if cens.any():
+                ax.plot(obs.loc[cens, name], obs.loc[cens, "bound"], "v", ms=5, mfc="none",
+                        color=colours[int(k)], label=f"round {k}, censored (bound)")
+        row = pts[np.isclose(pts.angle, a) & np.isclose(pts.opening, d)].iloc[0]
+        if np.isfinite(row.target):
+            ax.axhline(row.target, color=COLOURS["experiment"], ls=":", lw=1, label="experiment")
+            if np.isfinite(row.sigma) and np.isfinite(row.prediction) and row.prediction > 0:
+                rel = row.sigma / row.prediction
+                ax.axhspan(row.target * (1 - rel), row.target * (1 + rel), color="grey", alpha=0.15, lw=0)
+        ax.axvspan(par.lo, par.hi, color=COLOURS["calibrated"], alpha=0.12, lw=0)
+        ax.axvline(par.estimate, color=COLOURS["calibrated"], lw=1)
+        if np.isfinite(row.prediction):
+            ax.errorbar([par.estimate], [row.prediction], yerr=[[row.prediction - row.lo], [row.hi - row.prediction]],
+                        fmt="s", ms=4, color=COLOURS["calibrated"], label="calibrated")
+        if (obs[name] > 0).all() and "round" in obs:
+            from matplotlib.ticker import NullFormatter
+
+            ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_title(f"θ = {a:g}°, D = {100 * d:g} cm" + ("" if row.role == "fit" else " (check)"), fontsize=9)
+        ax.set_xlabel(name)
+        if ax is axes[0][0]:
+            ax.set_ylabel("flux (g/s)")
+    labels = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            labels.setdefault(lab, h)
+    fig.tight_layout()
+    fig.legend(list(labels.values()), list(labels), fontsize=7, loc="upper center", ncol=min(6, len(labels)),
+               bbox_to_anchor=(0.5, 0.0))
+    for path in outputs:
+        fig.savefig(path, dpi=160, bbox_inches="tight")
+    plt.close(fig)

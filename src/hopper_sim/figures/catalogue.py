@@ -43,6 +43,9 @@ FIGURES = (
            "release_study", "Jamming", "release_study"),
     Figure("calibration", "calibration", (("points", "calibration_points"), ("fidelity", "calibration_fidelity")),
            "calibration", "Calibration", "calibration"),
+    Figure("calibration_rounds", "calibration_rounds", (("observations", "calibration_observations"),
+                                                        ("parameters", "calibration"), ("points", "calibration_points")),
+           "calibration_rounds", "Calibration", "calibration"),
 )
 
 
