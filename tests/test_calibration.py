@@ -590,3 +590,44 @@ def test_bad_calibration_input_is_one_line_naming_the_key(over, message):
     with pytest.raises(ParameterError, match=message) as err:
         campaign.calibration_run_files(seq_bad(**over))
     assert "\n" not in str(err.value)
+
+
+def full_size_sequential_cfg():
+    from pathlib import Path
+
+    import yaml
+    from snakemake.utils import update_config
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = yaml.safe_load((root / "config" / "thesis.yaml").read_text())
+    update_config(cfg, yaml.safe_load((root / "config" / "calibrate_sequential.yaml").read_text()))
+    return cfg
+
+
+@pytest.mark.parametrize("c2, length", [(1.2, 0.2), (3.0, 0.4)])
+def test_the_next_round_sizes_windows_before_seeds_and_keeps_the_budget(c2, length):
+    """Round 0's windows measured c^2: the next window is long enough for 3 %, so every case
+    runs one seed; the plan stays within the budget; the last round is done."""
+    cfg = full_size_sequential_cfg()
+    rng = np.random.default_rng(2)
+    obs = seq_runs([0.006, 0.02], rng)
+    obs["c2"] = np.where(obs.opening < 0.035, c2, np.nan)
+    fit = cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=100)
+    nxt = campaign.next_round(cfg, 0, fit, [])
+    assert not nxt["done"] and len(nxt["points"]) == 2 and nxt["window_length"] == pytest.approx(length)
+    assert all(SEQ_BOUNDS[0] <= v <= SEQ_BOUNDS[1] for v in nxt["points"])
+    assert set(nxt["seeds"].values()) == {1} and nxt["planned_core_hours"] <= 12.0
+    # a whole-discharge case whose seeds differ by 5 % gets more of them, within the budget
+    noisy = pd.concat([obs, obs[(obs.angle == 15.0) & (obs.opening == 0.045)].assign(
+        seed=1, flux=lambda d: d.flux * 1.07)], ignore_index=True)
+    fit2 = cal.fit_sequential(noisy, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=100)
+    nxt2 = campaign.next_round(cfg, 0, fit2, [])
+    assert nxt2["seeds"]["15/0.045"] == 3 and nxt2["seeds"]["60/0.045"] == 1
+    assert nxt2["planned_core_hours"] <= 12.0
+    # a budget the extra seeds would pass: cut to one seed before any point is dropped
+    tight = dict(cfg, calibration=dict(cfg["calibration"], design=dict(cfg["calibration"]["design"],
+                                                                       budget_core_hours=nxt["planned_core_hours"] + 0.01)))
+    cut = campaign.next_round(tight, 0, fit2, [])
+    assert set(cut["seeds"].values()) == {1} and len(cut["points"]) == 2
+    last = campaign.next_round(cfg, 2, fit, [nxt, dict(nxt, points=[0.01])])
+    assert last["done"] and last["points"] == [] and "3 rounds run" in last["reason"]

@@ -564,7 +564,7 @@ def sequential_settings(cfg) -> dict:
     out.update(name=name, bounds=tuple(map(float, bounds)), initial=[float(v) for v in design["initial"]],
                discrepancy=float(cal.get("discrepancy", DISCREPANCY)),
                seed_scatter=float(cal.get("seed_scatter", SEED_SCATTER)),
-               seed_tolerance=float(cal.get("seed_tolerance", 0.02)), max_seeds=int(cal.get("max_seeds", 3)),
+               seed_tolerance=float(cal.get("seed_tolerance", 0.03)), max_seeds=int(cal.get("max_seeds", 3)),
                window={**WINDOW_DEFAULTS, **(cal.get("window") or {})})
     return out
 
@@ -721,12 +721,6 @@ def next_round(cfg, round_no, cal, proposals) -> dict:
     nxt = propose(cal, done_values, per_round(s, round_no + 1), float(s["tolerance"]), float(s["min_spacing"]))
     if not nxt["done"] and round_no + 1 >= int(s["rounds"]):
         nxt = dict(nxt, done=True, points=[], reason=f"{s['rounds']} rounds run; {nxt['reason']}")
-    # Seeds: one where a case's run scatter is within the seed tolerance, more where it is not.
-    seeds = {}
-    for r in cal.cases.itertuples():
-        # a case without a response (too few observed runs) gains nothing from seeds at a point
-        need = int(np.ceil((r.scatter / s["seed_tolerance"]) ** 2 - 1e-9)) if np.isfinite(r.scatter) else 1
-        seeds[_case_key(r.angle, r.opening)] = int(min(max(need, 1), s["max_seeds"]))
     # The window: long enough for the requested error at the dispersion the window runs measured.
     w = s["window"]
     c2 = obs.c2.to_numpy(float) if "c2" in obs else np.array([])
@@ -734,6 +728,16 @@ def next_round(cfg, round_no, cal, proposals) -> dict:
     fill = int(calibration_scene(cfg, sequential_runs(cfg, 0)[0])["particles"]["count"])
     length = (window_length(float(np.mean(c2)), float(w["rel_error"]), fill, float(w["start"]), float(w["longest"]))
               if c2.size else float(proposals[-1]["window_length"] if proposals else w["length"]))
+    # Seeds: one where a case's run scatter is within the seed tolerance, more where it is not. A
+    # windowed case's scatter is the one its next window will have (its length is set for it).
+    seeds = {}
+    for r in cal.cases.itertuples():
+        scatter = r.scatter
+        if r.opening < float(w["below"]) and c2.size:
+            scatter = float(np.sqrt(np.mean(c2) / (length * fill)))
+        # a case without a response (too few observed runs) gains nothing from seeds at a point
+        need = int(np.ceil((scatter / s["seed_tolerance"]) ** 2 - 1e-9)) if np.isfinite(scatter) else 1
+        seeds[_case_key(r.angle, r.opening)] = int(min(max(need, 1), s["max_seeds"]))
     spent = _hours(sequential_round_files(cfg, 0).values())
     for k, p in enumerate(proposals):
         spent += _hours(sequential_round_files(cfg, k + 1, p).values())

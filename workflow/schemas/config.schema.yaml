@@ -222,8 +222,8 @@ properties:
                     description: "sequential: the model-discrepancy term, relative: each residual to the experiment is weighted by sqrt(scatter^2 + discrepancy^2) (docs/calibration.md)"}
       seed_scatter: {type: number, exclusiveMinimum: 0, default: 0.004,
                      description: "sequential: relative sd of one whole-discharge run between seeds (measured at full size: 0.1-0.4 %), the floor of every run's scatter"}
-      seed_tolerance: {type: number, exclusiveMinimum: 0, default: 0.02,
-                       description: "sequential: a case whose one-run scatter is within it runs one seed a point; others ceil((scatter / tolerance)^2), at most max_seeds"}
+      seed_tolerance: {type: number, exclusiveMinimum: 0, default: 0.03,
+                       description: "sequential: a case whose one-run scatter is within it runs one seed a point; others ceil((scatter / tolerance)^2), at most max_seeds (a windowed case's scatter: the one its next window is sized for)"}
       max_seeds: {type: integer, minimum: 1, default: 3}
       window:
         type: object
