@@ -631,3 +631,17 @@ def test_the_next_round_sizes_windows_before_seeds_and_keeps_the_budget(c2, leng
     assert set(cut["seeds"].values()) == {1} and len(cut["points"]) == 2
     last = campaign.next_round(cfg, 2, fit, [nxt, dict(nxt, points=[0.01])])
     assert last["done"] and last["points"] == [] and "3 rounds run" in last["reason"]
+
+
+def test_the_reports_fidelity_section_describes_a_sequential_fit(tmp_path):
+    from hopper_sim.report import fidelity_section
+
+    obs = seq_runs([0.004, 0.008, 0.016, 0.03], np.random.default_rng(4))
+    fits = {"all": cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=30)}
+    paths = [tmp_path / f"{n}.csv" for n in ("calibration", "calibration_points", "calibration_fidelity")]
+    cal.parameter_table(fits).to_csv(paths[0], index=False)
+    cal.point_table(fits).to_csv(paths[1], index=False)
+    cal.fidelity_table(fits["all"]).to_csv(paths[2], index=False)
+    text = "\n".join(fidelity_section([str(p) for p in paths]))
+    assert "docs/calibration.md" in text and "model-discrepancy term of 0.03" in text
+    assert "Gaussian-process" not in text and "plates.wedge" in text

@@ -368,7 +368,18 @@ def fidelity_section(paths) -> list[str]:
     from .analysis.calibration import SOURCES
 
     par, pts, fid = (pd.read_csv(named[k]) for k in ("calibration", "calibration_points", "calibration_fidelity"))
-    lines = ["## Fidelity: calibrated against the experiment\n",
+    lines = ["## Fidelity: calibrated against the experiment\n"]
+    if "discrepancy" in pts:  # a sequential design (docs/calibration.md)
+        lines.append(
+            "`snakemake -j2 calibrate` (docs/calibration.md): one parameter on a log scale, fitted at full "
+            "size in rounds of fit, propose and run; per case, log flux against the parameter by maximum "
+            "likelihood, runs that jammed for good or ran out of time entering as upper bounds (censored); "
+            "residuals weighted by the run scatter and a model-discrepancy term of "
+            f"{float(pts.discrepancy.iloc[0]):g} together. Fluxes are the experiment's definition: the fill "
+            "over the empty time less the stops a tap ended at 4.5 cm, the flowing-time flux over a window of "
+            "exits at 2.9 cm. The calibrated preset is `calibrated.yaml` beside this report.\n")
+    else:
+        lines.append(
              "`snakemake -j2 calibrate` (README \"Calibration\"): designed runs over the free parameters, "
              "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
              "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
@@ -376,7 +387,7 @@ def fidelity_section(paths) -> list[str]:
              "calibration's small container times its box correction (`calibration.flux_ratio`, the "
              "full-size flux over the small container's steady rate, measured by `hopper-sim flux-ratio`)"
              f"{_ratio_text(pts)}; empty times are {TOTAL_MASS_G:g} g over that flux. The calibrated preset "
-             "is `calibrated.yaml` beside this report.\n"]
+             "is `calibrated.yaml` beside this report.\n")
     lines.append(_md(pd.DataFrame({
         "fit": par.fit, "parameter": par.parameter,
         "estimate [95 %]": [_ci(v, a, b, "{:.3g}") for v, a, b in zip(par.estimate, par.lo, par.hi)],
@@ -392,7 +403,8 @@ def fidelity_section(paths) -> list[str]:
     for r in bad.itertuples():
         worst = fitted_pts[fitted_pts.fit == r.fit].sort_values("z", key=abs).iloc[-1]
         lines.append(f"Fit '{r.fit}': χ²/dof = {r.chi2 / getattr(r, 'dof', 1):.1f}: no value in the ranges "
-                     f"brings the model within the seed scatter of the experiment (the intervals are widened "
+                     f"brings the model within the {'weights' if 'discrepancy' in pts else 'seed scatter'} of "
+                     f"the experiment (the intervals are widened "
                      f"by the Birge ratio √(χ²/dof)); the point that resists most is θ = {worst.angle:g}°, "
                      f"D = {100 * worst.opening:g} cm (z = {worst.z:.1f}, the model "
                      f"{'too slow' if worst.residual > 0 else 'too fast'}).\n")
@@ -412,8 +424,10 @@ def fidelity_section(paths) -> list[str]:
     table = fid.pivot_table(index="number", columns="source", values="text", aggfunc="first").reindex(order)
     table = table[[s for s in SOURCES if s in table.columns]].rename(columns=SOURCES).fillna("—")
     lines.append(_md(table.reset_index().rename(columns={"number": ""})))
-    lines.append("Residual of every data point (experiment − calibrated prediction; z: over one run's "
-                 "seed scatter; fitted: used by that fit, else predicted):\n")
+    weight = ("the run scatter and the discrepancy term together, in log flux" if "discrepancy" in pts
+              else "one run's seed scatter")
+    lines.append(f"Residual of every data point (experiment − calibrated prediction; z: over {weight}; "
+                 "fitted: used by that fit, else predicted):\n")
     lines.append(_md(pd.DataFrame({
         "fit": pts.fit, "θ (deg)": pts.angle, "D (cm)": 100 * pts.opening, "fitted": pts.fitted,
         "experiment (g/s)": pts.target.round(2), "prediction [95 %]": [_ci(v, a, b) for v, a, b in
