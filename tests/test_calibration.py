@@ -583,6 +583,7 @@ def seq_bad(**over):
     (dict(seeds=[]), r"calibration.seeds = \[\]: every case needs runs"),
     (dict(openings=[]), r"calibration.openings is empty: allowed a list of one opening or more"),
     (dict(angles=[30]), r"the experiment gives no value at angle 30, opening 0.029 .* put others in calibration.checks"),
+    (dict(observable="steady_rate"), r"calibration.observable = steady_rate: .* allowed flowing_time or empty_time"),
 ])
 def test_bad_calibration_input_is_one_line_naming_the_key(over, message):
     from hopper_sim.errors import ParameterError

@@ -401,7 +401,7 @@ def test_adding_a_seed_reruns_only_the_new_run_and_aggregates(micro, tmp_path):
 # opening, two rounds (2 values, then 1): 6 runs of 60 particles.
 SEQUENTIAL = dict(CALIBRATION, parameters={"friction.particle": [0.1, 0.9]}, angles=[60], openings=[0.025, 0.045],
                   design=dict(method="sequential", initial=[0.2, 0.6], rounds=2, per_round=1, tolerance=0.05),
-                  window=dict(below=0.03, start=0.05, length=0.5), reference=False)
+                  window=dict(below=0.03, start=0.05, length=0.5), reference=False, observable="flowing_time")
 
 
 def test_the_sequential_calibration_runs_its_rounds_and_resumes(tmp_path):

@@ -524,6 +524,9 @@ def check_calibration(cfg):
         if bad:
             _fail(f"calibration.design.initial has {bad[0]:g} outside calibration.parameters.{k} = "
                   f"[{lo:g}, {hi:g}]: allowed values inside the range")
+        if cal.get("observable", "flowing_time") not in ("flowing_time", "empty_time"):
+            _fail(f"calibration.observable = {cal['observable']}: a sequential design compares whole discharges "
+                  "(and windows at small openings); allowed flowing_time or empty_time")
         _check_targets(cal)
     elif int(design.get("points", 10)) < 3:
         _fail(f"calibration.design.points = {design.get('points')}: the design is empty or too small for "
