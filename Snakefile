@@ -73,7 +73,10 @@ localrules:
     calibrate,
     calibration_tables,
     calibration_fit,
+    calibration_round,
+    calibrated_config,
     figure_calibration,
+    figure_calibration_rounds,
 
 
 rule all:
