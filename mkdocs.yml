@@ -42,7 +42,9 @@ nav:
   - Workflow: workflow.md
   - Configuration: configuration.md
   - Outputs: outputs.md
-  - Analyses: analyses.md
+  - Analyses:
+      - Beverloo, survival, flow laws, jamming: analyses.md
+      - Sequential calibration: calibration.md
   - Findings: findings.md
   - Arches and photoelastic pictures: arches.md
   - Performance: performance.md

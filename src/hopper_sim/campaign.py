@@ -654,10 +654,10 @@ def sequential_listing(cfg, proposals=()) -> list[dict]:
     return rows
 
 
-# What a full-size calibration run costs on this machine, from the README's measured runs
-# ("Calibration", 2026-12-17): one thread computes 4.67 M particle-steps/s of disks (the
-# 60 deg / 4.5 cm run: 676 s, emptying in 16.43 s) and about 20 M of the thesis' spheres
-# ("Performance"); at 2.9 cm the stops between a jam and the tap that freed it took 58 % of the
+# What a full-size calibration run costs on a 2-core workstation, from measured runs: one thread
+# computes 4.67 M particle-steps/s of disks (the
+# 60 deg / 4.5 cm run: 676 s, emptying in 16.43 s) and about 20 M of the thesis' spheres;
+# at 2.9 cm the stops between a jam and the tap that freed it took 58 % of the
 # simulated time (15 deg, mu_p kappa = 0.0125), so a run there simulates 1 / (1 - 0.58) = 2.4
 # times its flowing time.
 MEASURED_PARTICLE_STEPS_PER_CORE_S = {"disk": 4.67e6, "sphere": 2.0e7}
