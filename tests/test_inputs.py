@@ -323,7 +323,7 @@ def test_version(capsys):
 def test_every_option_has_help_with_its_default():
     parser = cli.build_parser()
     subs = next(a for a in parser._actions if a.dest == "command").choices
-    assert set(subs) == {"run", "validate", "collide", "bench", "movie", "flux-ratio", "flux-parts", "beverloo"}
+    assert set(subs) == {"run", "validate", "collide", "bench", "movie", "flux-ratio", "flux-parts", "beverloo", "arches"}
     for name, sub in subs.items():
         fmt = sub._get_formatter()
         for action in sub._actions:

@@ -603,7 +603,7 @@ def sequential_runs(cfg, round_no=0, proposal=None) -> list[dict]:
     s = sequential_settings(cfg)
     cal = cfg["calibration"]
     w = s["window"]
-    base_seeds = list(_seeds(cal))
+    base_seeds = list(_seeds(cal, "calibration"))
     if round_no == 0:
         values, seeds, length = s["initial"], {}, float(w["length"])
     else:
