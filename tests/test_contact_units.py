@@ -313,8 +313,8 @@ def test_face_friction_slows_a_thrown_particle_as_coulomb_friction(mu, load):
 
 @pytest.mark.parametrize("load", [0.0, 0.2])
 def test_wedged_face_friction_takes_a_share_of_each_normal_contact_force(load):
-    """Two spheres stacked on a floor, frictionless, all sliding along x faster than the slip
-    speed: the x force on each is the plates' friction alone, mu_p (load m g + wedge sum |F_n|),
+    """Two spheres stacked on a floor, frictionless, all sliding along x (their face springs at
+    the cap): the x force on each is the plates' friction alone, mu_p (load m g + wedge sum |F_n|),
     with the Hertz forces of its own contacts: the upper one's pair, the lower one's pair and
     floor (the pair's force reaches the second particle through the half list)."""
     g, mu_p, wedge, r = 9.81, 0.6, 0.05, D / 2
@@ -327,19 +327,20 @@ def test_wedged_face_friction_takes_a_share_of_each_normal_contact_force(load):
     pos = [[0.0, y_low], [0.0, y_low + 2 * r - a_pair]]
     eng = Engine(pos, [r, r], c, walls=walls, vel=[[0.7, 0.0], [0.7, 0.0]], gravity=(0.0, -g),
                  threads=1)
+    eng.plate_xi[:] = (1e-3, 0.0)  # both have slid a millimetre: their springs at the cap
     eng.compute_forces()
     f_pair = mat.hertz_stiffness(c.e_star_pp, r / 2) * a_pair ** 1.5
     f_floor = mat.hertz_stiffness(c.e_star_pw, r) * a_floor ** 1.5
-    m, v = eng.mass[0], 0.7
+    m = eng.mass[0]
 
-    def plates(contacts):  # Coulomb, smoothed below a slip speed of 20 dt (load / m)
-        f = mu_p * (load * m * g + wedge * contacts)
-        return -f * v / math.hypot(v, 20.0 * eng.dt * f / m)
+    def plates(contacts):  # Coulomb: the spring held at the cap, against the sliding
+        return -mu_p * (load * m * g + wedge * contacts)
 
     assert eng.force[1, 0] == pytest.approx(plates(f_pair), rel=1e-9)
     assert eng.force[0, 0] == pytest.approx(plates(f_pair + f_floor), rel=1e-9)
     assert eng.force[1, 1] == pytest.approx(f_pair, rel=1e-12)  # the contact itself unchanged
-    eng.vel[:] = 0.0  # at rest the friction is a drag: zero, and finite without a weight share
+    eng.vel[:] = 0.0  # at rest with the springs relaxed: zero, and finite without a weight share
+    eng.plate_xi[:] = 0.0
     eng.invalidate()
     eng.compute_forces()
     assert np.all(np.isfinite(eng.force)) and np.all(eng.force[:, 0] == 0.0)

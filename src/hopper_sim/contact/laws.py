@@ -197,10 +197,29 @@ def rolling_torque(torque, omega_rel, dt, k_roll, cap):
     return torque
 
 
-@njit(cache=True)
-def plate_friction(vx, vy, force_scale, slip_speed):
-    """Coulomb friction of the front and back plates against the in-plane velocity:
-    -F v / sqrt(|v|^2 + v_s^2). Below the slip speed it is a viscous drag F / v_s, kept weak
-    enough for the explicit step (units.py chooses v_s from dt), so it adds no stiffness."""
-    scale = -force_scale / math.sqrt(vx * vx + vy * vy + slip_speed * slip_speed)
-    return scale * vx, scale * vy
+@njit(cache=True, inline="always")
+def plate_spring_force(xi_x, xi_y, vx, vy, dt, kp, cp, cap):
+    """Static face friction of the front and back plates (Cundall & Strack, as between the
+    particles, with the spring a vector in the plates' plane): the elastic displacement xi
+    advances by v dt; F = -k_p xi. Past the Coulomb limit |F| = cap the particle slides: the
+    spring is cut back along itself to |k_p xi| = cap and F = -cap xi / |xi|. Below it the
+    particle sticks, and a dashpot -c_p v damps the spring's ringing, F kept within the cap.
+    Returns (F_x, F_y, new xi_x, new xi_y). No slip speed and no drag: at rest under a force
+    below the cap the spring holds the particle still."""
+    xi_x = xi_x + vx * dt
+    xi_y = xi_y + vy * dt
+    fx = -kp * xi_x
+    fy = -kp * xi_y
+    f2 = fx * fx + fy * fy
+    cap2 = cap * cap
+    if f2 > cap2:
+        s = cap / math.sqrt(f2)
+        return fx * s, fy * s, xi_x * s, xi_y * s
+    fx -= cp * vx
+    fy -= cp * vy
+    f2 = fx * fx + fy * fy
+    if f2 > cap2:
+        s = cap / math.sqrt(f2)
+        fx *= s
+        fy *= s
+    return fx, fy, xi_x, xi_y

@@ -35,7 +35,7 @@ from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiff
 from ..contact.laws import (
     DISK, ELASTIC, PL_ALPHA_MAX, PLASTIC, RESTITUTION, SPHERE, TANGENTIAL_CONSTANT,
     TANGENTIAL_MINDLIN,
-    cundall_strack_force, plate_friction, rolling_torque)
+    cundall_strack_force, plate_spring_force, rolling_torque)
 from . import team
 from .neighbors import segment_contact
 
@@ -48,6 +48,11 @@ N_FLOAT_PARAMS = 22
 # the contact geometry (sphere or disk), and the history column of the rolling torque (-1: off)
 NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)
 N_INT_PARAMS = 5
+# The plates' parameters, plates[0][...] (see ``_plate_force``): the load per unit of mass
+# (plates.load times g), the load per unit of normal contact force (plates.wedge), mu_p, and
+# twice the face dashpot's damping ratio
+PL_LOAD, PL_WEDGE, PL_MU, PL_DAMPING = range(4)
+N_PLATE_PARAMS = 4
 VERLET, EXPLICIT_EULER, VERLET_PREDICTED = 0, 1, 2
 
 # A pre-test's slack: below a threshold by more than round-off, a ratio is not worth a division.
@@ -375,7 +380,7 @@ def _chunk_reduce(c, alive, fbuf, ftouch, force, torque, pos, vel, omega, mass, 
                     f_contacts += fbuf[b, i, 3]
                     fbuf[b, i, 3] = 0.0
         if plates is not None:
-            fpx, fpy = _plate_force(vel[i, 0], vel[i, 1], mass[i], f_contacts, plates[0],
+            fpx, fpy = _plate_force(i, vel[i, 0], vel[i, 1], mass[i], f_contacts, dt, plates[0],
                                     plates[1], plates[2])
             fx += fpx
             fy += fpy
@@ -417,8 +422,9 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     combination with the unused ones pruned, so the thesis' spheres pay nothing for them.
 
     The plates' friction is applied in the reduction, where each particle's forces are whole:
-    its load may include a share of the normal contact forces on it (``plates[1]`` > 0, the
-    wedge), which chunks then add up in a fourth buffer column (``fbuf`` has one only then).
+    its load may include a share of the normal contact forces on it (``plates[0][PL_WEDGE]``
+    > 0, the wedge), which chunks then add up in a fourth buffer column (``fbuf`` has one only
+    then). Its spring (``plates[1]``, one row per particle) advances there, once a step.
 
     With ``step_on`` (velocity Verlet within a call, see ``advance``) the reduction, where each
     particle's force is whole, also closes this step and opens the next for it: the arithmetic
@@ -448,16 +454,24 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
 
 
 @njit(cache=True, inline="always")
-def _plate_force(vx, vy, m, f_contacts, accel, wedge, slip_step):
-    """Face friction of one particle (``plates`` = (accel, wedge, slip_step), see ``Engine``):
-    load = accel m (a share of its weight, times mu_p) + wedge f_contacts (a share of its normal
-    contact forces, times mu_p). Below the slip speed load * slip_step / m (slip_step = the step
-    over the fraction of the velocity the drag may take in one step) it is a viscous drag, the
-    same whether or not this call advances."""
-    load = accel * m + wedge * f_contacts
-    if load <= 0.0:
+def _plate_force(i, vx, vy, m, f_contacts, dt, prm, xi, k_coef):
+    """Face friction of particle i (``plates`` = (prm, xi, k_coef), see ``Engine``): a spring
+    xi[i] per particle for both faces, capped at mu_p N (``plate_spring_force``), advanced by
+    the velocity of this force pass times dt (0 where the call does not advance: the force at
+    the spring as it stands). The load N = prm[PL_LOAD] m (a share of the weight) +
+    prm[PL_WEDGE] f_contacts (a share of the normal contact forces); the spring's stiffness
+    is Mindlin's of the two faces' Hertz contacts under N / 2 each, k_p = k_coef[i] N^(1/3),
+    and its dashpot prm[PL_DAMPING] sqrt(m k_p). Unloaded, the spring is forgotten."""
+    load = prm[PL_LOAD] * m + prm[PL_WEDGE] * f_contacts
+    if not load > 0.0:
+        xi[i, 0] = 0.0
+        xi[i, 1] = 0.0
         return 0.0, 0.0
-    return plate_friction(vx, vy, load, load * slip_step / m)
+    kp = k_coef[i] * load ** (1.0 / 3.0)
+    fx, fy, xi[i, 0], xi[i, 1] = plate_spring_force(xi[i, 0], xi[i, 1], vx, vy, dt, kp,
+                                                    prm[PL_DAMPING] * math.sqrt(m * kp),
+                                                    prm[PL_MU] * load)
+    return fx, fy
 
 
 @njit(cache=True, inline="always")

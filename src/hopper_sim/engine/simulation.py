@@ -22,9 +22,9 @@ from .timestep import auto_time_step, check_user_dt
 WALL_SLOTS = 6
 PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
 INTEGRATORS = {"verlet": kernel.VERLET, "verlet_predicted": kernel.VERLET_PREDICTED, "euler": kernel.EXPLICIT_EULER}
-# Plate friction is viscous below its slip speed: chosen so that it takes at most this fraction
-# of a particle's velocity per step there, far inside the explicit step's stability.
-PLATE_SLIP_FRACTION = 0.05
+# Damping ratio of the plates' face spring (kernel._plate_force): its ringing, held below the
+# Coulomb limit, decays by a factor exp(-pi zeta / sqrt(1 - zeta^2)) = 6.1 a period.
+PLATE_DAMPING_RATIO = 0.5
 
 
 def sub_models(shape, contact: ContactModel, gravity=STANDARD_GRAVITY) -> tuple:
@@ -36,6 +36,20 @@ def sub_models(shape, contact: ContactModel, gravity=STANDARD_GRAVITY) -> tuple:
               or contact.plate_friction * contact.plate_wedge > 0.0)
     return (shape == "disk", contact.rolling_column >= 0, plates, contact.model == "plastic",
             contact.model == "restitution", contact.tangential == "constant")
+
+
+def plate_stiffness(radius, contact: ContactModel) -> np.ndarray:
+    """k_coef per particle: its face spring's stiffness k_p = k_coef N^(1/3) under a plate load
+    N (both faces together; N / 2 on each).
+
+    Each face is a Hertz contact of the particle's radius R on the plate (the walls' material:
+    E* = ``contact.e_star_pw``), of contact radius a = (3 (N/2) R / (4 E*))^(1/3) and normal
+    stiffness dF/dalpha = 2 E* a; Mindlin's tangential stiffness is the particle contacts' ratio
+    (``materials.mindlin_stiffness_ratio``) of it, and the two faces, which move together, act
+    as one spring of twice it: k_p = 4 ratio E* (3 R / (8 E*))^(1/3) N^(1/3)."""
+    e_star = contact.e_star_pw
+    ratio = mat.mindlin_stiffness_ratio(contact.poisson)
+    return 4.0 * ratio * e_star * np.cbrt(3.0 * np.asarray(radius, float) / (8.0 * e_star))
 
 
 @dataclass
@@ -78,6 +92,10 @@ class Engine:
         self.omega = np.zeros(n) if omega is None else np.array(omega, float).reshape(n)
         self.force = np.zeros((n, 2))
         self.torque = np.zeros(n)
+        # The plates' face spring, one for both faces (``plate_stiffness``); zeros where the
+        # scene has no plates
+        self.plate_xi = np.zeros((n, 2))
+        self._plate_k = plate_stiffness(self.radius, contact)
         self.walls = walls if walls is not None else Walls()
         self.alive = np.arange(n, dtype=np.int64)
         self.gravity = gravity
@@ -186,13 +204,29 @@ class Engine:
         # in), each with its parameters.
         disks, rolling, plates, plastic, restitution, constant_kt = sub_models(
             self.shape, c, math.hypot(*self.gravity))
+        plate_prm = np.zeros(kernel.N_PLATE_PARAMS)
+        plate_prm[kernel.PL_LOAD] = c.plate_load * math.hypot(*self.gravity)
+        plate_prm[kernel.PL_WEDGE] = c.plate_wedge
+        plate_prm[kernel.PL_MU] = c.plate_friction
+        plate_prm[kernel.PL_DAMPING] = 2.0 * PLATE_DAMPING_RATIO
         self.units = (np.array([prm[kernel.THICKNESS]]) if disks else None,
                       np.array([prm[kernel.MU_ROLL]]) if rolling else None,
-                      np.array([prm[kernel.PLATE_ACCEL], prm[kernel.PLATE_WEDGE],
-                                self.dt / PLATE_SLIP_FRACTION]) if plates else None,
+                      plate_prm if plates else None,
                       np.array([prm[kernel.FYIELD]]) if plastic else None,
                       np.array([prm[kernel.GAMMA]]) if restitution else None,
                       np.array([prm[kernel.KT_REF]]) if constant_kt else None)
+
+    def _units(self):
+        """The sub-models' arguments of a kernel call: ``units`` with the plates' (parameters,
+        the springs, their stiffness coefficients) where the scene has plates, so that a call
+        always reads the engine's spring array as it stands (a restore may replace it)."""
+        if self.units[2] is None:
+            return self.units
+        return self.units[:2] + ((self.units[2], self.plate_xi, self._plate_k),) + self.units[3:]
+
+    def plate_spring_stiffness(self, i, load):
+        """k_p (N/m) of particle i's face spring under the plate load ``load`` (N, both faces)."""
+        return float(self._plate_k[i] * load ** (1.0 / 3.0))
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
@@ -281,7 +315,7 @@ class Engine:
                    np.empty(0, np.int64), np.empty(0))  # read by no one: the step is off
         kernel.compute_forces(self.pos, self.vel, self.omega, self.radius, self.mass, self.alive, *self.nb,
                          self.walls.segments, self.walls.corners, *self.wn, self.fbuf,
-                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst, *self.units,
+                         self.ftouch, self.force, self.torque, prm, self.iprm, self.worst, *self._units(),
                          *no_step, False)
         self._forces_valid = True
 
@@ -291,6 +325,7 @@ class Engine:
             self.compute_forces()
         inv_m = 1.0 / self.mass
         inv_i = 1.0 / self.inertia
+        units = self._units()
         left = nsteps
         while left > 0:
             started = _time.perf_counter()
@@ -303,13 +338,13 @@ class Engine:
                 threads = numba.get_num_threads()
                 self._share_chunks(min(threads, self.chunks))
                 done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance_team(
-                    *state, self._where, *self.units, threads, self._owner, self._chunk_cost)
+                    *state, self._where, *units, threads, self._owner, self._chunk_cost)
                 if status == kernel.TEAM_GAVE_UP:
                     self.team = False  # this threading layer cannot run them at once: for good
                 self._cost_steps += done
             if status == kernel.TEAM_GAVE_UP:
                 done, status, bad, ratio, ratio_part, deep_max, deep = kernel.advance(
-                    *state, self.worst, self._where, *self.units)
+                    *state, self.worst, self._where, *units)
             self.time_kernel += _time.perf_counter() - started
             if ratio > self.max_overlap_seen:
                 self.max_overlap_seen = ratio
@@ -391,6 +426,7 @@ class Engine:
         self.omega[idx] = 0.0
         self.force[idx] = 0.0
         self.torque[idx] = 0.0
+        self.plate_xi[idx] = 0.0
 
     # Observables -----------------------------------------------------------------------
     def kinetic_energy(self, idx=None):

@@ -24,7 +24,7 @@ CHECKPOINT_FILE = "checkpoint.pkl"
 FORMAT = 1
 _MISSING = object()
 # Engine attributes that decide the future of a run (scratch buffers are not among them).
-ENGINE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "alive", "pos_ref", "half_skin", "prm")
+ENGINE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "alive", "pos_ref", "half_skin", "prm", "plate_xi")
 ENGINE_SCALARS = ("t", "step", "rebuilds", "max_overlap_seen", "max_overlap_particle",
                   "max_overlap_time", "max_overlap_position", "deep_contacts_max",
                   "deep_contacts", "skin", "_forces_valid", "_resume",

@@ -98,7 +98,7 @@ properties:
       friction: {type: number, minimum: 0, default: 0.0,
                  description: "mu_p of the particles on the front and back plates; 0: no face friction (thesis)"}
       load: {type: number, minimum: 0, maximum: 1, default: 0.0,
-             description: "plate load N as a fraction of each particle's weight (both plates together); the face friction is mu_p N against the in-plane velocity, viscous below a slip speed of 20 mu_p N dt / m"}
+             description: "plate load N as a fraction of each particle's weight (both plates together); the face friction is static: an elastic spring per particle (Mindlin's stiffness of the faces' Hertz contacts under N), capped at mu_p N, so that the plates hold a particle at rest below the Coulomb limit and it slides at mu_p N above it (docs/model/plate-friction.md)"}
       wedge: {type: number, minimum: 0, maximum: 1, default: 0.0,
               description: "further plate load per unit of the normal contact forces on the particle (particles and walls; both plates together): disks wedged between the plates press on them in proportion to the in-plane forces that squeeze them. N = load * m g + wedge * sum |F_n|; 0: none"}
     default: {}
