@@ -28,9 +28,9 @@ include: "workflow/rules/calibrate.smk"
 
 
 # On a cluster (profiles/slurm) only simulations are cluster jobs: simulate, and the verify
-# stage's integrations (verify_collisions, verify_discharge_run, verify_stability_case). Every
-# other rule (tables, fits, figures, reports, targets) reads a few files and takes seconds, so it
-# runs where snakemake runs rather than waiting in the queue. tests/test_slurm.py fails on a rule
+# stage's integrations (verify_collisions, verify_discharge_run, verify_plate_run,
+# verify_stability_case). Every other rule (tables, fits, figures, reports, targets) reads a few
+# files and takes seconds, so it runs where snakemake runs rather than waiting in the queue. tests/test_slurm.py fails on a rule
 # that is neither listed here nor one of its simulations.
 localrules:
     all,
@@ -53,6 +53,7 @@ localrules:
     report,
     verify,
     verify_discharge,
+    verify_plates,
     verify_stability,
     verify_report,
     jamming,

@@ -15,7 +15,8 @@ MICRO = ROOT / "tests" / "data" / "micro.yaml"
 PROFILE = ROOT / "profiles" / "slurm"
 
 # The rules whose jobs are integrations, worth a queue wait; every other rule must be local.
-SIMULATIONS = {"simulate", "verify_collisions", "verify_discharge_run", "verify_stability_case"}
+SIMULATIONS = {"simulate", "verify_collisions", "verify_discharge_run", "verify_plate_run",
+               "verify_stability_case"}
 
 # Snakemake's own Workflow.is_local, asked as it is under a cluster executor (local_exec False:
 # the plugin is not loaded here). Run in a subprocess: the API changes directory and logging.

@@ -80,3 +80,38 @@ def test_two_thread_runs_are_bit_identical():
         if name in ("wall_time", "particle_steps_per_second"):
             continue
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+def test_stop_time_counts_released_jams_and_a_last_one_to_the_end():
+    from hopper_sim.verification import stop_time
+
+    assert stop_time([], [0.0], 3.0) == 0.0
+    assert stop_time([1.0, 2.0], [0.0, 1.3, 2.5], 3.0) == pytest.approx(0.8)
+    assert stop_time([1.0, 2.0], [0.0, 1.3], 3.0) == pytest.approx(0.3 + 1.0)  # the last never released
+
+
+def test_plate_dt_summary_compares_each_step_with_the_default():
+    from hopper_sim.verification import plate_dt_summary
+
+    rows = [dict(dt_factor=f, seed=s, stable=True, dt=1e-5 * f, rate=r, jams=j, stop_time=st,
+                 status="emptied", wall_time=1.0)
+            for f, shift in ((1.0, 0.0), (0.5, 0.1))
+            for s, (r, j, st) in enumerate([(1.0, 2, 0.5), (1.2, 3, 0.7), (0.8, 1, 0.3)])
+            for r, j, st in [(r + shift, j, st)]]
+    out = plate_dt_summary(pd.DataFrame(rows))
+    assert list(out.dt_factor) == [1.0, 0.5] and (out.seeds == 3).all() and out.stable.all()
+    assert out.rate.iloc[1] - out.rate.iloc[0] == pytest.approx(0.1)
+    # equal spreads: z = difference / (sqrt(2) standard errors)
+    assert out.rate_z.iloc[1] == pytest.approx(0.1 / (math.sqrt(2) * 0.2 / math.sqrt(3)))
+    assert out.jams_z.iloc[1] == 0.0 and out.stop_time_z.iloc[0] == 0.0
+
+
+def test_the_plates_case_runs_at_dt_and_dt_over_two():
+    """A tiny version of the work-precision study's plates case: disks with face friction."""
+    from hopper_sim.verification import PLATE_SCENE, merged_scene, plate_run
+
+    scene = merged_scene({"particles": {"count": 40}, "time": {"max_time": 0.3}}, PLATE_SCENE)
+    a, b = (plate_run(f, 0, scene) for f in (1.0, 0.5))
+    assert a["stable"] and b["stable"] and b["dt"] == pytest.approx(a["dt"] / 2, rel=1e-12)
+    for r in (a, b):
+        assert r["jams"] >= 0 and r["stop_time"] >= 0.0 and r["out"] > 0

@@ -602,8 +602,10 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
     Path(out).write_text("\n".join(lines))
 
 
-def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stability: pd.DataFrame, out):
-    """results/<preset>/verification.md: the work-precision tables, the chosen safety, the stability matrix."""
+def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stability: pd.DataFrame, out,
+                       plates: pd.DataFrame | None = None):
+    """results/<preset>/verification.md: the work-precision tables, the chosen safety, the
+    plates case at dt and dt/2 (``verification.plate_dt_summary``), the stability matrix."""
     from .engine.timestep import DEFAULT_SAFETY
     from .verification import choose_safety
 
@@ -644,6 +646,16 @@ def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stabil
             f"{100 * worst:.2f} %; discharge-rate error {100 * dis.dt_error:.2f} % against a standard "
             f"error of {100 * dis.stat_error:.2f} %). The code's default is {DEFAULT_SAFETY:g}"
             + (" — the same." if np.isclose(chosen, DEFAULT_SAFETY) else " — **they differ**.") + "\n")
+    if plates is not None:
+        lines.append("## Disks between plates: does the time step decide the jams?\n")
+        lines.append("Disks with static face friction on the plates (docs/model/plate-friction.md) in a "
+                     "hopper that jams (`verification.PLATE_SCENE`), at the disks' default dt and at dt/2 "
+                     "over the same seeds: the steady area rate, the jams, and the total time the flow stood "
+                     "still (each jam to the tap that released it, a last one to the run's end), each seed-"
+                     "averaged with its standard error; z: the difference from the default dt over the two "
+                     "means' combined standard error (|z| < 2: no difference the seeds resolve). permanent: runs "
+                     "ended by a jam no tap released.\n")
+        lines.append(_md(plates, floatfmt=".3g"))
     lines.append("## Stability matrix\n")
     lines.append("Each case with the automatic time step: `ok` ran to its end (energy drift: change of kinetic "
                  "+ gravitational energy over the potential energy the bed can release; negative is "

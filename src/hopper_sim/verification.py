@@ -5,7 +5,9 @@ Work-precision: for each integrator and time-step safety fraction, the error of
   maximum overlap) and Thornton & Ning (restitution, maximum overlap from the energy balance),
 - the steady discharge rate of a small hopper against a fine-dt reference, beside the
   seed-to-seed standard error of that rate,
-against the wall time each cost.
+against the wall time each cost. And disks between plates (``plate_run``): a hopper narrow
+enough to jam, at the disks' default dt and at dt/2, so that the discharge rate, the number of
+jams and the time the flow stands still are shown not to be the time step's doing.
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ import numpy as np
 import pandas as pd
 
 from . import materials as mat
-from .analysis.flux import steady_area_rate
+from .analysis.flux import downtime_intervals, steady_area_rate
 from .collide import collide
+from .contact.units import time_step_safety
 from .engine.simulation import ContactModel, SimulationError, particle_mass_inertia
 from .io.netcdf import to_dataset
 from .scene import config as scene_config
@@ -90,9 +93,10 @@ DISCHARGE_SCENE = {
 }
 
 
-def merged_scene(overrides: dict) -> dict:
-    """The verification hopper with a workflow config's overrides merged in (one level deep)."""
-    scene = copy.deepcopy(DISCHARGE_SCENE)
+def merged_scene(overrides: dict, base: dict | None = None) -> dict:
+    """The verification hopper (or ``base``) with a workflow config's overrides merged in (one
+    level deep)."""
+    scene = copy.deepcopy(DISCHARGE_SCENE if base is None else base)
     for k, v in (overrides or {}).items():
         scene[k] = {**scene.get(k, {}), **v} if isinstance(v, dict) else v
     return scene
@@ -150,3 +154,77 @@ def choose_safety(collisions: pd.DataFrame, discharge: pd.DataFrame, integrator=
         if worst < tol and (d.get("is_reference", False) or d.dt_error < d.stat_error):
             best = s
     return best
+
+
+# Disks between plates with static face friction (docs/model/plate-friction.md), in a hopper
+# whose opening (2.2 cm, some three and a half diameters) jams: the case where the plates may
+# decide how long a jam stands. Released by taps, at most eight in a row that release nothing.
+PLATE_SCENE = {
+    "container": {"width": 0.08, "height": 0.2},
+    "hopper": {"angle": 60.0, "opening": 0.022},
+    "particles": {"count": 150, "shape": "disk"},
+    "material": {"model": "elastic"},
+    "plates": {"friction": 0.5, "load": 0.2},
+    "jam": {"window": 0.1, "max_failed_kicks": 8},
+    "time": {"max_time": 4.0},
+    "output": {"frames_per_second": 0, "forces_at_jams": 0, "force_times": []},
+}
+PLATE_DT_FACTORS = (1.0, 0.5)  # the default step and half of it
+
+
+def stop_time(jam_time, restart_time, end_time) -> float:
+    """s the flow stood still: each jam to the tap that released it, and a last jam that none
+    released to the end of the run."""
+    stops = downtime_intervals(jam_time, restart_time)
+    total = float(np.sum(stops[:, 1] - stops[:, 0])) if len(stops) else 0.0
+    if len(jam_time) > len(stops):
+        total += end_time - float(jam_time[-1])
+    return total
+
+
+def plate_run(dt_factor, seed, scene=None) -> dict:
+    """One discharge of the plates case at dt_factor times the disks' default step: the steady
+    area rate (m^2/s), the jams, the total stop time (``stop_time``) and the wall time."""
+    base = copy.deepcopy(scene or PLATE_SCENE)
+    shape = base.get("particles", {}).get("shape", "sphere")
+    model = base.get("material", {}).get("model", scene_config.resolve({})["material"]["model"])
+    safety = time_step_safety(model, shape) * float(dt_factor)
+    base.setdefault("time", {}).update(integrator="verlet", safety=safety)
+    base["seed"] = int(seed)
+    cfg = scene_config.resolve(base)
+    t0 = time.perf_counter()
+    row = dict(dt_factor=float(dt_factor), seed=int(seed), safety=safety)
+    try:
+        rec = run_discharge(cfg, progress=False)
+    except SimulationError as exc:
+        return dict(row, stable=False, note=str(exc)[:160])
+    ds = to_dataset(rec)
+    return dict(row, stable=True, dt=rec.dt, rate=steady_area_rate(ds), jams=len(rec.jam_time),
+                taps=len(rec.kick_time), stop_time=stop_time(rec.jam_time, rec.restart_time, rec.end_time),
+                status=rec.status, out=len(rec.exit_time), end_time=rec.end_time,
+                wall_time=time.perf_counter() - t0, note="")
+
+
+def plate_dt_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per time step of the plates case: the seed-averaged rate, jam count and stop time with
+    their standard errors, and for each finer step its difference from the coarsest over the
+    two means' combined standard error (|z| below 2: no difference the seeds resolve)."""
+    rows = []
+    for f, g in sorted(runs.groupby("dt_factor"), key=lambda x: -x[0]):
+        ok = g[g.stable.astype(bool)]
+        n = len(ok)
+        row = dict(dt_factor=f, dt=ok.dt.mean() if n else np.nan, seeds=len(g), stable=n == len(g),
+                   permanent=int((ok.status == "jammed").sum()) if n else 0)
+        for name in ("rate", "jams", "stop_time"):
+            x = ok[name].to_numpy(float)
+            x = x[np.isfinite(x)]
+            row[name] = x.mean() if x.size else np.nan
+            row[f"{name}_se"] = x.std(ddof=1) / math.sqrt(x.size) if x.size > 1 else np.nan
+        row["wall_time"] = ok.wall_time.sum() if n else np.nan
+        rows.append(row)
+    out = pd.DataFrame(rows)
+    for name in ("rate", "jams", "stop_time"):
+        ref, ref_se = out[name].iloc[0], out[f"{name}_se"].iloc[0]
+        se = np.sqrt(out[f"{name}_se"] ** 2 + ref_se ** 2)
+        out[f"{name}_z"] = np.where(se > 0, (out[name] - ref) / se, 0.0)
+    return out

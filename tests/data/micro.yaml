@@ -22,3 +22,4 @@ verify:
   seeds: [0, 1]
   scene: {particles: {count: 120}, container: {width: 0.1, height: 0.2}}
   stability_cases: [impact_1_m_s, impact_10_m_s, user_dt_30x_automatic]
+  plates: {seeds: [0, 1], scene: {particles: {count: 60, shape: disk}, time: {max_time: 1.0}}}

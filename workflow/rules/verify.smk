@@ -1,5 +1,5 @@
 # snakemake -j2 verify: error against run time, and stability on stiff and extreme cases.
-from hopper_sim import stability
+from hopper_sim import stability, verification
 
 VERIFY = config["verify"]
 VERIFY_RUNS = [
@@ -10,6 +10,10 @@ VERIFY_RUNS = [
     for seed in VERIFY["seeds"]
 ]
 STABILITY_CASES = VERIFY["stability_cases"] or list(stability.SLUGS)
+PLATE_RUNS = [
+    f"{ROOT}/verify/plates/dt_factor~{campaign.fmt(f)}/seed~{seed}.json"
+    for f in verification.PLATE_DT_FACTORS for seed in VERIFY["plates"]["seeds"]
+]
 
 
 rule verify:
@@ -59,6 +63,32 @@ rule verify_discharge:
         "../scripts/verify_discharge.py"
 
 
+rule verify_plate_run:
+    output:
+        f"{ROOT}/verify/plates/dt_factor~{{dt_factor}}/seed~{{seed}}.json",
+    log:
+        f"{LOGS}/verify/plates/dt_factor~{{dt_factor}}/seed~{{seed}}.log",
+    params:
+        scene=VERIFY["plates"]["scene"],
+        code=PHYSICS_CODE,
+    script:
+        "../scripts/verify_plate_run.py"
+
+
+rule verify_plates:
+    input:
+        PLATE_RUNS,
+    output:
+        runs=f"{ROOT}/verify/plate_runs.csv",
+        summary=f"{ROOT}/verify/plates.csv",
+    log:
+        f"{LOGS}/verify/plates.log",
+    params:
+        code=ANALYSIS_CODE,
+    script:
+        "../scripts/verify_plates.py"
+
+
 rule verify_stability_case:
     output:
         f"{ROOT}/verify/stability/{{case}}.json",
@@ -86,6 +116,7 @@ rule verify_report:
         collisions=f"{ROOT}/verify/collisions.csv",
         discharge=f"{ROOT}/verify/discharge.csv",
         stability=f"{ROOT}/verify/stability.csv",
+        plates=f"{ROOT}/verify/plates.csv",
     output:
         report=f"{ROOT}/verification.md",
         png=report(f"{ROOT}/verify/work_precision.png", caption="../report/work_precision.rst",

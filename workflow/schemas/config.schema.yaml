@@ -127,6 +127,14 @@ properties:
       scene: {type: object, default: {}, description: "overrides of the small verification hopper"}
       stability_cases: {type: [array, "null"], items: {type: string}, default: null,
                         description: "case slugs to run (null: all)"}
+      plates:
+        description: "disks between plates in a hopper that jams (verification.PLATE_SCENE), at the default dt and dt/2: rate, jams and stop time"
+        type: object
+        additionalProperties: false
+        properties:
+          seeds: {type: array, minItems: 2, items: {type: integer, minimum: 0}, default: [0, 1, 2, 3, 4, 5, 6, 7]}
+          scene: {type: object, default: {}, description: "overrides of the plates case's hopper"}
+        default: {}
     default: {}
   calibration:
     description: fit free contact parameters to the experiment's Beverloo lines (snakemake -j2 calibrate; not part of the default target)

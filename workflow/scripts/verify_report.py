@@ -13,4 +13,5 @@ with logged(snakemake):
     col = pd.read_csv(snakemake.input.collisions)
     dis = pd.read_csv(snakemake.input.discharge)
     work_precision(col, dis, [snakemake.output.png, snakemake.output.pdf])
-    write_verification(col, dis, pd.read_csv(snakemake.input.stability), snakemake.output.report)
+    write_verification(col, dis, pd.read_csv(snakemake.input.stability), snakemake.output.report,
+                       plates=pd.read_csv(snakemake.input.plates))
