@@ -417,7 +417,7 @@ def compute_forces(pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi, 
     ``nb_pl``/``wn_pl`` are the contacts' history rows (plastic state, rolling torque).
 
     ``disks``, ``rolling`` and ``plates`` are None where the scene does not use that sub-model
-    (else a small array, see ``Engine``), and so are ``plastic``, ``restitution`` (neither: the
+    (else a small array, the plates' a tuple of arrays: see ``Engine``), and so are ``plastic``, ``restitution`` (neither: the
     elastic law) and ``constant_kt`` (None: Mindlin's k_t): numba compiles a version per
     combination with the unused ones pruned, so the thesis' spheres pay nothing for them.
 
@@ -460,16 +460,23 @@ def _plate_force(i, vx, vy, m, f_contacts, dt, prm, xi, k_coef):
     the velocity of this force pass times dt (0 where the call does not advance: the force at
     the spring as it stands). The load N = prm[PL_LOAD] m (a share of the weight) +
     prm[PL_WEDGE] f_contacts (a share of the normal contact forces); the spring's stiffness
-    is Mindlin's of the two faces' Hertz contacts under N / 2 each, k_p = k_coef[i] N^(1/3),
-    and its dashpot prm[PL_DAMPING] sqrt(m k_p). Unloaded, the spring is forgotten."""
-    load = prm[PL_LOAD] * m + prm[PL_WEDGE] * f_contacts
-    if not load > 0.0:
-        xi[i, 0] = 0.0
-        xi[i, 1] = 0.0
-        return 0.0, 0.0
-    kp = k_coef[i] * load ** (1.0 / 3.0)
-    fx, fy, xi[i, 0], xi[i, 1] = plate_spring_force(xi[i, 0], xi[i, 1], vx, vy, dt, kp,
-                                                    prm[PL_DAMPING] * math.sqrt(m * kp),
+    is Mindlin's of the two faces' Hertz contacts under N / 2 each, k_p = k_coef[i, 0] N^(1/3),
+    and its dashpot c_p = prm[PL_DAMPING] sqrt(m k_p). Without a wedge N is the particle's
+    own constant share of its weight, and k_p, c_p are read from k_coef[i, 1:3], worked out
+    once (``Engine._set_params``): no power and no root per step. Unloaded, the spring is
+    forgotten."""
+    if prm[PL_WEDGE] > 0.0:
+        load = prm[PL_LOAD] * m + prm[PL_WEDGE] * f_contacts
+        if not load > 0.0:
+            xi[i, 0] = 0.0
+            xi[i, 1] = 0.0
+            return 0.0, 0.0
+        kp = k_coef[i, 0] * load ** (1.0 / 3.0)
+        cp = prm[PL_DAMPING] * math.sqrt(m * kp)
+    else:
+        load = prm[PL_LOAD] * m
+        kp, cp = k_coef[i, 1], k_coef[i, 2]
+    fx, fy, xi[i, 0], xi[i, 1] = plate_spring_force(xi[i, 0], xi[i, 1], vx, vy, dt, kp, cp,
                                                     prm[PL_MU] * load)
     return fx, fy
 

@@ -95,7 +95,9 @@ class Engine:
         # The plates' face spring, one for both faces (``plate_stiffness``); zeros where the
         # scene has no plates
         self.plate_xi = np.zeros((n, 2))
-        self._plate_k = plate_stiffness(self.radius, contact)
+        # per particle: k_p's coefficient, and k_p, c_p at the weight's share (``_set_params``)
+        self._plate_k = np.zeros((n, 3))
+        self._plate_k[:, 0] = plate_stiffness(self.radius, contact)
         self.walls = walls if walls is not None else Walls()
         self.alive = np.arange(n, dtype=np.int64)
         self.gravity = gravity
@@ -209,6 +211,10 @@ class Engine:
         plate_prm[kernel.PL_WEDGE] = c.plate_wedge
         plate_prm[kernel.PL_MU] = c.plate_friction
         plate_prm[kernel.PL_DAMPING] = 2.0 * PLATE_DAMPING_RATIO
+        # k_p and c_p under the weight's share of the load alone, N = PL_LOAD m (``_plate_force``)
+        weight_share = plate_prm[kernel.PL_LOAD] * self.mass
+        self._plate_k[:, 1] = self._plate_k[:, 0] * np.cbrt(weight_share)
+        self._plate_k[:, 2] = plate_prm[kernel.PL_DAMPING] * np.sqrt(self.mass * self._plate_k[:, 1])
         self.units = (np.array([prm[kernel.THICKNESS]]) if disks else None,
                       np.array([prm[kernel.MU_ROLL]]) if rolling else None,
                       plate_prm if plates else None,
@@ -226,7 +232,7 @@ class Engine:
 
     def plate_spring_stiffness(self, i, load):
         """k_p (N/m) of particle i's face spring under the plate load ``load`` (N, both faces)."""
-        return float(self._plate_k[i] * load ** (1.0 / 3.0))
+        return float(self._plate_k[i, 0] * load ** (1.0 / 3.0))
 
     def set_drag(self, drag):
         """Background viscous drag -drag * m * v (1/s); for settling a fill only."""
