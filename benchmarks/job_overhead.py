@@ -4,7 +4,7 @@ script directive), which imports the package, warms its kernel version, simulate
     python benchmarks/job_overhead.py [--repeat 5] [--scene jamming|grid|FILE.yaml]
 
 Runs the scene ``--repeat`` times, each in a fresh Python process exactly as the simulate rule
-does (import, ``compiled_cache.warm_kernels``, ``run_file.simulate_to_file`` with the run-file
+does (import, ``run_file.warm_kernels``, ``run_file.simulate_to_file`` with the run-file
 check), and prints each process's phases and their medians: import, warm-up, the run's own wall
 time (``wall_time`` in the file: build, fill, discharge), write-out and the whole process. The
 kernels are compiled once beforehand, as a campaign does for its first runs.
@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from hopper_sim.compiled_cache import warm_kernels
+from hopper_sim.run_file import warm_kernels
 from hopper_sim.io.run_checks import check_run
 from hopper_sim.run_file import simulate_to_file
 t1 = time.perf_counter()
@@ -65,7 +65,7 @@ def main(argv=None):
         from hopper_sim.scene import config
 
         scene = config.load(args.scene)
-    from hopper_sim.compiled_cache import warm_kernels
+    from hopper_sim.run_file import warm_kernels
 
     print(json.dumps({"compile_or_load_s": round(warm_kernels(scene), 2)}), flush=True)
     rows = []

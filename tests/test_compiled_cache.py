@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import hopper_sim
-from hopper_sim import compiled_cache
+from hopper_sim import compiled_cache, run_file
 from hopper_sim.fingerprint import COMPILED, code_fingerprint
 
 # The elastic sphere law's force at an overlap, through dispatch.normal_force, which inlines the
@@ -65,9 +65,9 @@ def test_kernel_variant_names_the_sub_models_the_engine_compiles_in():
     small = ["particles.count=20", "container.width=0.1", "container.height=0.1"]
     for overrides, name in cases.items():
         scene = config.resolve({}, small + list(overrides))
-        assert compiled_cache.kernel_variant(scene) == name, overrides
+        assert run_file.kernel_variant(scene) == name, overrides
         compiled_in = (u is not None for u in build(scene).engine.units)
-        assert compiled_cache.variant_name(*compiled_in) == name, overrides
+        assert run_file.variant_name(*compiled_in) == name, overrides
 
 
 def test_a_run_waits_for_the_run_compiling_its_kernel_version_then_loads_it():
@@ -78,12 +78,12 @@ def test_a_run_waits_for_the_run_compiling_its_kernel_version_then_loads_it():
     from hopper_sim.scene import config
 
     scene = config.resolve({}, ["particles.count=20", "container.width=0.1", "container.height=0.1"])
-    compiled_cache.warm_kernels(scene)  # compiled (or loaded) beforehand: the timing is the lock's
-    lock = Path(compiled_cache.use_keyed_cache()) / f"{compiled_cache.kernel_variant(scene)}.lock"
+    run_file.warm_kernels(scene)  # compiled (or loaded) beforehand: the timing is the lock's
+    lock = Path(compiled_cache.use_keyed_cache()) / f"{run_file.kernel_variant(scene)}.lock"
     done = []
     with open(lock, "a") as held:
         fcntl.flock(held, fcntl.LOCK_EX)  # another run compiling this version
-        waiter = threading.Thread(target=lambda: done.append(compiled_cache.warm_kernels(scene)))
+        waiter = threading.Thread(target=lambda: done.append(run_file.warm_kernels(scene)))
         waiter.start()
         time.sleep(1.0)
         assert waiter.is_alive() and not done
@@ -92,7 +92,7 @@ def test_a_run_waits_for_the_run_compiling_its_kernel_version_then_loads_it():
     # another version's lock does not hold it up
     other = config.resolve({}, ["particles.count=20", "container.width=0.1", "container.height=0.1",
                                 "particles.shape=disk", "material.model=elastic"])
-    assert compiled_cache.kernel_variant(other) != compiled_cache.kernel_variant(scene)
+    assert run_file.kernel_variant(other) != run_file.kernel_variant(scene)
     with open(lock, "a") as held:
         fcntl.flock(held, fcntl.LOCK_EX)
-        assert compiled_cache.warm_kernels(other) >= 0.0
+        assert run_file.warm_kernels(other) >= 0.0

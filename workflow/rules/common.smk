@@ -1,6 +1,6 @@
 # Helpers and config validation only; each stage lives in its own .smk file.
 import hopper_sim
-from hopper_sim import campaign, compiled_cache
+from hopper_sim import campaign, run_file
 from hopper_sim.contact.units import NORMAL_LAWS
 from hopper_sim.figures import catalogue as figure_catalogue
 from snakemake.utils import validate
@@ -127,9 +127,9 @@ def run_memory(wildcards):
 
 
 def run_priority(wildcards):
-    """1 for the first run of each compiled kernel version (compiled_cache.kernel_variant), so
+    """1 for the first run of each compiled kernel version (run_file.kernel_variant), so
     that a campaign's first jobs compile different versions side by side; 0 for the rest, which
-    wait for their version's compile (compiled_cache.warm_kernels) rather than repeat it."""
+    wait for their version's compile (run_file.warm_kernels) rather than repeat it."""
     return int(wildcard_run_path(wildcards) in first_run_of_each_kernel())
 
 
@@ -137,5 +137,5 @@ def run_priority(wildcards):
 def first_run_of_each_kernel():
     first = {}
     for path, scene in sorted(ALL_RUN_SCENES.items()):
-        first.setdefault(compiled_cache.kernel_variant(scene), path)
+        first.setdefault(run_file.kernel_variant(scene), path)
     return frozenset(first.values())

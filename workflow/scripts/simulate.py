@@ -6,15 +6,14 @@ from _log import logged  # noqa: E402
 with logged(snakemake):
     import numba
 
-    from hopper_sim.compiled_cache import warm_kernels
     from hopper_sim.io.run_checks import check_run
-    from hopper_sim.run_file import simulate_to_file
+    from hopper_sim.run_file import simulate_to_file, warm_kernels
     from hopper_sim.scene.checkpoint import StaleCheckpoint
 
     numba.set_num_threads(snakemake.threads)  # Snakemake sets OMP_NUM_THREADS, not numba's
     scene = dict(snakemake.params.scene)
     out = snakemake.output[0]
-    try:  # compiled by one run at a time, the others wait and load (compiled_cache.warm_kernels)
+    try:  # compiled by one run at a time, the others wait and load (run_file.warm_kernels)
         print(f"kernels ready in {warm_kernels(scene):.1f} s")
     except Exception as exc:  # a speed-up only: the run compiles what it needs itself
         print(f"kernel warm-up skipped ({type(exc).__name__}: {exc})")
