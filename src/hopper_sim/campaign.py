@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from .config_tree import deep_merge, free_parameters, set_dotted  # noqa: F401 (workflow, tests)
 from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint, scene_hash  # noqa: F401 (workflow)
 from .scene import config as scene_config
 from .thesis import PARTICLE_MASS_G as THESIS_PARTICLE_MASS_G
@@ -326,31 +327,6 @@ def study_cost(cfg) -> list[dict]:
 
 
 # --- The calibration's designed runs (``calibration:``; snakemake -j2 calibrate) ----------------
-
-def set_dotted(scene: dict, key: str, value) -> dict:
-    """scene with ``key`` ('friction.particle') set to value, creating the sections on the way."""
-    node = scene
-    *path, last = key.split(".")
-    for k in path:
-        node = node.setdefault(k, {})
-    node[last] = value
-    return scene
-
-
-def deep_merge(base: dict, over: dict) -> dict:
-    """A copy of base with over's keys laid on it, section by section."""
-    out = copy.deepcopy(base or {})
-    for k, v in (over or {}).items():
-        out[k] = deep_merge(out.get(k) or {}, v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
-            else copy.deepcopy(v)
-    return out
-
-
-def free_parameters(cal) -> dict:
-    """The calibration's free parameters {dotted key: [low, high]}, less those an overlay set to
-    null (its way to fix a parameter an earlier config file gave)."""
-    return {k: v for k, v in (cal.get("parameters") or {}).items() if v is not None}
-
 
 def calibration_design(cfg) -> list[dict]:
     """The design points of ``calibration:``: a seeded space-filling design over the free

@@ -41,7 +41,7 @@ LOADED_PHYSICS_CODE = code_fingerprint(*PHYSICS)
 # The subpackages that hold every jitted function and every global one reads: the key of the
 # compiled-code cache (compiled_cache.py).
 COMPILED = ("engine", "contact")
-ANALYSIS = ("analysis", "thesis.py", "data", "io")
+ANALYSIS = ("analysis", "calibration_rounds.py", "config_tree.py", "thesis.py", "data", "io")
 
 
 # Scene keys that change how a run goes, never what it gives: left out of its identity.

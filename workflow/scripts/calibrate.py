@@ -7,7 +7,8 @@ with logged(snakemake):
     import pandas as pd
 
     from hopper_sim import campaign
-    from hopper_sim.analysis.calibration import run_calibration, run_sequential_calibration
+    from hopper_sim.analysis.calibration import run_calibration
+    from hopper_sim.calibration_rounds import run_sequential_calibration
 
     config, out = dict(snakemake.params.config), snakemake.output
     if campaign.is_sequential(config):
