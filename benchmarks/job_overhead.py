@@ -1,7 +1,7 @@
 """What one campaign run costs around its simulation: each run is its own process (Snakemake's
 script directive), which imports the package, warms its kernel version, simulates and writes.
 
-    python benchmarks/job_overhead.py [--repeat 5] [--scene jamming|grid|FILE.yaml]
+    python benchmarks/job_overhead.py [--repeat 5] [--scene jamming|grid|FILE.yaml] [--smoke]
 
 Runs the scene ``--repeat`` times, each in a fresh Python process exactly as the simulate rule
 does (import, ``run_file.warm_kernels``, ``run_file.simulate_to_file`` with the run-file
@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import yaml
+from common import SMOKE_HELP, SMOKE_SCENE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -58,13 +59,18 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scene", default="jamming", help="jamming, grid or a scene YAML (default: %(default)s)")
     p.add_argument("--repeat", type=int, default=5, help="default: %(default)s")
+    p.add_argument("--smoke", action="store_true",
+                   help=SMOKE_HELP + " (the scene with 200 particles in a 10 cm box, 0.2 s, one process)")
     args = p.parse_args(argv)
+    from hopper_sim.scene import config
+
     if args.scene in ("jamming", "grid"):
         scene = preset_scene(args.scene)
     else:
-        from hopper_sim.scene import config
-
         scene = config.load(args.scene)
+    if args.smoke:
+        scene = config.resolve(scene, SMOKE_SCENE + ["time.max_time=0.2"])
+        args.repeat = 1
     from hopper_sim.run_file import warm_kernels
 
     print(json.dumps({"compile_or_load_s": round(warm_kernels(scene), 2)}), flush=True)

@@ -2,7 +2,7 @@
 
     python benchmarks/lammps_flowing.py [--steps 20000] [--dt 2e-5] [--warmup 2000]
         [--workdir DIR] [--lmp lmp] [--params .../params.lmp] [--walls prism] [--refresh]
-        [--model plastic|restitution] [--set KEY=VALUE ...]
+        [--model plastic|restitution] [--set KEY=VALUE ...] [--smoke]
 
 1. The flowing state, made by hopper_sim: the thesis scene (theta = 60 deg, D = 4.5 cm, 8750
    particles, mu = 0.5; plastic, or with --model restitution the law class of LAMMPS' input:
@@ -16,7 +16,7 @@
    timed steps at ``--dt``, particles lost at y = -0.10 m (the bottom of LAMMPS' box; we remove
    them every 40 steps):
    - LAMMPS (Debian's 29 Sep 2021 build: apt-get install lammps), OMP_NUM_THREADS=1, one MPI
-     rank: the input is ../shared/reference/lammps/in.hopper_bench started from a data file
+     rank: the input is benchmarks/lammps/in.hopper_bench started from a data file
      (its 'init data' branch) with the prism walls (-var walls prism) and the contact law of that
      folder's params.lmp (pair_style granular: Hertz with explicit kn, Tsuji damping, Mindlin
      tangential history, limit_damping; the same law at the walls). Adapted: the data file is
@@ -42,7 +42,6 @@ same state), on wall time and on CPU time.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import math
 import re
@@ -53,31 +52,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from common import (LAMMPS_INPUTS, LMP_ENV, SMOKE_HELP, SMOKE_SCENE, cache_path, load_state, make_state,
+                    remove_below, scene_cfg)
 
-from hopper_sim.fingerprint import result_scene
 from hopper_sim.scene.build import build
-from hopper_sim.scene.config import resolve
-from hopper_sim.scene.discharge import Discharge
 
-SCENE = ["hopper.angle=60", "hopper.opening=0.045", "output.frames_per_second=0"]
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "lammps"
 Y_LOST = -0.10   # the bottom of the LAMMPS box (in.hopper_prism): atoms below it are lost
 CHUNK = 40       # our steps between removals
-
-# ../shared/reference/lammps/params.lmp, verbatim in its definitions (used where that file is absent).
-PARAMS_LMP = """variable        rho     equal 1035
-variable        dsmall  equal 0.00602
-variable        dlarge  equal 0.0077
-variable        kn      equal 4.266667e6
-variable        kt      equal 4.266667e6
-variable        etsuji  equal 0.60127
-variable        xgt     equal 0.8165
-variable        mu      equal 0.5
-variable        muw     equal 0.5
-variable        skin    equal 0.001
-variable        cpair   string "hertz ${kn} ${etsuji} damping tsuji tangential mindlin ${kt} ${xgt} ${mu} limit_damping"
-variable        cwall   string "hertz ${kn} ${etsuji} damping tsuji tangential mindlin ${kt} ${xgt} ${muw} limit_damping"
-"""
 
 # in.hopper_bench, 'init data' branch, with the half-width (hw), warm-up (nwarm) and dt as variables.
 LMP_INPUT = """variable        theta index 60
@@ -137,54 +118,6 @@ print           "BENCH_END atoms=$(atoms)"
 """
 
 
-def scene_cfg(model, extra=()):
-    return resolve({}, SCENE + [f"material.model={model}"] + list(extra))
-
-
-def cache_path(workdir, cfg, t_open):
-    # the state's identity: the scene as it decides the result (not the skin, the threads)
-    key = hashlib.sha256(json.dumps(result_scene(cfg), sort_keys=True, default=str).encode()).hexdigest()[:12]
-    return Path(workdir) / f"flowing_{key}_t{t_open:g}.npz"
-
-
-def remove_below(eng, y):
-    """Remove the alive particles below height ``y`` (those that have left), as a run does."""
-    a = eng.alive
-    gone = a[eng.pos[a, 1] < y]
-    if gone.size:
-        eng.remove(gone)
-
-
-def make_state(cfg, t_open, path):
-    """Fill, open, discharge to t_open after the plate went; cache the alive particles."""
-    t0 = time.perf_counter()
-    d = Discharge(cfg, progress=False)
-    eng = d.eng
-    chunk = max(1, int(round(cfg["time"]["check_interval"] / eng.dt)))  # 40 at the scene's dt
-    y_exit = -cfg["empty"]["exit_margin"]
-    left = int(round(t_open / eng.dt))
-    while left > 0:
-        k = min(chunk, left)
-        eng.run(k)
-        left -= k
-        remove_below(eng, y_exit)
-    a = eng.alive
-    state = dict(index=a, pos=eng.pos[a], vel=eng.vel[a], omega=eng.omega[a], radius=eng.radius[a],
-                 mass=eng.mass[a], n_fill=eng.n, t_since_open=eng.t - d.t_start, dt_scene=eng.dt,
-                 fill_time=d.t_start, cfg=json.dumps(cfg, sort_keys=True, default=str),
-                 wall_s=time.perf_counter() - t0)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part.npz")
-    np.savez(tmp, **state)
-    tmp.replace(path)
-    return path
-
-
-def load_state(path):
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
-
-
 # LAMMPS ------------------------------------------------------------------------------------
 def write_data(folder, st, half_width):
     """The state as a LAMMPS data file (atom_style sphere, with velocities and spins) and the
@@ -204,9 +137,6 @@ def write_data(folder, st, half_width):
               for k in range(1, n + 1)]
     (folder / "flow.data").write_text("\n".join(lines) + "\n")
     (folder / "masses.in").write_text("".join(f"set atom {k} mass {m[k - 1]:.17g}\n" for k in range(1, n + 1)))
-
-
-LMP_ENV = {"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"}
 
 
 def parse_bench(log, out, code, dt, skin):
@@ -241,8 +171,8 @@ def run_lammps(args, cfg, st):
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         write_data(tmp, st, hw)
-        params = Path(args.params) if args.params else REFERENCE / "params.lmp"
-        (tmp / "params.lmp").write_text(params.read_text() if params.is_file() else PARAMS_LMP)
+        params = Path(args.params) if args.params else LAMMPS_INPUTS / "params.lmp"
+        (tmp / "params.lmp").write_text(params.read_text())
         (tmp / "in.flow").write_text(LMP_INPUT)
         cmd = [args.lmp, "-in", "in.flow", "-log", "log.flow", "-screen", "none",
                "-var", "walls", args.walls, "-var", "theta", f"{theta:g}", "-var", "D", f"{D:g}",
@@ -285,7 +215,7 @@ def our_engine(args, st, threads=1):
     """The scene's engine at the benchmark's dt (``args.dt``; None: the scene's own), on one
     thread unless asked, with the cached state written in."""
     dt = "null" if args.dt is None else repr(args.dt)
-    scene = build(scene_cfg(args.model, [f"time.dt={dt}", f"threads={threads}", *args.set]))
+    scene = build(scene_cfg(args.model, [*args.scene, f"time.dt={dt}", f"threads={threads}", *args.set]))
     eng = scene.engine
     eng.walls.active[scene.wall_ids["plate"]] = False
     idx = st["index"]
@@ -346,12 +276,12 @@ def main():
     p.add_argument("--refresh", action="store_true", help="remake our cached state (not LAMMPS' own: delete <workdir>/lammps_own for that)")
     p.add_argument("--lmp", default="lmp", help="LAMMPS binary")
     p.add_argument("--params", default=None,
-                   help="LAMMPS params.lmp (default: ../shared/reference/lammps/params.lmp, else a built-in copy)")
+                   help="LAMMPS params.lmp (default: benchmarks/lammps/params.lmp)")
     p.add_argument("--walls", default="prism", choices=("prism", "planeunion"), help="LAMMPS hopper walls")
     p.add_argument("--lammps-own-state", action="store_true",
                    help="also time LAMMPS on its own t = 1.0 s state with the reference inputs (about 5 min more "
                         "the first time; dt 2e-5 s and 2000 warm-up steps fixed there)")
-    p.add_argument("--reference", default=str(REFERENCE), help="folder of in.hopper_prism, in.hopper_bench, params.lmp")
+    p.add_argument("--reference", default=str(LAMMPS_INPUTS), help="folder of in.hopper_prism, in.hopper_bench, params.lmp")
     p.add_argument("--keep-lammps", action="store_true", help="copy LAMMPS' folder (input, data, log) to workdir")
     p.add_argument("--repeat", type=int, default=1,
                    help="time each code this many times, alternating; ratios of the medians")
@@ -363,11 +293,16 @@ def main():
     p.add_argument("--skip-ours", action="store_true")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="scene override for our timed engine only, e.g. neighbor.skin=0.5 (repeatable)")
+    p.add_argument("--smoke", action="store_true",
+                   help=SMOKE_HELP + " (200 particles in a 10 cm box, 40 + 40 steps from 0.05 s after the plate went)")
     args = p.parse_args()
+    args.scene = []
+    if args.smoke:
+        args.scene, args.t_open, args.steps, args.warmup = SMOKE_SCENE, 0.05, 40, 40
     if args.steps < 1 or args.warmup < 0 or not args.dt > 0 or args.repeat < 1:
         p.error("need --steps >= 1, --warmup >= 0, --dt > 0, --repeat >= 1")
 
-    cfg = scene_cfg(args.model)
+    cfg = scene_cfg(args.model, args.scene)
     path = cache_path(args.workdir, cfg, args.t_open)
     if args.refresh or not path.exists():
         make_state(cfg, args.t_open, path)

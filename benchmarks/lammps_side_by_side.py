@@ -1,14 +1,14 @@
 """Our kernel and LAMMPS' GRANULAR package on the same settled bed, same dt, one core each.
 
     python benchmarks/lammps_side_by_side.py [--particles 8750] [--steps 20000] [--lmp lmp]
-        [--lammps-pair granular hertz/history] [--repeat N] [--concurrent]
+        [--lammps-pair granular hertz/history] [--repeat N] [--concurrent] [--smoke]
 
 Needs LAMMPS on the PATH (Debian: apt-get install lammps). The bed is settled by hopper_sim,
 written as a LAMMPS data file, and
 run by both codes from the same positions (each atom's mass set explicitly to its sphere's), 2D
 (fix enforce2d), skin 1 mm. LAMMPS with, per --lammps-pair (one run each, in the order given):
 - granular (default): pair_style granular hertz/material + tsuji damping + mindlin tangential
-  history, as in the reference inputs (../shared/reference/lammps);
+  history, as in the reference inputs (benchmarks/lammps);
 - hertz/history: pair_style gran/hertz/history (the classic style the static-bed target is
   stated against), with parameters mapped from our elastic material (see HERTZ_HISTORY_INPUT).
 Prints one JSON line per code (with --repeat N, N of each, the codes alternating), then one with
@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+
+from common import LMP_ENV, SMOKE_HELP
 
 from hopper_sim import materials as mat
 from hopper_sim.bench import bed
@@ -152,7 +154,7 @@ def start_lammps(lmp, eng, top, text, tmp):
     (Path(tmp) / "in.bed").write_text(text)
     with open(Path(tmp) / "screen.txt", "w") as screen:
         return subprocess.Popen([lmp, "-in", "in.bed", "-log", "none"], cwd=tmp, stdout=screen,
-                                stderr=subprocess.STDOUT, env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+                                stderr=subprocess.STDOUT, env=LMP_ENV)
 
 
 def lammps_result(proc, tmp):
@@ -201,7 +203,10 @@ def main():
                         "of 2000 steps for as long as LAMMPS runs (a 2-core machine's swings then "
                         "hit both codes alike); every LAMMPS run is paired with each of our models "
                         "in turn")
+    p.add_argument("--smoke", action="store_true", help=SMOKE_HELP + " (200 particles, 40 steps, once)")
     args = p.parse_args()
+    if args.smoke:
+        args.particles, args.steps, args.repeat = 200, 40, 1
     eng = bed(args.particles, "elastic", 0.5, args.dt, threads=1)
     top = float(eng.pos[:, 1].max()) + 0.1
     W = eng.walls.segments[0, 2]

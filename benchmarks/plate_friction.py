@@ -1,6 +1,6 @@
 """What the plates' face friction costs per particle-step, on the same static bed of disks.
 
-    python benchmarks/plate_friction.py [--particles 2000] [--steps 400] [--blocks 3] [--threads 1]
+    python benchmarks/plate_friction.py [--particles 2000] [--steps 400] [--blocks 3] [--threads 1] [--smoke]
 
 The settled bench bed (``hopper_sim.bench.bed``: the thesis mixture in a closed box, elastic law,
 mu = 0.5, dt = 2e-5 s) is given to two engines of disks (the thesis' 0.32 cm thickness) that
@@ -15,26 +15,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import time
+
+from common import SMOKE_HELP, best_rate
 
 from hopper_sim import bench
 from hopper_sim.engine.simulation import Engine
 
 THICKNESS = 0.0032  # m, the thesis' disks
 PLATES = {"plate_friction": 0.5, "plate_load": 0.2}
-
-
-def best_rate(eng, steps, blocks):
-    """Particle-steps per second of the best block, by the process's CPU time (one thread: on
-    a shared machine less noisy than the wall clock) and by the wall clock."""
-    eng.run(steps)  # compiled, and past the first steps' transient
-    cpu = wall = float("inf")
-    for _ in range(blocks):
-        c0, t0 = time.process_time(), time.perf_counter()
-        eng.run(steps)
-        cpu = min(cpu, time.process_time() - c0)
-        wall = min(wall, time.perf_counter() - t0)
-    return steps * eng.alive.size / cpu, steps * eng.alive.size / wall
 
 
 def main():
@@ -44,7 +32,10 @@ def main():
     p.add_argument("--steps", type=int, default=400)
     p.add_argument("--blocks", type=int, default=3)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--smoke", action="store_true", help=SMOKE_HELP + " (200 particles, 20 steps, 1 block)")
     args = p.parse_args()
+    if args.smoke:
+        args.particles, args.steps, args.blocks = 200, 20, 1
     bed = bench.bed(args.particles, model="elastic", threads=args.threads)
     a = bed.alive
     rates = {}

@@ -1,6 +1,6 @@
 """Spheres against disks on the same static bed: what the disk line contact costs per particle-step.
 
-    python benchmarks/shapes.py [--particles 8750] [--steps 500] [--blocks 3] [--threads 1]
+    python benchmarks/shapes.py [--particles 8750] [--steps 500] [--blocks 3] [--threads 1] [--smoke]
 
 The settled bench bed (``hopper_sim.bench.bed``: the thesis mixture in a closed box, elastic law,
 mu = 0.5, dt = 2e-5 s) is given to two engines that differ only in the contact geometry: Hertz
@@ -13,22 +13,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
+
+from common import SMOKE_HELP, best_rate
 
 from hopper_sim import bench
 from hopper_sim.engine.simulation import Engine
 
 THICKNESS = 0.0032  # m, the thesis' disks
-
-
-def best_rate(eng, steps, blocks):
-    eng.run(steps)  # compiled, and past the first contacts' transient
-    best = float("inf")
-    for _ in range(blocks):
-        t0 = time.perf_counter()
-        eng.run(steps)
-        best = min(best, time.perf_counter() - t0)
-    return steps * eng.alive.size / best
 
 
 def main():
@@ -38,14 +29,17 @@ def main():
     p.add_argument("--steps", type=int, default=500)
     p.add_argument("--blocks", type=int, default=3)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--smoke", action="store_true", help=SMOKE_HELP + " (200 particles, 20 steps, 1 block)")
     args = p.parse_args()
+    if args.smoke:
+        args.particles, args.steps, args.blocks = 200, 20, 1
     bed = bench.bed(args.particles, model="elastic", threads=args.threads)
     a = bed.alive
     rates = {}
     for shape, extra in (("sphere", {}), ("disk", {"thickness": THICKNESS})):
         eng = Engine(bed.pos[a], bed.radius[a], bed.contact, walls=bed.walls, dt=bed.dt,
                      threads=args.threads, skin=bed.skin, shape=shape, **extra)
-        rates[shape] = best_rate(eng, args.steps, args.blocks)
+        rates[shape] = best_rate(eng, args.steps, args.blocks)[1]  # by the wall clock
     print(json.dumps({"particles": int(a.size), "threads": args.threads, "dt": bed.dt,
                       "sphere_particle_steps_per_s": rates["sphere"],
                       "disk_particle_steps_per_s": rates["disk"],

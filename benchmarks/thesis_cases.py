@@ -18,6 +18,8 @@ import time
 
 import numpy as np
 
+from common import SMOKE_HELP, SMOKE_SCENE
+
 from hopper_sim.errors import SimulationError
 from hopper_sim.scene import config as scene_config
 from hopper_sim.scene.discharge import run_discharge
@@ -61,7 +63,11 @@ def main(argv=None):
                    help="cases run for the first seed only (default: %(default)s, the slowest)")
     p.add_argument("--set", action="append", default=[], help="extra scene override KEY=VALUE")
     p.add_argument("--out", default=None, help="append one JSON line per run to this file")
+    p.add_argument("--smoke", action="store_true",
+                   help=SMOKE_HELP + " (60 deg, 4.5 cm, seed 0, 200 particles in a 10 cm box)")
     args = p.parse_args(argv)
+    if args.smoke:
+        args.cases, args.seeds, args.set = ["60:0.045"], [0], SMOKE_SCENE + args.set
     rows = []
     for case in args.cases:
         angle, opening = (float(x) for x in case.split(":"))

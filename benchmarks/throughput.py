@@ -1,6 +1,6 @@
 """Throughput grid: particle-steps per second against N, threads and contact laws.
 
-    python benchmarks/throughput.py [--sizes 1000 8750 30000 100000] [--steps 1000]
+    python benchmarks/throughput.py [--sizes 1000 8750 30000 100000] [--steps 1000] [--smoke]
 
 Prints one JSON line per case and a table; cost per step should be linear in N. One bed per N
 and law is settled (not timed) and timed with each thread count. LAMMPS side by
@@ -11,6 +11,7 @@ import argparse
 import json
 
 import numba
+from common import SMOKE_HELP
 
 from hopper_sim.bench import BED_DT, bed, same_bed, time_steps
 
@@ -21,7 +22,10 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", type=int, nargs="+", default=[1000, 8750, 30000, 100000])
     p.add_argument("--steps", type=int, default=1000)
+    p.add_argument("--smoke", action="store_true", help=SMOKE_HELP + " (200 particles, 20 steps)")
     args = p.parse_args()
+    if args.smoke:
+        args.sizes, args.steps = [200], 20
     threads = sorted({1, numba.config.NUMBA_NUM_THREADS})
     rows = []
     for n in args.sizes:

@@ -19,8 +19,8 @@ the one-thread run's wall time over the two-thread run's beside it: a ratio of n
 the machine's slow and fast phases shift far less than a ratio of runs taken minutes apart.
 
 ``--ceiling PAIRS`` (with ``--threads 1 2``) measures before the first round and after every
-round what two threads can give at all in that phase of the machine: ``two_thread_ceiling.py``'s
-perfectly parallel loop (one second on one thread, one on two, PAIRS times; median of the
+round what two threads can give at all in that phase of the machine: the perfectly parallel loop
+(``common.perfectly_parallel``: one second on one thread, one on two, PAIRS times; median of the
 pairs' ratios). Each round's speed-up is then printed beside the mean of the two loops that
 bracket it, and as a share of that: on a shared 2-vCPU virtual machine that
 loop itself can swing from one second to the next, and its median over half a minute within
@@ -50,7 +50,7 @@ import numpy as np
 
 from hopper_sim.scene import config as scene_config
 from hopper_sim.scene.discharge import run_discharge
-from two_thread_ceiling import perfectly_parallel
+from common import SMOKE_HELP, SMOKE_SCENE, perfectly_parallel
 
 
 def whole_run(angle, opening, threads, seed=0, model="plastic", extra=()):
@@ -155,7 +155,11 @@ def main(argv=None):
                    help="before the first round and after each, the perfectly parallel loop's 2-over-1 "
                         "ratio (PAIRS pairs of seconds)")
     p.add_argument("--static-loop", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--smoke", action="store_true",
+                   help=SMOKE_HELP + " (60 deg, 4.5 cm, 200 particles in a 10 cm box, one thread)")
     args = p.parse_args(argv)
+    if args.smoke:
+        args.cases, args.threads, args.set = ["60:0.045"], [1], SMOKE_SCENE + args.set
     if args.static_loop:
         return static_loop()
     if args.ceiling and args.threads != [1, 2]:
