@@ -134,7 +134,7 @@ def barrier(sync, workers, passed):
 # chunks on two workers, even against odd made three such boundaries, runs make one: on the
 # 2-core reference machine the static bed's kernel went from 1.66 to 1.76 times one thread
 # and the flowing hopper's kernel and rebuilds from 1.63, 1.38, 1.12 to 1.78, 1.66, 1.30 at
-# t = 1, 4, 7 s (benchmarks/two_thread_ceiling.py's states, alternating segments).
+# t = 1, 4, 7 s (flowing states timed in alternating segments).
 # The chunks' costs differ most while a fill settles (the bed in the low chunks costs up to
 # four times the grains still falling in the high ones), so the runs' lengths follow the
 # measured costs. Which worker takes a chunk changes no result.
