@@ -9,6 +9,7 @@ prism walls) and ``in.hopper_bench`` (the timed flowing run).
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import time
@@ -83,6 +84,32 @@ def make_state(cfg, t_open, path):
 def load_state(path):
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
+
+
+def bed_arguments(description, particles, steps):
+    """The arguments of a benchmark on the settled bench bed (``--particles``, ``--steps``,
+    ``--blocks``, ``--threads``, ``--smoke``), parsed, the tiny case applied."""
+    p = argparse.ArgumentParser(description=description,
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--particles", type=int, default=particles)
+    p.add_argument("--steps", type=int, default=steps)
+    p.add_argument("--blocks", type=int, default=3)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--smoke", action="store_true", help=SMOKE_HELP + " (200 particles, 20 steps, 1 block)")
+    args = p.parse_args()
+    if args.smoke:
+        args.particles, args.steps, args.blocks = 200, 20, 1
+    return args
+
+
+def bed_engine(bed, threads, contact=None, **engine):
+    """An engine on the settled particles of the bench bed ``bed`` (its walls, step and skin),
+    with ``contact`` in place of the bed's laws if given and other Engine arguments."""
+    from hopper_sim.engine.simulation import Engine
+
+    a = bed.alive
+    return Engine(bed.pos[a], bed.radius[a], contact or bed.contact, walls=bed.walls, dt=bed.dt,
+                  threads=threads, skin=bed.skin, **engine)
 
 
 def best_rate(eng, steps, blocks):

@@ -11,36 +11,23 @@ method per contact). Each runs ``--steps`` untimed steps, then the best of ``--b
 
 from __future__ import annotations
 
-import argparse
 import json
 
-from common import SMOKE_HELP, best_rate
+from common import bed_arguments, bed_engine, best_rate
 
 from hopper_sim import bench
-from hopper_sim.engine.simulation import Engine
 
 THICKNESS = 0.0032  # m, the thesis' disks
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--particles", type=int, default=8750)
-    p.add_argument("--steps", type=int, default=500)
-    p.add_argument("--blocks", type=int, default=3)
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--smoke", action="store_true", help=SMOKE_HELP + " (200 particles, 20 steps, 1 block)")
-    args = p.parse_args()
-    if args.smoke:
-        args.particles, args.steps, args.blocks = 200, 20, 1
+    args = bed_arguments(__doc__.split("\n")[0], particles=8750, steps=500)
     bed = bench.bed(args.particles, model="elastic", threads=args.threads)
-    a = bed.alive
     rates = {}
     for shape, extra in (("sphere", {}), ("disk", {"thickness": THICKNESS})):
-        eng = Engine(bed.pos[a], bed.radius[a], bed.contact, walls=bed.walls, dt=bed.dt,
-                     threads=args.threads, skin=bed.skin, shape=shape, **extra)
+        eng = bed_engine(bed, args.threads, shape=shape, **extra)
         rates[shape] = best_rate(eng, args.steps, args.blocks)[1]  # by the wall clock
-    print(json.dumps({"particles": int(a.size), "threads": args.threads, "dt": bed.dt,
+    print(json.dumps({"particles": int(bed.alive.size), "threads": args.threads, "dt": bed.dt,
                       "sphere_particle_steps_per_s": rates["sphere"],
                       "disk_particle_steps_per_s": rates["disk"],
                       "sphere_over_disk": rates["sphere"] / rates["disk"]}))
