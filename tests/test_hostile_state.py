@@ -511,22 +511,28 @@ def mutations(base, rng, cases):
         yield cfg
 
 
+def _accepted_or_refused(check, case) -> str:
+    """"accepted" if ``check(case)`` passes, "refused" if it raises a one-line ParameterError;
+    any other exception fails the test."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            check(case)
+        return "accepted"
+    except ParameterError as exc:
+        assert str(exc) and "\n" not in str(exc), case
+        return "refused"
+    except Exception as exc:  # noqa: BLE001: the point of the test
+        pytest.fail(f"{type(exc).__name__}: {exc} on {case!r}")
+
+
 def test_fuzzed_scene_configs_are_accepted_or_refused_in_one_line():
     base = config.resolve(yaml.safe_load(TINY.read_text()))  # every key, at its value
     rng = np.random.default_rng(0)
     outcomes = {"accepted": 0, "refused": 0}
     started = time.monotonic()
     for case in mutations(base, rng, 500):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                config.resolve(case)
-            outcomes["accepted"] += 1
-        except ParameterError as exc:
-            assert str(exc) and "\n" not in str(exc), case
-            outcomes["refused"] += 1
-        except Exception as exc:  # noqa: BLE001: the point of the test
-            pytest.fail(f"{type(exc).__name__}: {exc} on {case!r}")
+        outcomes[_accepted_or_refused(config.resolve, case)] += 1
     assert outcomes["refused"] > 300 and outcomes["accepted"] > 20, outcomes
     assert time.monotonic() - started < 120
 
@@ -554,15 +560,5 @@ def test_fuzzed_workflow_configs_are_accepted_or_refused_in_one_line():
         except WorkflowError:
             outcomes["schema"] += 1  # the workflow's own schema refused it, as Snakemake says
             continue
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                campaign.check_all(case)
-                campaign.run_files(case)
-            outcomes["accepted"] += 1
-        except ParameterError as exc:
-            assert str(exc) and "\n" not in str(exc), case
-            outcomes["refused"] += 1
-        except Exception as exc:  # noqa: BLE001: the point of the test
-            pytest.fail(f"{type(exc).__name__}: {exc} on {case!r}")
+        outcomes[_accepted_or_refused(lambda c: (campaign.check_all(c), campaign.run_files(c)), case)] += 1
     assert min(outcomes.values()) > 5, outcomes
