@@ -23,12 +23,7 @@ from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E4
 
 from ..io.netcdf import snapshot_positions, wall_lines  # noqa: E402
 from ..io.run_checks import ARCH_VARIABLES, check_run, open_run  # noqa: E402
-
-
-def _save(fig, outputs):
-    for path in outputs:
-        fig.savefig(path, dpi=160, bbox_inches="tight")
-    plt.close(fig)
+from .output import case_label, save  # noqa: E402
 
 
 def _palette(angles):
@@ -90,7 +85,7 @@ def arches(outputs, arches, releases):
     _angles_and_breaks(axes[2], releases)
     fig.suptitle("the arch over the outlet at each jam", fontsize=8)
     fig.tight_layout()
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def jamming_arches(outputs, arches, walk, releases):
@@ -118,7 +113,7 @@ def jamming_arches(outputs, arches, walk, releases):
     ax.set_title("To, Lai & Pak's restricted random walk", fontsize=7)
     fig.suptitle("the arches of the jamming study", fontsize=8)
     fig.tight_layout()
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def _jam_snapshot(paths):
@@ -167,7 +162,7 @@ def photoelastic_still(outputs, runs, fringe_value=None):
     fig, ax = plt.subplots(figsize=(4.5, 5))
     if ds is None:
         _empty(ax, "no jam force snapshot in these runs")
-        _save(fig, outputs)
+        save(fig, outputs)
         return
     cfg = scene_of(ds)
     pos = snapshot_positions(ds, k)
@@ -193,8 +188,7 @@ def photoelastic_still(outputs, runs, fringe_value=None):
     ax.set_xticks([])
     ax.set_yticks([])
     t = float(ds.snapshot_time.values[k])
-    ax.set_title(f"synthetic photoelasticity at a jam, t = {t:.2f} s\n{cfg['material']['model']}, "
-                 f"{cfg['hopper']['angle']:g}°, D = {100 * d:g} cm, seed {cfg['seed']}; "
+    ax.set_title(f"synthetic photoelasticity at a jam, t = {t:.2f} s\n{case_label(cfg)}; "
                  f"f_σ = {fringe_value:.3g} N/m\n"
                  + (f"arch of {len(members)} (red)" if members else "no arch found"), fontsize=8)
-    _save(fig, outputs)
+    save(fig, outputs)

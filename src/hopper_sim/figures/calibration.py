@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..analysis.reference import beverloo_reference  # noqa: E402
+from .output import save  # noqa: E402
 
 COLOURS = {"experiment": "black", "thesis": "tab:grey", "reference": "tab:blue", "calibrated": "tab:red",
            "holdout": "tab:orange"}
@@ -58,9 +59,7 @@ def calibration(outputs, points, fidelity):
         ax.set_ylim(0, None)
         ax.legend(fontsize=6)
     fig.tight_layout()
-    for path in outputs:
-        fig.savefig(path, dpi=160, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, outputs)
 
 
 def calibration_rounds(outputs, observations, parameters, points):
@@ -117,6 +116,4 @@ def calibration_rounds(outputs, observations, parameters, points):
     fig.tight_layout()
     fig.legend(list(labels.values()), list(labels), fontsize=7, loc="upper center", ncol=min(6, len(labels)),
                bbox_to_anchor=(0.5, 0.0))
-    for path in outputs:
-        fig.savefig(path, dpi=160, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, outputs)

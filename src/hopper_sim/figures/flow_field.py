@@ -8,7 +8,8 @@ import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
 
 from ..analysis import flow_field as ff
-from .pictures import VELOCITY_EDGES, _draw_hopper, _particles, _read_run, _save, plt
+from .output import save
+from .pictures import VELOCITY_EDGES, _draw_hopper, _particles, _read_run, plt
 
 CMAP = plt.get_cmap("viridis")
 CLASS_LABELS = (["< 0.003"] + [f"{a:.3g}-{b:.3g}" for a, b in zip(VELOCITY_EDGES[:-1], VELOCITY_EDGES[1:])]
@@ -104,7 +105,7 @@ def flow_field(outputs, run):
                  f"D = {100 * cfg['hopper']['opening']:g} cm, seed {cfg['seed']}; {field.attrs['window']}",
                  fontsize=8)
     fig.tight_layout()
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def _profile_panel(ax, prof):

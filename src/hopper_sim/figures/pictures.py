@@ -18,6 +18,7 @@ from ..analysis.reference import beverloo_reference, empty_time_reference  # noq
 from ..analysis.tables import THESIS_PARTICLES  # noqa: E402
 from ..io.netcdf import positions, scene_of, snapshot_positions, wall_lines  # noqa: E402
 from ..io.run_reader import read_checked  # noqa: E402
+from .output import case_label, save  # noqa: E402
 from ..thesis import JAM_CLASSES, STANDARD_GRAVITY  # noqa: E402
 
 sns.set_theme(style="ticks", context="paper")
@@ -29,12 +30,6 @@ VELOCITY_EDGES = np.geomspace(0.003, 0.1, 5)
 def _read_run(path):
     """A run file, opened and checked (one RunFileError line naming it if it is not usable)."""
     return read_checked(path)
-
-
-def _save(fig, outputs):
-    for path in outputs:
-        fig.savefig(path, dpi=160, bbox_inches="tight")
-    plt.close(fig)
 
 
 def _jam_class_label(lo, hi):
@@ -88,7 +83,7 @@ def snapshot(outputs, run):
     ax.set_ylabel("y (m)")
     ax.set_title(f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * cfg['hopper']['opening']:g} cm, "
                  f"t = {t:.2f} s")
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def empty_time(outputs, runs):
@@ -140,7 +135,7 @@ def empty_time(outputs, runs):
                                                label="not emptied (end time)")],
                [*labels, *(c.get_label() for c in classes), "not emptied (end time)"],
                loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=4, frameon=False, fontsize=7)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def beverloo(outputs, runs, fit):
@@ -169,7 +164,7 @@ def beverloo(outputs, runs, fit):
         ax.set_xlim(0, 4.7)
         ax.set_ylim(0, None)
         ax.legend(fontsize=6, ncol=2)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def survival(outputs, curve, tau):
@@ -193,7 +188,7 @@ def survival(outputs, curve, tau):
     ax.set_xlabel("flow time since restart (s)")
     ax.set_ylabel("survival probability $P_s(t)$")
     ax.legend(fontsize=6)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def tau(outputs, tau, law, laws=None):
@@ -228,7 +223,7 @@ def _draw_tau(outputs, tau, law, laws, title):
     ax.set_ylabel("τ (s)")
     ax.set_title(title, fontsize=8)
     ax.legend(fontsize=5)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def jamming_tau(outputs, tau, law, laws=None):
@@ -275,7 +270,7 @@ def mean_avalanche(outputs, tau, laws):
     ax.set_ylabel("⟨s⟩ (particles)")
     ax.set_title("mean avalanche between jams (▲: no jam, lower bound)", fontsize=8)
     ax.legend(fontsize=5)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def avalanche_sizes(outputs, curve, tail):
@@ -302,7 +297,7 @@ def avalanche_sizes(outputs, curve, tail):
     ax.set_xlabel("avalanche size s (particles between jams)")
     ax.set_ylabel("P(S > s)")
     ax.legend(fontsize=5)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def jam_probability(outputs, table):
@@ -322,7 +317,7 @@ def jam_probability(outputs, table):
         ax.set_ylim(-0.03, 1.03)
         ax.legend(fontsize=6)
     axes[0][0].set_ylabel("J: jammed before emptying")
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def release_study(outputs, runs, summary):
@@ -357,7 +352,7 @@ def release_study(outputs, runs, summary):
     axes[0][0].set_ylabel("empty time (s)")
     fig.text(0.01, 0.0, "  ".join(f"{k + 1}: {name}" for k, name in enumerate(order)), fontsize=5.5, va="bottom")
     fig.subplots_adjust(bottom=0.26)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def force_chains(outputs, runs):
@@ -374,7 +369,7 @@ def force_chains(outputs, runs):
     fig, ax = plt.subplots(figsize=(4.5, 5))
     if chosen is None:
         ax.text(0.5, 0.5, "no force snapshot in these runs", ha="center", transform=ax.transAxes)
-        _save(fig, outputs)
+        save(fig, outputs)
         return
     ds = chosen
     pos = snapshot_positions(ds, k)
@@ -399,10 +394,10 @@ def force_chains(outputs, runs):
     ax.set_aspect("equal")
     t = float(ds.snapshot_time.values[k])
     ax.set_title(f"normal forces {'at a jam' if kind == 'jam' else 'while flowing'}, t = {t:.2f} s\n"
-                 f"{cfg['material']['model']}, {cfg['hopper']['angle']:g}°, D = {100 * d:g} cm, seed {cfg['seed']}"
+                 f"{case_label(cfg)}"
                  f"\nline width ∝ F_n (mean {mean:.3g} N, max {top:.3g} N)"
                  + (f"; the arch of {len(arch)} outlined in blue" if arch else ""), fontsize=8)
-    _save(fig, outputs)
+    save(fig, outputs)
 
 
 def work_precision(collisions: pd.DataFrame, discharge: pd.DataFrame, outputs):
@@ -440,4 +435,4 @@ def work_precision(collisions: pd.DataFrame, discharge: pd.DataFrame, outputs):
         axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     a2.legend(fontsize=5)
     fig.suptitle("labels: time-step safety fraction", fontsize=7)
-    _save(fig, outputs)
+    save(fig, outputs)
