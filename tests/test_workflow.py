@@ -361,6 +361,15 @@ def test_a_scene_change_reruns_every_run_it_touches_and_nothing_else(micro, tmp_
     assert "Nothing to be done" in res or "simulate" not in job_counts(res)
 
 
+def test_a_key_that_changes_no_result_reruns_no_analysis(micro, tmp_path):
+    # A checkpoint interval decides no result, and a copy of the preset with its keys in another
+    # order (yaml.safe_dump sorts them) is the same preset: no simulation, table or fit reruns.
+    slower = variant(tmp_path, lambda c: c["scene"].setdefault("output", {}).update(checkpoint_interval=7))
+    out = snakemake(micro, "-n", "--configfile", str(slower)).stdout
+    counts = job_counts(out) if "Job stats:" in out else {}
+    assert not {"simulate", "tables", "survival", "beverloo", "flow_laws"} & set(counts), out
+
+
 def test_another_presets_runs_are_never_taken_for_this_ones(micro, tmp_path):
     other = variant(tmp_path, lambda c: c["preset"].update(name="other"))
     counts = job_counts(snakemake(micro, "-n", "--configfile", str(other)).stdout)

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .config_tree import deep_merge, free_parameters, set_dotted  # noqa: F401 (workflow, tests)
-from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint, scene_hash  # noqa: F401 (workflow)
+from .fingerprint import ANALYSIS, PHYSICS, code_fingerprint, result_scene, scene_hash  # noqa: F401 (workflow)
 from .scene import config as scene_config
 from .thesis import PARTICLE_MASS_G as THESIS_PARTICLE_MASS_G
 

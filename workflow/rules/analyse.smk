@@ -8,9 +8,10 @@ rule tables:
         f"{LOGS}/analyse/tables.log",
     params:
         code=ANALYSIS_CODE,
-        # What each run must have been made with, checked against the file; as sorted JSON, so
-        # that the order of keys in a config file does not count as a change.
-        scenes=json.dumps(RUN_SCENES, sort_keys=True),
+        # What each run must have been made with, checked against the file: the scenes as they
+        # decide the result (a checkpoint interval or thread count changes no table) and as sorted
+        # JSON, so that the order of keys in a config file does not count as a change.
+        scenes=json.dumps({p: campaign.result_scene(s) for p, s in RUN_SCENES.items()}, sort_keys=True),
     script:
         "../scripts/tables.py"
 
@@ -41,7 +42,7 @@ rule survival:
         f"{LOGS}/analyse/survival.log",
     params:
         code=ANALYSIS_CODE,
-        studies=config.get("survival", []),
+        studies=json.dumps(config.get("survival", []), sort_keys=True),  # key order is no change
     script:
         "../scripts/survival.py"
 
