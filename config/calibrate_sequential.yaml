@@ -18,8 +18,9 @@
 # Round 0 runs two values (mu_p kappa = 0.003 and 0.01); round 1 fits them and runs the ends of
 # the estimate's 95 % interval, round 2 the estimate itself; a round stops the design early once
 # that interval is within a factor 10^0.2 = 1.58 of mu_p kappa (5 % in flux at the measured
-# sensitivity, d ln flux / d ln mu_p kappa = -0.15). Five points of five cases: 25 runs, about
-# 10 core-hours at the measured throughput (campaign.calibration_cost; snakemake -n prints it). One seed a point: at full size the seeds differ by 0.1-0.4 % in empty
+# sensitivity, d ln flux / d ln mu_p kappa = -0.15). Five points of four cases and the 0 deg check
+# once, at the estimate: 21 runs (campaign.calibration_cost, and snakemake -n, print the plan's
+# core-hours). One seed a point: at full size the seeds differ by 0.1-0.4 % in empty
 # time, and the 2.9 cm windows are sized to 3 % (the proposals add seeds only where a case
 # scatters more than seed_tolerance, 3 %).
 preset:
@@ -47,7 +48,7 @@ calibration:
     budget_core_hours: 12.0
   seeds: 1
   openings: [0.029, 0.045]
-  checks: [{angle: 0, opening: 0.029}]
+  checks: [{angle: 0, opening: 0.029}]  # never fitted: run once, at the estimate the design ends with
   observable: flowing_time
   flux_ratio: 1.0
   reference_flux_ratio: 1.0

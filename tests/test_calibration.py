@@ -386,6 +386,31 @@ def seq_runs(values, rng, noise=(0.02, 0.004), miss=0.0, point0=0):
     return pd.DataFrame(rows)
 
 
+def test_a_check_run_once_at_the_estimate_is_its_own_prediction_and_moves_no_fit():
+    """A check (0 deg / 2.9 cm) measured by one run at the estimate: its prediction is that run's
+    flux, its band the run's scatter (+-1.96 sd in log flux), and the fit of the parameter is
+    the same with it as without it; a check with no observed run has no prediction, and says so."""
+    rng = np.random.default_rng(3)
+    obs = seq_runs([0.004, 0.012, 0.03], rng)
+    fit = cal.fit_sequential(obs, SEQ_NAME, SEQ_BOUNDS, SEQ_CASES, n_draws=300)
+    est = fit.estimate[SEQ_NAME]
+    check = dict(point=200, angle=0.0, opening=0.029, seed=0, role="check", flux=18.0, censored=False,
+                 bound=np.nan, rel_se=0.03, **{SEQ_NAME: est})
+    cases = pd.concat([SEQ_CASES, pd.DataFrame([dict(angle=0.0, opening=0.029, role="check")])], ignore_index=True)
+    with_check = cal.fit_sequential(pd.concat([obs, pd.DataFrame([check])], ignore_index=True), SEQ_NAME,
+                                    SEQ_BOUNDS, cases, n_draws=300)
+    assert with_check.estimate[SEQ_NAME] == est and with_check.chi2 == pytest.approx(fit.chi2)
+    row = with_check.cases[with_check.cases.role == "check"].iloc[0]
+    assert not row.fitted and row.prediction == pytest.approx(18.0, rel=1e-9)
+    assert np.log(row.hi / row.lo) == pytest.approx(2 * 1.96 * 0.03, rel=0.25)  # 300 draws
+    assert "the estimate" in row.note
+    jammed = dict(check, flux=np.nan, censored=True, bound=12.0)
+    none = cal.fit_sequential(pd.concat([obs, pd.DataFrame([jammed])], ignore_index=True), SEQ_NAME,
+                              SEQ_BOUNDS, cases, n_draws=50)
+    row = none.cases[none.cases.role == "check"].iloc[0]
+    assert not np.isfinite(row.prediction) and "no measured value" in row.note
+
+
 def test_the_sequential_design_converges_on_a_known_parameter():
     """Round 0 at two values far from the truth; each round fits, proposes the ends of the
     interval, and runs them: the interval closes in on the truth and the design stops."""
@@ -526,20 +551,29 @@ SEQ_CFG = {"preset": {"name": "t"}, "calibration": {
 
 def test_the_sequential_rounds_are_campaign_runs_windowed_at_small_openings():
     files = campaign.calibration_run_files(SEQ_CFG)
-    assert len(files) == 2 * 5  # round 0: two values x (4 cases + the check), one seed
+    assert len(files) == 2 * 4  # round 0: two values x 4 fitted cases, one seed; the check waits
     for sc in files.values():
         small = sc["hopper"]["opening"] < 0.035
         assert sc["time"].get("stop_after_fraction") == (0.25 if small else None)
         assert sc["plates"]["load"] == 0.0 and sc["plates"]["wedge"] in (0.006, 0.02)
     proposal = {"points": [0.01], "seeds": {"60/0.045": 2}, "window_length": 0.3}
     nxt = campaign.sequential_round_files(SEQ_CFG, 1, proposal)
-    assert len(nxt) == 6 and not set(nxt) & set(files)
+    assert len(nxt) == 5 and not set(nxt) & set(files)
     assert {sc["time"].get("stop_after_fraction") for sc in nxt.values()} == {0.35, None}
-    listing = pd.DataFrame(campaign.sequential_listing(SEQ_CFG, [proposal, {"done": True}]))
-    assert len(listing) == 16 and sorted(listing["round"].unique()) == [0, 1]
+    done = {"done": True, "estimate": 0.011, "window_length": 0.3}
+    listing = pd.DataFrame(campaign.sequential_listing(SEQ_CFG, [proposal, done]))
+    assert len(listing) == 13 and sorted(listing["round"].unique()) == [0, 1] and set(listing.role) == {"fit"}
     assert listing.window_start.isna().sum() == 2 * 2 + 3  # the 4.5 cm runs
+    # once a proposal ends the design, the check runs once, at its estimate, with its window
+    checks = campaign.sequential_check_files(SEQ_CFG, [proposal, done])
+    assert campaign.sequential_check_files(SEQ_CFG, [proposal]) == {}
+    (check,) = checks.values()
+    assert check["hopper"]["angle"] == 0 and check["plates"]["wedge"] == 0.011
+    assert check["time"]["stop_after_fraction"] == 0.35
+    final = pd.DataFrame(campaign.sequential_listing(SEQ_CFG, [proposal, done], checks=True))
+    assert len(final) == 14 and final[final.role == "check"].path.tolist() == list(checks)
     cost = campaign.calibration_cost(SEQ_CFG)
-    assert cost["points"] == 5 and cost["runs"] == 25 and cost["round0_runs"] == 10
+    assert cost["points"] == 5 and cost["runs"] == 21 and cost["round0_runs"] == 8 and cost["check_runs"] == 1
 
 
 def test_the_full_size_sequential_design_fits_the_budget():
@@ -561,7 +595,7 @@ def test_the_full_size_sequential_design_fits_the_budget():
         assert measured[0] <= sc["friction"]["particle"] <= measured[1]
         assert sc["particles"]["shape"] == "disk" and sc["plates"]["load"] == 0.0
     cost = campaign.calibration_cost(cfg)
-    assert cost["core_hours"] <= 12.0 and cost["runs"] == 25
+    assert cost["core_hours"] <= 12.0 and cost["runs"] == 21
     assert all(p.startswith("results/thesis_sequential/") for p in files)
 
 

@@ -79,11 +79,11 @@ def test_sequential_calibration_overlay_dry_run(tmp_path):
     presets = [ROOT / "config" / "thesis.yaml", ROOT / "config" / "calibrate_sequential.yaml"]
     res = snakemake(tmp_path, "-n", "calibrate", "--configfile", *map(str, presets))
     counts = job_counts(res.stdout)
-    assert counts["simulate"] == 10 and counts["calibration_round"] == 1 and counts["calibration_fit"] == 1
+    assert counts["simulate"] == 8 and counts["calibration_round"] == 1 and counts["calibration_fit"] == 1
     assert "results/thesis_sequential/calibration/round~0.yaml" in res.stdout
     line = next(x for x in res.stderr.splitlines() if x.startswith("calibration: sequential design"))
     hours = float(re.search(r"planned ([0-9.]+) core-hours", line).group(1))
-    assert "plates.wedge" in line and "3 rounds at most, 5 points, 25 runs" in line and hours <= 12
+    assert "plates.wedge" in line and "3 rounds at most, 5 points, 21 runs" in line and hours <= 12
 
 
 def test_slurm_profile_dry_run(tmp_path):
@@ -409,8 +409,10 @@ def test_adding_a_seed_reruns_only_the_new_run_and_aggregates(micro, tmp_path):
 
 
 # A tiny sequential calibration: friction on a log scale, 60 deg at a windowed and a whole
-# opening, two rounds (2 values, then 1): 6 runs of 60 particles.
+# opening, two rounds (2 values, then 1), and a check at 30 deg run once at the estimate: 7 runs
+# of 60 particles.
 SEQUENTIAL = dict(CALIBRATION, parameters={"friction.particle": [0.1, 0.9]}, angles=[60], openings=[0.025, 0.045],
+                  checks=[{"angle": 30, "opening": 0.045}],
                   design=dict(method="sequential", initial=[0.2, 0.6], rounds=2, per_round=1, tolerance=0.05),
                   window=dict(below=0.03, start=0.05, length=0.5), reference=False, observable="flowing_time")
 
@@ -427,7 +429,19 @@ def test_the_sequential_calibration_runs_its_rounds_and_resumes(tmp_path):
     # one seed where a case's runs scatter less than the seed tolerance, more where they do not
     # (a window of 27 exits: about 19 %)
     assert r0["seeds"]["60/0.045"] == 1 and r0["seeds"]["60/0.025"] == 3
-    assert len(list((root / "runs").rglob("*.nc"))) == 4 + sum(r0["seeds"].values())
+    assert "30/0.045" not in r0["seeds"] and all(c["role"] == "fit" for c in r0["cases"] + r1["cases"])
+    # the check: one run, at the estimate the design ended with, its measured flux in the fit's tables
+    checks = list((root / "runs" / "angle~30").rglob("*.nc"))
+    assert len(checks) == 1
+    assert len(list((root / "runs").rglob("*.nc"))) == 4 + sum(r0["seeds"].values()) + 1
+    obs = pd.read_csv(root / "tables" / "calibration_observations.csv")
+    check = obs[obs.role == "check"]
+    assert len(check) == 1 and check["friction.particle"].iloc[0] == pytest.approx(r1["estimate"])
+    pts = pd.read_csv(root / "tables" / "calibration_points.csv")
+    row = pts[(pts.angle == 30) & (pts.fit == "all")].iloc[0]
+    assert row.role == "check" and not row.fitted
+    if not check.censored.iloc[0]:
+        assert row.prediction == pytest.approx(check.flux.iloc[0], rel=1e-9) and row.lo < row.prediction < row.hi
     small = [p for p in (root / "runs").rglob("*.nc") if "opening~0.025" in str(p)]
     with netCDF4.Dataset(small[0]) as nc:  # stopped once its window was out (or jammed before)
         assert nc.status in ("max_time", "jammed", "emptied")

@@ -23,13 +23,15 @@ from . import campaign
 from .analysis import calibration as cal
 
 
-def _sequential_fit(cfg, proposals, n_draws):
-    """(settings, observations, fit) of every run of round 0 and the rounds ``proposals`` ask for."""
+def _sequential_fit(cfg, proposals, n_draws, checks=False):
+    """(settings, observations, fit) of every run of round 0 and the rounds ``proposals`` ask for;
+    with ``checks`` (the final fit, the last proposal done) the checks' runs at its estimate too."""
     s = campaign.sequential_settings(cfg)
     calib = cfg["calibration"]
-    listing = pd.DataFrame(campaign.sequential_listing(cfg, proposals))
+    listing = pd.DataFrame(campaign.sequential_listing(cfg, proposals, checks))
     obs = cal.sequential_observations(listing, s["name"], calib.get("observable", "flowing_time"), s["window"]["wake"])
-    cases = pd.DataFrame(campaign.calibration_cases(cfg)).astype({"angle": float, "opening": float})
+    cases = pd.DataFrame([c for c in campaign.calibration_cases(cfg) if checks or c["role"] == "fit"])
+    cases = cases.astype({"angle": float, "opening": float})
     fit = cal.fit_sequential(obs, s["name"], s["bounds"], cases, s["discrepancy"], s["seed_scatter"], n_draws=n_draws)
     return s, obs, fit
 
@@ -110,7 +112,7 @@ def run_sequential_calibration(cfg, round_files, parameters, points, fidelity, p
     (``round_files``: each round's proposal, the last one done), written as the parameter,
     point and fidelity tables and the calibrated preset with its header (``sequential_header``)."""
     rounds = [yaml.safe_load(Path(p).read_text()) for p in round_files]
-    _, _, fit = _sequential_fit(cfg, rounds, n_draws=int(cfg["calibration"].get("bootstrap", 200)))
+    _, _, fit = _sequential_fit(cfg, rounds, n_draws=int(cfg["calibration"].get("bootstrap", 200)), checks=True)
     fits = {"all": fit}
     cal.parameter_table(fits).to_csv(parameters, index=False)
     pts = cal.point_table(fits)

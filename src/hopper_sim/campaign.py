@@ -571,22 +571,29 @@ def _case_key(angle, opening):
     return f"{fmt(angle)}/{fmt(opening)}"
 
 
-def sequential_runs(cfg, round_no=0, proposal=None) -> list[dict]:
+def sequential_runs(cfg, round_no=0, proposal=None, checks=False) -> list[dict]:
     """The runs of one round: round 0 the design's initial values, a later round the points of
     the previous round's ``proposal`` (its ``points``, ``seeds`` per case, ``window_length``), at
-    every case of ``calibration_cases``. A case whose opening is below ``window.below`` runs
-    until its window is complete (``time.stop_after_fraction`` = window start + length)."""
+    every fitted case of ``calibration_cases``. With ``checks``, the check cases instead, once,
+    at the ``estimate`` of ``proposal`` (the round that ended the design): a check is never
+    fitted, so it is run where the model is, not at every point. A case whose opening is below
+    ``window.below`` runs until its window is complete (``time.stop_after_fraction`` = window
+    start + length)."""
     s = sequential_settings(cfg)
     cal = cfg["calibration"]
     w = s["window"]
     base_seeds = list(_seeds(cal, "calibration"))
-    if round_no == 0:
+    if checks:
+        values, seeds, length = [proposal["estimate"]], {}, float(proposal["window_length"])
+    elif round_no == 0:
         values, seeds, length = s["initial"], {}, float(w["length"])
     else:
         values, seeds, length = proposal["points"], proposal.get("seeds", {}), float(proposal["window_length"])
     out = []
     for i, v in enumerate(values):
         for case in calibration_cases(cfg):
+            if (case["role"] == "check") != checks:
+                continue
             n = int(seeds.get(_case_key(case["angle"], case["opening"]), len(base_seeds)))
             over = deep_merge(cal.get("model"), {})
             set_dotted(over, s["name"], float(v))
@@ -600,8 +607,8 @@ def sequential_runs(cfg, round_no=0, proposal=None) -> list[dict]:
     return out
 
 
-def _sequential_scenes(cfg, round_no=0, proposal=None):
-    for r, scene in _resolved(sequential_runs(cfg, round_no, proposal), lambda r: calibration_scene(cfg, r),
+def _sequential_scenes(cfg, round_no=0, proposal=None, checks=False):
+    for r, scene in _resolved(sequential_runs(cfg, round_no, proposal, checks), lambda r: calibration_scene(cfg, r),
                               lambda r: f"calibration round {r['round']} point {r['values']} "
                                         f"angle={r['angle']} opening={r['opening']} seed={r['seed']}"):
         yield dict(r, model=scene["material"]["model"]), scene
@@ -612,17 +619,30 @@ def sequential_round_files(cfg, round_no=0, proposal=None) -> dict:
     return _files(cfg, _sequential_scenes(cfg, round_no, proposal))
 
 
-def sequential_listing(cfg, proposals=()) -> list[dict]:
+def sequential_check_files(cfg, proposals) -> dict:
+    """{path: resolved scene} of the checks' runs at the estimate of the first done one of
+    ``proposals`` (the rounds' files in order); none before the design is done."""
+    done = [k for k, p in enumerate(proposals) if p.get("done")]
+    if not done:
+        return {}
+    return _files(cfg, _sequential_scenes(cfg, done[0] + 1, proposals[done[0]], checks=True))
+
+
+def sequential_listing(cfg, proposals=(), checks=False) -> list[dict]:
     """One row per run of round 0 and of the rounds the ``proposals`` (of rounds 0, 1, ... in
     order; a done one ends the list) ask for: round, point, role, angle, opening, seed, scene
-    hash, path, window_start (NaN: whole discharge) and the parameter's value."""
+    hash, path, window_start (NaN: whole discharge) and the parameter's value; with ``checks``
+    (and a done last proposal) also the checks' runs at its estimate."""
     root = results_root(cfg)
     rows = []
-    rounds = [(0, None)] + [(k + 1, p) for k, p in enumerate(proposals)]
-    for k, p in rounds:
-        if p is not None and p.get("done"):
+    rounds = [(0, None, False)]
+    for k, p in enumerate(proposals):
+        if p.get("done"):  # the design ends here: its checks, if asked for, run at its estimate
+            rounds += [(k + 1, p, True)] if checks else []
             break
-        for r, scene in _sequential_scenes(cfg, k, p):
+        rounds.append((k + 1, p, False))
+    for k, p, is_check in rounds:
+        for r, scene in _sequential_scenes(cfg, k, p, is_check):
             h = scene_hash(scene)
             rows.append(dict(round=k, point=r["point"], role=r["role"], angle=float(r["angle"]),
                              opening=float(r["opening"]), seed=r["seed"], model=r["model"], scene_hash=h,
@@ -687,14 +707,25 @@ def sequential_cost(cfg, throughput=PARTICLE_STEPS_PER_CORE_S) -> dict:
     (``expected_particle_steps`` at ``throughput``), what cluster jobs ask for."""
     s = sequential_settings(cfg)
     first = sequential_round_files(cfg, 0)
+    checks = _check_scenes(cfg)
     points = len(s["initial"]) + sum(per_round(s, k) for k in range(1, int(s["rounds"])))
     scale = points / len(s["initial"])
-    return {"rounds": int(s["rounds"]), "points": points, "runs": int(round(len(first) * scale)),
-            "round0_runs": len(first), "core_hours": _hours(first.values()) * scale,
+    return {"rounds": int(s["rounds"]), "points": points, "runs": int(round(len(first) * scale)) + len(checks),
+            "round0_runs": len(first), "check_runs": len(checks),
+            "core_hours": _hours(first.values()) * scale + _hours(checks),
             "core_hours_per_point": _hours(first.values()) / len(s["initial"]),
-            "scheduled_core_hours": _steps(first.values()) * scale / throughput / 3600,
-            "particle_steps": _steps(first.values()) * scale,
+            "check_core_hours": _hours(checks),
+            "scheduled_core_hours": (_steps(first.values()) * scale + _steps(checks)) / throughput / 3600,
+            "particle_steps": _steps(first.values()) * scale + _steps(checks),
             "budget_core_hours": float(s["budget_core_hours"])}
+
+
+def _check_scenes(cfg) -> list:
+    """The checks' scenes as planned: once, at round 0's first value with its window (their
+    cost hardly depends on where the estimate falls)."""
+    s = sequential_settings(cfg)
+    plan = dict(done=True, estimate=s["initial"][0], window_length=float(s["window"]["length"]))
+    return list(sequential_check_files(cfg, [plan]).values())
 
 
 def next_round(cfg, round_no, cal, proposals) -> dict:
@@ -729,7 +760,8 @@ def next_round(cfg, round_no, cal, proposals) -> dict:
         # a case without a response (too few observed runs) gains nothing from seeds at a point
         need = int(np.ceil((scatter / s["seed_tolerance"]) ** 2 - 1e-9)) if np.isfinite(scatter) else 1
         seeds[_case_key(r.angle, r.opening)] = int(min(max(need, 1), s["max_seeds"]))
-    spent = _hours(sequential_round_files(cfg, 0).values())
+    # the checks run once the design is done: their cost is kept aside from the start
+    spent = _hours(sequential_round_files(cfg, 0).values()) + _hours(_check_scenes(cfg))
     for k, p in enumerate(proposals):
         spent += _hours(sequential_round_files(cfg, k + 1, p).values())
     budget = float(s["budget_core_hours"])

@@ -57,8 +57,9 @@ if SEQUENTIAL:
         return out
 
     def _register(proposals):
-        """{path: scene} of the rounds after round 0 that ``proposals`` ask for, added to the
-        scenes rule simulate looks up; returns the paths of every run of those rounds."""
+        """{path: scene} of the rounds after round 0 that ``proposals`` ask for, and of the
+        checks once a proposal ends the design (run at its estimate), added to the scenes rule
+        simulate looks up; returns the paths of every run of those rounds and checks."""
         paths = []
         for k, p in enumerate(proposals):
             if p.get("done"):
@@ -66,7 +67,9 @@ if SEQUENTIAL:
             files = campaign.sequential_round_files(config, k + 1, p)
             ALL_RUN_SCENES.update(files)
             paths += list(files)
-        return paths
+        checks = campaign.sequential_check_files(config, proposals)
+        ALL_RUN_SCENES.update(checks)
+        return paths + list(checks)
 
     _register(_proposals_on_disk())
 
@@ -87,7 +90,8 @@ if SEQUENTIAL:
 
     def final_inputs(wildcards):
         """The fit of the last round: the first round whose proposal says done (the tolerance
-        met, the rounds or the budget spent), with every run of the rounds up to it."""
+        met, the rounds or the budget spent), with every run of the rounds up to it and the
+        checks' runs at its estimate."""
         proposals = []
         for k in range(int(SEQ["rounds"])):
             proposals = _checkpointed_proposals(k + 1)

@@ -949,16 +949,22 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
         raise ValueError("no case to fit: none of the fitted cases has an experimental value")
     xb = (np.log10(lo), np.log10(hi))
     responses, notes = [], []
-    for a, d in zip(cases.angle, cases.opening):
+    for a, d, role in zip(cases.angle, cases.opening, cases.role):
         g = obs[np.isclose(obs.angle, a) & np.isclose(obs.opening, d)]
         cens = g.censored.to_numpy(bool)
-        if len(set(np.round(g[name][~cens].astype(float), 12))) < 2:
+        points = len(set(np.round(g[name][~cens].astype(float), 12)))
+        # a check is run once, at the estimate: its response is the constant it measured there
+        measured_once = role == "check" and points == 1 and len(set(np.round(g[name].astype(float), 12))) == 1
+        if points < 2 and not measured_once:
             # not dropped silently: the case is left out of this fit, and its note says why
             responses.append(None)
             notes.append(f"{int((~cens).sum())} observed, {int(cens.sum())} censored run(s): a response needs "
-                         "observations at 2 points; not fitted")
+                         "observations at 2 points; not fitted" if role == "fit" else
+                         f"{int((~cens).sum())} observed, {int(cens.sum())} censored run(s) at the estimate: "
+                         "no measured value")
             continue
-        notes.append("")
+        notes.append(f"run at {name} = {float(g[name].iloc[0]):.4g} (the estimate), not fitted"
+                     if measured_once else "")
         rel = np.where(np.isfinite(g.rel_se.to_numpy(float)), g.rel_se.to_numpy(float), seed_scatter)
         rel = np.maximum(rel, 1e-4)
         scatter = float(max(np.sqrt(np.mean(rel[~cens] ** 2)), seed_scatter))
@@ -968,7 +974,7 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
         x = np.log10(g[name].to_numpy(float))
         log_y = np.log(np.where(cens, g.bound.to_numpy(float), g.flux.to_numpy(float)))
         sd = np.maximum(rel, scatter)
-        coef, cov = fit_response(x, log_y, sd, cens, _degree(x[~cens]))
+        coef, cov = fit_response(x, log_y, sd, cens, 0 if measured_once else _degree(x[~cens]))
         responses.append(Response(coef, cov, scatter, xb, len(g), int(cens.sum())))
     fitted &= np.array([r is not None for r in responses])
     if not fitted.any():
