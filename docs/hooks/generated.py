@@ -7,6 +7,9 @@
 - ``<!-- generated: benchmarks -->`` (docs/performance.md): the tables ``benchmarks/table.py``
   builds from the benchmarks' saved output under ``results/benchmarks/``, or, where there is
   none, how to produce it.
+- ``<!-- generated: calibration-plan -->`` (docs/calibration.md): the planned cost of the
+  full-size sequential calibration (``config/thesis.yaml`` with
+  ``config/calibrate_sequential.yaml``), run by run, from ``hopper_sim.campaign``'s cost model.
 """
 
 from __future__ import annotations
@@ -68,7 +71,39 @@ def _benchmark_tables() -> str:
     return mod.markdown(ROOT / "results" / "benchmarks")
 
 
-GENERATORS = {"cli": _cli_help, "scene-keys": _scene_keys, "benchmarks": _benchmark_tables}
+def _calibration_plan() -> str:
+    import yaml
+    from snakemake.utils import update_config
+
+    from hopper_sim import campaign
+
+    cfg = yaml.safe_load((ROOT / "config" / "thesis.yaml").read_text())
+    update_config(cfg, yaml.safe_load((ROOT / "config" / "calibrate_sequential.yaml").read_text()))
+    cost = campaign.calibration_cost(cfg)
+    rows = ["| run | case | observable | dt (s) | core-hours |", "|---|---|---|---|---|"]
+    name = campaign.sequential_settings(cfg)["name"]
+
+    def value(sc):
+        for key in name.split("."):
+            sc = sc[key]
+        return sc
+
+    scenes = [(f"round 0, `{name}` = {value(sc):g}", sc) for sc in campaign.sequential_round_files(cfg, 0).values()]
+    scenes += [("check, at the estimate", sc) for sc in campaign._check_scenes(cfg)]
+    for name, sc in scenes:
+        h, frac = sc["hopper"], sc["time"].get("stop_after_fraction")
+        seen = f"window to {frac:.0%} of the fill" if frac else "whole discharge"
+        rows.append(f"| {name} | {h['angle']:g}° / {100 * h['opening']:g} cm | {seen} | "
+                    f"{campaign.scene_dt(sc):.3g} | {campaign.measured_run_core_hours(sc):.2f} |")
+    rows.append(f"\nPlanned: {cost['points']} points in at most {cost['rounds']} rounds, {cost['runs']} runs, "
+                f"{cost['core_hours']:.1f} core-hours ({cost['core_hours_per_point']:.2f} a point, the check "
+                f"{cost['check_core_hours']:.2f}); budget {cost['budget_core_hours']:g}; scheduling bound "
+                f"{cost['scheduled_core_hours']:.1f}.")
+    return "\n".join(rows) + "\n"
+
+
+GENERATORS = {"cli": _cli_help, "scene-keys": _scene_keys, "benchmarks": _benchmark_tables,
+              "calibration-plan": _calibration_plan}
 
 
 def on_page_markdown(markdown, page, config, files):
