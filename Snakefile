@@ -54,6 +54,7 @@ localrules:
     figure_photoelastic,
     figure_velocity_field,
     report,
+    reference,
     verify,
     verify_discharge,
     verify_plates,

@@ -9,6 +9,7 @@ theme:
   features: [navigation.sections, navigation.top, content.code.copy, toc.follow]
 exclude_docs: |
   hooks/
+  reference/*/report.md
 hooks:
   - docs/hooks/generated.py
 markdown_extensions:
@@ -46,6 +47,7 @@ nav:
       - Beverloo, survival, flow laws, jamming: analyses.md
       - Sequential calibration: calibration.md
   - Findings: findings.md
+  - Reference results: reference.md
   - Arches and photoelastic pictures: arches.md
   - Performance: performance.md
   - CLI: cli.md

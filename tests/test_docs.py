@@ -90,3 +90,33 @@ def test_version_has_one_source():
     from hopper_sim import __version__
 
     assert re.search(rf"^## \[{re.escape(__version__)}\]", (REPO / "CHANGELOG.md").read_text(), flags=re.M)
+
+
+def test_reference_results_keep_the_report_whole_and_the_page_links_into_them(tmp_path):
+    from hopper_sim.reference_results import keep_reference, reference_page
+
+    root = tmp_path / "results" / "p"
+    (root / "figures").mkdir(parents=True)
+    (root / "tables").mkdir()
+    (root / "figures" / "a.png").write_bytes(b"\x89PNG a")
+    (root / "figures" / "a.pdf").write_bytes(b"%PDF not kept")
+    (root / "tables" / "runs.csv").write_text("x\n1\n")
+    (root / "report.md").write_text("# Report\n\n![a](figures/a.png)\n\n[Movie](figures/m.mp4) (MP4)\n")
+    out = tmp_path / "docs" / "reference" / "p"
+    meta = keep_reference(root / "report.md", out, "p", "snakemake -j2 reference --configfile p.yaml", "f1", "f2",
+                          repo=tmp_path)
+    assert meta["figures"] == ["figures/a.png"] and meta["tables"] == ["runs.csv"]
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == [
+        "figures/a.png", "reference.yaml", "report.md", "tables/runs.csv"]
+    text = (out / "report.md").read_text()
+    assert "](figures/m.mp4)" not in text and "Movie (`" in text and "not kept here" in text
+    assert not list(out.parent.glob("*.part")) and not list(out.parent.glob("*.old"))
+    page = reference_page(out.parent)
+    assert "## Preset `p`" in page and "## Report" in page and "![a](reference/p/figures/a.png)" in page
+    assert "[runs.csv](reference/p/tables/runs.csv)" in page and "snakemake -j2 reference" in page
+    # a report that links a figure that is not there is refused, and the kept folder stays as it was
+    (root / "report.md").write_text("![b](figures/b.png)\n")
+    with pytest.raises(FileNotFoundError, match="figures/b.png"):
+        keep_reference(root / "report.md", out, "p", "c", "f1", "f2", repo=tmp_path)
+    assert "![a](figures/a.png)" in (out / "report.md").read_text()
+    assert "No reference results" in reference_page(tmp_path / "none")

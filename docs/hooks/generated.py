@@ -10,6 +10,8 @@
 - ``<!-- generated: calibration-plan -->`` (docs/calibration.md): the planned cost of the
   full-size sequential calibration (``config/thesis.yaml`` with
   ``config/calibrate_sequential.yaml``), run by run, from ``hopper_sim.campaign``'s cost model.
+- ``<!-- generated: reference -->`` (docs/reference.md): the reports kept under
+  ``docs/reference/<preset>/`` by the workflow's rule ``reference``.
 """
 
 from __future__ import annotations
@@ -102,8 +104,14 @@ def _calibration_plan() -> str:
     return "\n".join(rows) + "\n"
 
 
+def _reference() -> str:
+    from hopper_sim.reference_results import reference_page
+
+    return reference_page(ROOT / "docs" / "reference")
+
+
 GENERATORS = {"cli": _cli_help, "scene-keys": _scene_keys, "benchmarks": _benchmark_tables,
-              "calibration-plan": _calibration_plan}
+              "calibration-plan": _calibration_plan, "reference": _reference}
 
 
 def on_page_markdown(markdown, page, config, files):

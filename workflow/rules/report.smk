@@ -48,3 +48,24 @@ rule report:
         code=ANALYSIS_CODE,
     script:
         "../scripts/report.py"
+
+
+# docs/reference/<preset>/: the preset's report kept as reference results a reader can review
+# without running (hopper_sim.reference_results; shown by docs/reference.md). Not part of the
+# default target: snakemake -j2 reference --configfile config/thesis.yaml, after its campaign.
+rule reference:
+    input:
+        report=f"{ROOT}/report.md",
+    output:
+        directory(f"docs/reference/{config['preset']['name']}"),
+    log:
+        f"{LOGS}/reference.log",
+    params:
+        preset=config["preset"]["name"],
+        command=lambda wc: "snakemake -j2 reference"
+        + "".join(f" --configfile {os.path.relpath(str(p))}" for p in (workflow.overwrite_configfiles or [])),
+        physics=PHYSICS_CODE,
+        analysis=ANALYSIS_CODE,
+        repo=workflow.basedir,
+    script:
+        "../scripts/reference.py"
