@@ -6,6 +6,8 @@ import math
 import warnings
 from dataclasses import dataclass
 
+import numpy as np
+
 from .. import materials as mat
 from ..errors import ParameterError
 
@@ -43,6 +45,15 @@ def auto_time_step(radii, masses, youngs, poisson, density, impact_speed, safety
         r_star = r1 if r2 is None else mat.effective_radius(r1, r2)
         return mat.hertz_contact_time(m_star, r_star, e_star, impact_speed)
 
+    radii, masses = np.asarray(radii, float), np.asarray(masses, float)
+    order = np.argsort(radii, kind="stable")
+    if np.all(np.diff(masses[order]) >= 0):
+        # One density: the mass grows with the radius (as r^3, or r^2 for disks of one
+        # thickness), and with it m*^2 / R* for Hertz and m* for the line contact, so every
+        # contact time grows with both radii: the shortest is the smallest size's, with itself
+        # and with a wall. A size spread has as many sizes as particles: all pairs would be
+        # N^2 / 2 contact times.
+        radii, masses = radii[order[:1]], masses[order[:1]]
     times = []
     for a, (ra, ma) in enumerate(zip(radii, masses)):
         for rb, mb in list(zip(radii, masses))[a:]:
