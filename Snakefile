@@ -24,6 +24,7 @@ include: "workflow/rules/verify.smk"
 include: "workflow/rules/jamming.smk"
 include: "workflow/rules/release_study.smk"
 include: "workflow/rules/full_size.smk"
+include: "workflow/rules/model_study.smk"
 include: "workflow/rules/calibrate.smk"
 
 
@@ -55,6 +56,9 @@ localrules:
     figure_velocity_field,
     report,
     reference,
+    model_study,
+    model_study_tables,
+    model_study_summary,
     verify,
     verify_discharge,
     verify_plates,

@@ -55,6 +55,32 @@ release_study:
     - {release: tap}
     - {release: tap, tap_speed: 0.025, max_energy: 0.125}
     - {release: kick}
+# Which sub-model moves the angle dependence (snakemake -j2 model_study --configfile
+# config/thesis.yaml --set-threads simulate=1; not in the default target; docs/findings.md#angle):
+# the 25 cm box of 1500 disks between plates that carry the wedge's load (the sequential
+# calibration's model at mu_p kappa = 0.01), the reference and five variants, at 15 and 60 deg,
+# D = 4.5 cm, 2 seeds: 24 runs of the box (spheres with the thesis' model among them).
+model_study:
+  scene:
+    container: {width: 0.25, height: 0.5}
+    particles: {count: 1500, shape: disk}
+    material: {model: elastic}
+    friction: {particle: 0.75}
+    plates: {load: 0.0, friction: 0.5, wedge: 0.02}
+    time: {max_time: 60.0}
+    output: {frames_per_second: 0, force_times: [], forces_at_jams: 0}
+  angles: [15, 60]
+  openings: [0.045]
+  seeds: 2
+  variants:
+    - {name: "disks, wedge plates (reference)"}
+    - {name: "rolling resistance 0.1", scene: {rolling: {model: epsd2, friction: 0.1}}}
+    - {name: "restitution 0.5", scene: {material: {restitution: {target: 0.5}}}}
+    - {name: "size spread 10 %", scene: {particles: {spread: 0.1}}}
+    - {name: "wall friction 0.8", scene: {friction: {wall: 0.8}}}
+    - {name: "spheres, no plates, plastic (thesis)",
+       scene: {particles: {shape: sphere}, material: {model: plastic}, friction: {particle: 0.5},
+               plates: {friction: 0.0, wedge: 0.0}}}
 # Calibration to the experiment (snakemake -j2 calibrate --configfile config/thesis.yaml
 # --set-threads simulate=1; not part of the default target; docs/analyses.md#calibration). The model: the
 # experiment's disks between its plates: disks (Hertz line contacts; elastic, since Thornton &

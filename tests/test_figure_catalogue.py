@@ -22,7 +22,7 @@ def test_every_figure_has_its_function_inputs_and_caption():
         required = [n for n in names[1:] if params[n].default is inspect.Parameter.empty]
         assert set(required) <= set(args) <= set(names[1:]), f.name
         assert (REPO / "workflow" / "report" / f"{f.caption}.rst").is_file(), f.caption
-        assert f.study in ("grid", "jamming", "release_study", "calibration")
+        assert f.study in ("grid", "jamming", "release_study", "model_study", "calibration")
 
 
 def test_a_preset_draws_the_figures_of_its_studies():

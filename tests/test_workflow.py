@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import netCDF4
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -222,6 +223,28 @@ JAMMING = dict(scene=dict(container=dict(width=0.10, height=0.20),
                           jam=dict(release="none"), time=dict(max_time=10.0),
                           output=dict(frames_per_second=0, force_times=[], forces_at_jams=0)),
                angles=[60], openings_over_d=[2.0, 5.0], seeds=3)
+
+
+# A tiny sub-model study: the micro box at 15 and 60 deg, the reference and a rolling spring.
+MODEL_STUDY = dict(scene=dict(container=dict(width=0.10, height=0.20), particles=dict(count=60),
+                              time=dict(max_time=5.0), output=dict(frames_per_second=0, force_times=[],
+                                                                  forces_at_jams=0)),
+                   angles=[15, 60], openings=[0.04], seeds=1,
+                   variants=[{}, {"name": "rolling", "scene": {"rolling": {"model": "epsd2", "friction": 0.2}}}])
+
+
+def test_the_model_study_target_runs_its_variants_and_writes_the_angle_ratio(tmp_path):
+    cfg, preset = with_study(tmp_path, "model_study", MODEL_STUDY)
+    counts = job_counts(snakemake(tmp_path, "-n", "model_study", "--configfile", str(preset)).stdout)
+    assert counts["simulate"] == 4 and counts["model_study_summary"] == 1 and counts["figure_model_study"] == 1
+    snakemake(tmp_path, "-j2", "model_study", "--configfile", str(preset))
+    root = tmp_path / "results" / "micro"
+    t = pd.read_csv(root / "tables" / "model_study.csv")
+    assert t.variant.tolist() == ["reference", "rolling"] and (t.angle_low == 15).all() and (t.angle_high == 60).all()
+    assert np.isfinite(t.experiment_ratio).all() and (t.runs_low == 1).all()
+    assert (root / "figures" / "model_study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    res = snakemake(tmp_path, "-n", "model_study", "--configfile", str(MICRO), check=False)
+    assert res.returncode != 0 and "no model_study: key" in res.stdout + res.stderr
 
 
 def test_the_jamming_target_runs_its_study_and_writes_j_with_intervals(tmp_path):

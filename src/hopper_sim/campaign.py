@@ -194,6 +194,59 @@ def _release_scenes(cfg):
                                f"opening={r['opening']} seed={r['seed']}")
 
 
+def model_study_runs(cfg) -> list[dict]:
+    """Every run of the sub-model study (``model_study:``): each angle, opening, seed and variant
+    (a partial scene config over the study's scene; the first is the reference)."""
+    study = cfg.get("model_study")
+    if not study:
+        return []
+    return [dict(angle=fmt(a), opening=fmt(d), seed=int(s), variant=k)
+            for a, d, s, k in itertools.product(study["angles"], study["openings"],
+                                                _seeds(study, "model_study"), range(len(study["variants"])))]
+
+
+def model_study_scene(cfg, run, threads=1) -> dict:
+    """The resolved scene of one sub-model study run: the study's scene (unset keys: the thesis
+    scene's), its variant's keys, and the run's angle, opening and seed."""
+    study = cfg["model_study"]
+    base = deep_merge(study.get("scene"), study["variants"][run["variant"]].get("scene") or {})
+    return _resolve_run(base, run["angle"], run["opening"], run["seed"], threads)
+
+
+def _model_study_scenes(cfg):
+    for r, scene in _resolved(model_study_runs(cfg), lambda r: model_study_scene(cfg, r),
+                              lambda r: f"model_study.variants[{r['variant']}] at angle={r['angle']} "
+                                        f"opening={r['opening']} seed={r['seed']}"):
+        yield dict(r, model=scene["material"]["model"]), scene
+
+
+def model_study_run_files(cfg) -> dict:
+    """{path: resolved scene} of the sub-model study's runs, in the campaign's run layout."""
+    return _files(cfg, _model_study_scenes(cfg))
+
+
+def model_variant_names(cfg) -> list[str]:
+    """Each variant's ``name``, or its keys written out ('rolling.model=epsd2, ...'); the first,
+    unnamed, is 'reference'."""
+    from .config_tree import flatten_keys
+
+    names = []
+    for k, v in enumerate(cfg["model_study"]["variants"]):
+        keys = flatten_keys(v.get("scene") or {})
+        auto = ", ".join(f"{key}={val}" for key, val in sorted(keys.items())) or "reference"
+        names.append(str(v.get("name") or ("reference" if k == 0 and not keys else auto)))
+    return names
+
+
+def model_study_listing(cfg) -> list[dict]:
+    """One row per sub-model study run: variant (its name), angle, opening, seed, scene hash and
+    path, to join with the study's runs table on the scene hash."""
+    root, names = results_root(cfg), model_variant_names(cfg)
+    return [dict(variant=names[r["variant"]], order=r["variant"], angle=float(r["angle"]),
+                 opening=float(r["opening"]), seed=r["seed"], scene_hash=scene_hash(sc),
+                 path=run_path(r, root, scene_hash(sc))) for r, sc in _model_study_scenes(cfg)]
+
+
 def full_size_runs(cfg) -> list[dict]:
     """Every run of the full-size study (``full_size:``): each quoted case, model and seed on the
     thesis' own scene (43 cm, 8750 particles), so that the report sets its empty time beside the
@@ -234,7 +287,7 @@ def check_all(cfg):
     starts: a bad value fails the whole workflow, naming the run. The run lists (``run_files``
     and its kin) make the same check as they resolve; this one needs no preset name or paths."""
     for scenes in (_grid_scenes, _jamming_scenes, _release_scenes, _full_size_scenes,
-                   _calibration_scenes):
+                   _model_study_scenes, _calibration_scenes):
         for _ in scenes(cfg):
             pass
 

@@ -27,6 +27,18 @@ def deep_merge(base: dict, over: dict) -> dict:
     return out
 
 
+def flatten_keys(node, prefix=""):
+    """Nested dict -> {dotted key: value}, in the dict's order."""
+    out = {}
+    for k, v in node.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.update(flatten_keys(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
 def free_parameters(cal) -> dict:
     """The calibration's free parameters {dotted key: [low, high]}, less those an overlay set to
     null (its way to fix a parameter an earlier config file gave)."""

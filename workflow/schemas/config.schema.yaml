@@ -87,6 +87,34 @@ properties:
         type: array
         minItems: 2
         items: {type: object}
+  model_study:
+    description: which sub-model moves the angle dependence (snakemake -j2 model_study; not part of the default target)
+    type: object
+    additionalProperties: false
+    required: [angles, openings, seeds, variants]
+    properties:
+      scene: {type: object, default: {},
+              description: "the scene of every run (keys of the scene config); unset keys take the thesis scene's values, not the preset's scene:"}
+      angles: {type: array, minItems: 2, items: {type: number, minimum: 0, maximum: 80},
+               description: "the shallowest and the steepest are compared (the experiment has lines at 15 and 60 deg)"}
+      openings: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "m"}
+      seeds:
+        description: "n (seeds 0 to n - 1) or a list of seeds, run under every variant"
+        oneOf:
+          - {type: integer, minimum: 1}
+          - {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+      observable: {enum: [steady_rate, empty_time, flowing_time], default: steady_rate,
+                   description: "what of a run is its flux (calibration.observable's meanings): the steady rate suits a small container"}
+      variants:
+        description: "each {name: label (optional), scene: keys of the scene config over the study's scene}; the first is the reference"
+        type: array
+        minItems: 2
+        items:
+          type: object
+          additionalProperties: false
+          properties:
+            name: {type: string}
+            scene: {type: object, default: {}}
   full_size:
     description: the thesis' quoted cases at the thesis' own size (43 cm, 8750 particles), set beside the experiment's empty times without scaling (part of the default target)
     type: object

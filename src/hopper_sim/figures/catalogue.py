@@ -18,7 +18,8 @@ class Figure:
     inputs: tuple  # (argument, source) pairs
     caption: str   # workflow/report/<caption>.rst
     category: str  # the HTML report's section
-    study: str = "grid"  # drawn when the preset has this study: grid, jamming, release_study or calibration
+    study: str = "grid"  # drawn when the preset has this study: grid, jamming, release_study, model_study
+                         # or calibration
 
 
 FIGURES = (
@@ -46,6 +47,8 @@ FIGURES = (
            "jamming_arches", "Jamming", "jamming"),
     Figure("release_study", "release_study", (("runs", "release_study_runs"), ("summary", "release_study")),
            "release_study", "Jamming", "release_study"),
+    Figure("model_study", "model_study", (("summary", "model_study"),), "model_study", "Sub-model study",
+           "model_study"),
     Figure("calibration", "calibration", (("points", "calibration_points"), ("fidelity", "calibration_fidelity")),
            "calibration", "Calibration", "calibration"),
     Figure("calibration_rounds", "calibration_rounds", (("observations", "calibration_observations"),

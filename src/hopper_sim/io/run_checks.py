@@ -50,6 +50,8 @@ import numpy as np
 import xarray as xr
 import yaml
 
+from ..config_tree import flatten_keys  # noqa: F401 (scene.checkpoint imports it from here)
+
 STATUSES = ("emptied", "jammed", "max_time")
 ATTRS = ("status", "scene", "dt", "steps", "seed")
 # variable -> its dimensions in a run file
@@ -466,18 +468,6 @@ def _check_trajectory(ds, path, remake):
         z = np.asarray(ds.coordinates.values[..., 2])
         if np.any(z != 0):
             _fail(path, "coordinates have z != 0 in a 2D run", remake)
-
-
-def flatten_keys(node, prefix=""):
-    """Nested dict -> {dotted key: value}, in the dict's order."""
-    out = {}
-    for k, v in node.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and v:
-            out.update(flatten_keys(v, key + "."))
-        else:
-            out[key] = v
-    return out
 
 
 def _is_number(v):
