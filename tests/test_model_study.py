@@ -77,3 +77,16 @@ def test_a_study_with_one_angle_or_one_variant_is_refused_naming_the_key(tmp_pat
         cfg = dict(base, model_study=bad)
         with pytest.raises(Exception, match="model_study"):
             validate(cfg, schema)
+
+
+def test_the_report_section_tabulates_each_variant_and_names_the_closest(tmp_path):
+    from hopper_sim.report_model_study import model_study_section
+
+    runs, listing = synthetic({("ref", 15): [1e-4, 1.2e-4], ("ref", 60): [1.5e-4, 1.7e-4],
+                               ("other", 15): [1.0e-4, 1.0e-4], ("other", 60): [1.3e-4, 1.3e-4]})
+    path = tmp_path / "model_study.csv"
+    model_study_table(runs, listing).to_csv(path, index=False)
+    text = "".join(model_study_section(path, {"model_study": {"variants": [{}, {}]}}))
+    assert "| ref " in text and "| other " in text and "60° / 15°" in text
+    assert "Closest to the experiment's ratio: other" in text  # 1.30 against 1.325; ref 1.45
+    assert "figures/model_study.png" in text
