@@ -213,11 +213,17 @@ def model_study_scene(cfg, run, threads=1) -> dict:
     return _resolve_run(base, run["angle"], run["opening"], run["seed"], threads)
 
 
-def _model_study_scenes(cfg):
-    for r, scene in _resolved(model_study_runs(cfg), lambda r: model_study_scene(cfg, r),
-                              lambda r: f"model_study.variants[{r['variant']}] at angle={r['angle']} "
-                                        f"opening={r['opening']} seed={r['seed']}"):
+def _with_model(study_runs, scene_of, name):
+    """(run, resolved scene) as ``_resolved`` gives them, each run with the model its scene
+    resolved to: for the studies whose runs set the model through their scene keys."""
+    for r, scene in _resolved(study_runs, scene_of, name):
         yield dict(r, model=scene["material"]["model"]), scene
+
+
+def _model_study_scenes(cfg):
+    return _with_model(model_study_runs(cfg), lambda r: model_study_scene(cfg, r),
+                       lambda r: f"model_study.variants[{r['variant']}] at angle={r['angle']} "
+                                 f"opening={r['opening']} seed={r['seed']}")
 
 
 def model_study_run_files(cfg) -> dict:
@@ -467,10 +473,9 @@ def calibration_scene(cfg, run, threads=1) -> dict:
 
 def _calibration_scenes(cfg):
     """(run, scene) of each calibration run, the run's model read from its resolved scene."""
-    for r, scene in _resolved(calibration_runs(cfg), lambda r: calibration_scene(cfg, r),
-                              lambda r: f"calibration run point={r['point']} {r['values']} "
-                                        f"angle={r['angle']} opening={r['opening']} seed={r['seed']}"):
-        yield dict(r, model=scene["material"]["model"]), scene
+    return _with_model(calibration_runs(cfg), lambda r: calibration_scene(cfg, r),
+                       lambda r: f"calibration run point={r['point']} {r['values']} "
+                                 f"angle={r['angle']} opening={r['opening']} seed={r['seed']}")
 
 
 def calibration_run_files(cfg) -> dict:
@@ -661,10 +666,9 @@ def sequential_runs(cfg, round_no=0, proposal=None, checks=False) -> list[dict]:
 
 
 def _sequential_scenes(cfg, round_no=0, proposal=None, checks=False):
-    for r, scene in _resolved(sequential_runs(cfg, round_no, proposal, checks), lambda r: calibration_scene(cfg, r),
-                              lambda r: f"calibration round {r['round']} point {r['values']} "
-                                        f"angle={r['angle']} opening={r['opening']} seed={r['seed']}"):
-        yield dict(r, model=scene["material"]["model"]), scene
+    return _with_model(sequential_runs(cfg, round_no, proposal, checks), lambda r: calibration_scene(cfg, r),
+                       lambda r: f"calibration round {r['round']} point {r['values']} "
+                                 f"angle={r['angle']} opening={r['opening']} seed={r['seed']}")
 
 
 def sequential_round_files(cfg, round_no=0, proposal=None) -> dict:
