@@ -70,7 +70,7 @@ def make_state(cfg, t_open, path):
         left -= k
         remove_below(eng, y_exit)
     a = eng.alive
-    state = dict(index=a, pos=eng.pos[a], vel=eng.vel[a], omega=eng.omega[a], radius=eng.radius[a],
+    state = dict(index=eng.ids[a], pos=eng.pos[a], vel=eng.vel[a], omega=eng.omega[a], radius=eng.radius[a],
                  mass=eng.mass[a], n_fill=eng.n, t_since_open=eng.t - d.t_start, dt_scene=eng.dt,
                  fill_time=d.t_start, cfg=json.dumps(cfg, sort_keys=True, default=str),
                  wall_s=time.perf_counter() - t0)

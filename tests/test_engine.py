@@ -616,3 +616,141 @@ def test_an_engine_whose_team_gives_up_goes_on_with_a_loop_per_phase(monkeypatch
 def test_user_dt_above_the_stability_limit_is_refused_before_running():
     with pytest.raises(ParameterError, match=r"dt = 0.001 s is above the stability limit .* allowed: dt <="):
         Engine([[0, 0]], [0.003], ContactModel(), dt=1e-3)
+
+
+# Renumbering by place --------------------------------------------------------------------------
+def test_hilbert_keys_visit_every_cell_once_each_next_to_the_last():
+    from hopper_sim.engine.ordering import hilbert_keys
+    for bits in (1, 2, 5):
+        side = 1 << bits
+        ix, iy = (a.ravel() for a in np.meshgrid(np.arange(side), np.arange(side), indexing="ij"))
+        keys = hilbert_keys(ix, iy, bits)
+        assert sorted(keys.tolist()) == list(range(side * side))
+        walk = np.argsort(keys)
+        assert np.all(np.abs(np.diff(ix[walk])) + np.abs(np.diff(iy[walk])) == 1)
+
+
+def pairs_by_particle(eng):
+    """{(p, q): (xi, history...)} of every pair in the lists, by the particles' own index p < q,
+    the rolling torque as the one on p: what must survive a renumbering bit for bit."""
+    roll = eng.contact.rolling_column
+    out = {}
+    for i in range(eng.n):
+        for e in range(eng.nb[0][i], eng.nb[0][i + 1]):
+            j = eng.nb[1][e]
+            p, q = eng.ids[i], eng.ids[j]
+            hist = eng.nb[3][e].copy() if eng.nb[3].shape[0] else np.zeros(0)
+            if p > q and roll >= 0:
+                hist[roll] = -hist[roll]
+            out[min(p, q), max(p, q)] = (eng.nb[2][e], *hist.tolist())
+    return out
+
+
+def wall_contacts_by_particle(eng):
+    """{(p, wall): (xi, history...)} of the wall contacts with history, by particle."""
+    out = {}
+    for i in range(eng.n):
+        for s in np.flatnonzero(eng.wn[0][i] >= 0):
+            hist = (eng.wn[1][i, s], *eng.wn[2][i, s].tolist())
+            if any(h != 0.0 for h in hist):
+                out[int(eng.ids[i]), int(eng.wn[0][i, s])] = hist
+    return out
+
+
+def mixed_box(sort_every=0, threads=1, skin=None, seed=13):
+    """A boxed gas under gravity whose numbering says nothing of where the particles are, with
+    friction, rolling resistance and the plastic law (every kind of contact history)."""
+    pos, radius, vel = random_gas(n=150, seed=seed, box=0.1, speed=0.2)
+    order = np.random.default_rng(seed).permutation(pos.shape[0])
+    c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4,
+                     rolling="epsd2", rolling_friction=0.1)
+    eng = Engine(pos[order], radius[order], c, walls=box_walls(0.1), vel=vel[order],
+                 gravity=(0, -9.81), threads=threads, skin=skin, sort_every=sort_every)
+    eng.omega[:] = np.random.default_rng(seed + 1).normal(0.0, 20.0, pos.shape[0])
+    return eng
+
+
+def chunk_crossings(eng):
+    """The share of the alive particles' pair entries whose two particles are in different chunks."""
+    chunk_of = np.full(eng.n, -1)
+    for c in range(eng.chunks):
+        lo, hi = kernel._chunk(c, eng.chunks, eng.alive.size)
+        chunk_of[eng.alive[lo:hi]] = c
+    cross = total = 0
+    for i in eng.alive:
+        row = eng.pair_row(i)
+        total += row.size
+        cross += np.count_nonzero(chunk_of[row] != chunk_of[i])
+    return cross / max(total, 1)
+
+
+def test_renumbering_keeps_every_contact_its_history_and_each_particles_force():
+    a, b = mixed_box(), mixed_box()
+    a.run(3000)  # most of the gas down on the floor
+    b.run(3000)
+    before, crossing_before = pairs_by_particle(b), chunk_crossings(b)
+    springs = sum(1 for v in before.values() if v[0] != 0.0)
+    rolling = sum(1 for v in before.values() if v[-1] != 0.0)
+    assert springs > 20 and rolling > 20 and b.wall_entries() > 5
+    walls_before = wall_contacts_by_particle(b)
+    assert len(walls_before) > 5
+    b._permute(np.arange(b.n)[::-1])  # a swap of every pair's order, the lists as they stand
+    assert pairs_by_particle(b) == before
+    b.renumber()
+    assert not np.array_equal(b.ids, np.arange(b.n))
+    # the rebuild lists the pairs in reach now, not at the last build: every contact among them
+    loaded = lambda pairs: {k: v for k, v in pairs.items() if any(h != 0.0 for h in v)}
+    assert loaded(pairs_by_particle(b)) == loaded(before)
+    assert wall_contacts_by_particle(b) == walls_before
+    assert chunk_crossings(b) < 0.5 * crossing_before
+    for name in ("pos", "vel", "omega", "radius", "mass", "inertia", "plate_xi", "half_skin"):
+        np.testing.assert_array_equal(b.by_id(getattr(b, name)), getattr(a, name))
+    a.compute_forces()
+    b.compute_forces()
+    scale = np.abs(a.force).max()
+    np.testing.assert_allclose(b.by_id(b.force), a.force, rtol=1e-12, atol=1e-12 * scale)
+    np.testing.assert_allclose(b.by_id(b.torque), a.torque, rtol=1e-12,
+                               atol=1e-12 * np.abs(a.torque).max())
+    # and on from there: the same flow to the round-off of the sums' order
+    a.run(200)
+    b.run(200)
+    np.testing.assert_allclose(b.by_id(b.pos), a.pos, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(b.slots(b.ids), np.arange(b.n))
+
+
+def test_renumbering_every_so_many_steps_is_the_same_at_any_thread_count_and_skin():
+    runs = {}
+    for threads, skin in ((1, None), (2, None), (1, 0.001)):
+        eng = mixed_box(sort_every=150, threads=threads, skin=skin)
+        eng.run(400)
+        eng.run(300)  # a call that begins between two renumberings
+        runs[threads, skin] = eng
+    ref = runs[1, None]
+    assert ref._sorted_at == 600 and not np.array_equal(ref.ids, np.arange(ref.n))
+    assert runs[1, 0.001].rebuilds != ref.rebuilds
+    for eng in runs.values():
+        np.testing.assert_array_equal(eng.ids, ref.ids)
+        for name in ("pos", "vel", "omega"):
+            np.testing.assert_array_equal(getattr(eng, name), getattr(ref, name))
+    with pytest.raises(ParameterError, match="neighbor.sort_every"):
+        mixed_box(sort_every=-1)
+    with pytest.raises(ParameterError, match="neighbor.sort_every = 2.5"):
+        mixed_box(sort_every=2.5)
+
+
+def test_an_engine_restored_before_a_renumbering_goes_on_to_the_same_bits():
+    from hopper_sim.scene import checkpoint
+    whole, part = mixed_box(sort_every=150), mixed_box(sort_every=150)
+    whole.run(500)
+    part.run(320)
+    state = checkpoint.engine_state(part)
+    assert not np.array_equal(state["ids"], np.arange(part.n))
+    fresh = mixed_box(sort_every=150)
+    checkpoint.restore_engine(fresh, state)
+    fresh.run(180)  # across the renumbering at step 450
+    assert fresh._sorted_at == 450
+    for name in ("pos", "vel", "omega", "ids", "radius", "mass"):
+        np.testing.assert_array_equal(getattr(fresh, name), getattr(whole, name))
+    bad = dict(state, ids=np.zeros_like(state["ids"]))
+    with pytest.raises(checkpoint.CorruptCheckpoint, match="ids"):
+        checkpoint.restore_engine(mixed_box(), bad)

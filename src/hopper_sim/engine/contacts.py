@@ -75,8 +75,11 @@ def _pair_forces(pos, vel, radius, mass, alive, nb_start, nb_j, nb_xi, nb_pl, nb
 
 
 def contact_forces(engine):
-    """Every contact of the current state: i, j (-1 - wall index for a wall), F_n, F_t, point."""
+    """Every contact of the current state: i, j (particles by their own index, ``Engine.ids``,
+    whatever slots they sit in; j = -1 - wall index for a wall), F_n, F_t, point."""
     i, j, f = _pair_forces(engine.pos, engine.vel, engine.radius, engine.mass, engine.alive, *engine.nb,
                            engine.walls.segments, engine.walls.corners, *engine.wn, engine.prm,
                            engine.iprm)
+    i = engine.ids[i]
+    j = np.where(j >= 0, engine.ids[np.maximum(j, 0)], j)
     return {"i": i, "j": j, "fn": f[:, 0], "ft": f[:, 1], "x": f[:, 2], "y": f[:, 3]}

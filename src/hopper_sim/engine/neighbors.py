@@ -349,3 +349,55 @@ def build_wall_list(pos, radius, alive, half_skin, walls, corners, active, old_i
         for s in range(m, slots):
             idx[i, s] = -1
     return bad[0]
+
+
+@njit(cache=True)
+def renumbered_pair_list(old_nb, new_slot, radius, roll_column, new_nb):
+    """``old_nb``'s entries under the renumbering ``new_slot`` (particle old -> new index) into
+    ``new_nb`` (large enough: as many entries), each with its contact's history, rows sorted
+    again; ``radius`` is in the new numbering. A pair whose two particles swap order (the
+    lower index is now the other one) keeps its tangential spring, which is the same seen from
+    either particle (the tangent and the relative velocity both turn round), while its rolling
+    torque (history column ``roll_column``, -1: none), the first particle's on the second,
+    changes sign, and its geometry is worked out anew for the new first particle (the same
+    arithmetic as a pair entering the list, so the same bits as a list built afresh)."""
+    old_start, old_j, old_xi, old_pl = old_nb[0], old_nb[1], old_nb[2], old_nb[3]
+    start, nj, xi, pl, geo = new_nb
+    n = old_start.size - 1
+    has_history = pl.shape[0] > 0
+    start[:] = 0
+    for i in range(n):
+        for e in range(old_start[i], old_start[i + 1]):
+            a, b = new_slot[i], new_slot[old_j[e]]
+            start[min(a, b) + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    for i in range(n):
+        for e in range(old_start[i], old_start[i + 1]):
+            a, b = new_slot[i], new_slot[old_j[e]]
+            lo, hi = min(a, b), max(a, b)
+            q = fill[lo]
+            fill[lo] += 1
+            nj[q] = hi
+            xi[q] = old_xi[e]
+            if has_history:
+                for h in range(pl.shape[1]):
+                    pl[q, h] = old_pl[e, h]
+                if a > b and roll_column >= 0:
+                    pl[q, roll_column] = -pl[q, roll_column]
+            share = radius[lo] / (radius[lo] + radius[hi])
+            geo[q, 0], geo[q, 1] = share, math.sqrt(radius[hi] * share)
+    # each row sorted by partner (insertion sort, carrying the entry: rows are short)
+    for r in range(n):
+        for q in range(start[r] + 1, start[r + 1]):
+            p = q
+            while p > start[r] and nj[p - 1] > nj[p]:
+                nj[p - 1], nj[p] = nj[p], nj[p - 1]
+                xi[p - 1], xi[p] = xi[p], xi[p - 1]
+                geo[p - 1, 0], geo[p, 0] = geo[p, 0], geo[p - 1, 0]
+                geo[p - 1, 1], geo[p, 1] = geo[p, 1], geo[p - 1, 1]
+                if has_history:
+                    for h in range(pl.shape[1]):
+                        pl[p - 1, h], pl[p, h] = pl[p, h], pl[p - 1, h]
+                p -= 1

@@ -16,7 +16,8 @@ from ..errors import ParameterError, SimulationError, check_range  # noqa: F401 
 from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
 from . import kernel, team
-from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists
+from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists, renumbered_pair_list
+from .ordering import locality_order
 from .timestep import auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
@@ -78,7 +79,7 @@ class Engine:
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
                  dt=None, safety=None, impact_speed=1.0, skin=None, skin_horizon=0,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
-                 overlap_check=0.3, overlap_limit=0.9, speed_limit=None):
+                 overlap_check=0.3, overlap_limit=0.9, speed_limit=None, sort_every=0):
         contact.validate(shape)
         self.contact = contact
         self.shape, self.thickness = shape, thickness
@@ -100,6 +101,9 @@ class Engine:
         self._plate_k[:, 0] = plate_stiffness(self.radius, contact)
         self.walls = walls if walls is not None else Walls()
         self.alive = np.arange(n, dtype=np.int64)
+        # ids[slot]: the particle (its index as given) in that slot of every per-particle array;
+        # the identity until the particles are renumbered by place (``renumber``)
+        self.ids = np.arange(n, dtype=np.int64)
         self.gravity = gravity
         if integrator not in INTEGRATORS:
             raise ParameterError(f"integrator = {integrator!r}: allowed {', '.join(map(repr, INTEGRATORS))}")
@@ -122,6 +126,16 @@ class Engine:
         # (0: one skin for all), up to the smallest diameter (a runaway must not blow up the cells).
         self.skin_horizon = int(check_range("neighbor.horizon", skin_horizon, 0, None, lo_open=False))
         self.skin_cap = 2.0 * sizes.min()
+        # Renumbering by place every sort_every steps (0: never), at fixed steps rather than
+        # at every so many rebuilds, so that the skin still changes no result; its grid's cells
+        # are a largest diameter wide (``ordering.locality_order``).
+        check_range("neighbor.sort_every", sort_every, 0, None, lo_open=False)
+        if int(sort_every) != sort_every:
+            raise ParameterError(f"neighbor.sort_every = {sort_every!r} is not a whole number of "
+                                 f"steps: allowed 0 (never) or a positive integer")
+        self.sort_every = int(sort_every)
+        self.sort_cell = 2.0 * sizes.max() if n else 1.0
+        self._sorted_at = 0  # the step of the last renumbering (none at step 0)
         self.half_skin = np.full(n, 0.5 * self.skin)
         self._reach = np.zeros(n)  # scratch of the rebuild
         self.threads = numba.get_num_threads() if threads is None else int(threads)
@@ -272,7 +286,7 @@ class Engine:
             if total > self._nb_spare[1].size:
                 self._nb_spare = empty_pair_list(self.n, total + total // 4 + 64, self.history)
         if bad >= 0:
-            raise SimulationError(f"particle {bad} touches more than {WALL_SLOTS} walls at once")
+            raise SimulationError(f"particle {self.ids[bad]} touches more than {WALL_SLOTS} walls at once")
         self.nb, self._nb_spare = self._nb_spare, self.nb
         self.wn, self._wn_spare = self._wn_spare, self.wn
         self.pos_ref[:] = self.pos
@@ -334,11 +348,18 @@ class Engine:
         units = self._units()
         left = nsteps
         while left > 0:
+            if self.sort_every and not self._resume and self.step % self.sort_every == 0 \
+                    and self.step != self._sorted_at:
+                self.renumber()
+                inv_m = 1.0 / self.mass
+                inv_i = 1.0 / self.inertia
+            # a call ends at the next renumbering's step (a call's end changes no bit)
+            todo = left if not self.sort_every else min(left, self.sort_every - self.step % self.sort_every)
             started = _time.perf_counter()
             state = (self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass,
                      inv_m, inv_i, self.alive, self.pos_ref, self.half_skin, *self.nb,
                      self.walls.segments, self.walls.corners, *self.wn, self.fbuf, self.ftouch,
-                     self.prm, self.iprm, left, self._resume)
+                     self.prm, self.iprm, todo, self._resume)
             status = kernel.TEAM_GAVE_UP
             if self.team:
                 threads = numba.get_num_threads()
@@ -354,7 +375,7 @@ class Engine:
             self.time_kernel += _time.perf_counter() - started
             if ratio > self.max_overlap_seen:
                 self.max_overlap_seen = ratio
-                self.max_overlap_particle = ratio_part
+                self.max_overlap_particle = int(self.ids[ratio_part]) if ratio_part >= 0 else -1
                 self.max_overlap_time = (self.step + int(self._where[0]) + 1) * self.dt
                 self.max_overlap_position = (float(self._where[1]), float(self._where[2]))
             self.deep_contacts_max = max(self.deep_contacts_max, deep_max)
@@ -368,8 +389,60 @@ class Engine:
                 continue
             self._resume = False
             if status != kernel.OK:
-                self._blow_up(status, bad, ratio)
+                self._blow_up(status, int(self.ids[bad]) if bad >= 0 else bad, ratio)
         return self
+
+    # Renumbering by place --------------------------------------------------------------
+    PER_PARTICLE = ("pos", "vel", "omega", "force", "torque", "radius", "mass", "inertia",
+                    "plate_xi", "_plate_k", "half_skin", "_reach", "pos_ref", "ids")
+
+    def renumber(self):
+        """Renumber the particles by place (``ordering.locality_order``: the alive ones along a
+        Hilbert curve, the departed ones after them) and rebuild the lists; every contact keeps
+        its history. The results per particle (``by_id``) are those of the old numbering up to
+        the order of the force sums. Done every ``sort_every`` steps by ``run``."""
+        if self._resume:
+            raise RuntimeError("cannot renumber in the middle of a step")
+        self._permute(locality_order(self.pos, self.alive, self.n, self.sort_cell))
+        self._sorted_at = self.step
+        self.rebuild()
+
+    def _permute(self, order):
+        """Move the particle in slot order[k] to slot k in every per-particle array, the
+        neighbour and wall lists with their histories included (the lists then still hold
+        every pair they held: a rebuild is not needed for the forces, only for locality)."""
+        order = np.asarray(order, np.int64)
+        new_slot = np.empty_like(order)
+        new_slot[order] = np.arange(order.size)
+        for name in self.PER_PARTICLE:
+            a = getattr(self, name)
+            a[...] = a[order]  # in place: whoever holds the array sees the new order
+        self.alive = np.sort(new_slot[self.alive])
+        total = int(self.nb[0][-1])
+        if total > self._nb_spare[1].size:
+            self._nb_spare = empty_pair_list(self.n, self.nb[1].size, self.history)
+        renumbered_pair_list(self.nb, new_slot, self.radius, self.contact.rolling_column,
+                             self._nb_spare)
+        self.nb, self._nb_spare = self._nb_spare, self.nb
+        self.wn = tuple(a[order] if a.shape[0] else a for a in self.wn)
+
+    def by_id(self, a):
+        """A per-particle array (one row per slot) in the particles' own order: row p is
+        particle p's, whatever slot it sits in."""
+        out = np.empty_like(a)
+        out[self.ids] = a
+        return out
+
+    def slots(self, ids):
+        """The slots of the particles ``ids``."""
+        where = np.empty_like(self.ids)
+        where[self.ids] = np.arange(self.n)
+        return where[np.asarray(ids, np.int64)]
+
+    def reorder_to(self, ids):
+        """Renumber the particles so that slot k holds particle ids[k] (a permutation of
+        0 ... n - 1): a checkpoint's numbering (``checkpoint.restore_engine``)."""
+        self._permute(self.slots(ids))
 
     def _share_chunks(self, workers):
         """Share the chunks out among ``workers`` anew once PLAN_STEPS steps' costs are in (or

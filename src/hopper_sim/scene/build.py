@@ -117,7 +117,8 @@ def build(cfg, stop=None) -> Scene:
     eng = Engine(pos, radii, contact, walls=walls, shape=p["shape"], thickness=p["thickness"],
                  gravity=(0.0, -G), dt=t["dt"], safety=t["safety"], impact_speed=t["impact_speed"],
                  skin=cfg["neighbor"]["skin"] * 2 * radii.min(),
-                 skin_horizon=cfg["neighbor"]["horizon"], integrator=t["integrator"],
+                 skin_horizon=cfg["neighbor"]["horizon"], sort_every=cfg["neighbor"]["sort_every"],
+                 integrator=t["integrator"],
                  threads=cfg["threads"], chunks=cfg["chunks"], overlap_record=o["record"],
                  overlap_check=o["check"], overlap_limit=o["limit"],
                  speed_limit=10 * math.sqrt(2 * G * height) + 10 * cfg["jam"]["kick_speed"])

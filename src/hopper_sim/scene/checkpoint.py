@@ -1,7 +1,8 @@
 """Checkpoints of a discharge: the complete state, so that a resumed run is bit-identical.
 
 A checkpoint holds the engine's state (positions, velocities, spins, forces, every contact's
-history and the neighbour lists it lives in, the rebuild reference), the run's record so far
+history and the neighbour lists it lives in, the rebuild reference, the particles' numbering
+by place: ``Engine.ids``), the run's record so far
 (exits, jams, kicks, snapshots, the flow monitor), the loop's own state (next frame, pending
 force snapshots, the kick RNG) and the sha256 of the frames already streamed. It is taken
 between two checks, written to a temporary file and renamed, so a kill at any moment leaves the
@@ -35,8 +36,9 @@ LEGACY_FILES = ("checkpoint.pkl",)  # pickles of format 1: never read
 FORMAT = 2
 _MISSING = object()
 # Engine attributes that decide the future of a run (scratch buffers are not among them).
-ENGINE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "alive", "pos_ref", "half_skin", "prm", "plate_xi")
-ENGINE_SCALARS = ("t", "step", "rebuilds", "max_overlap_seen", "max_overlap_particle",
+ENGINE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "alive", "pos_ref", "half_skin", "prm", "plate_xi",
+                 "ids")
+ENGINE_SCALARS = ("t", "step", "rebuilds", "_sorted_at", "max_overlap_seen", "max_overlap_particle",
                   "max_overlap_time", "max_overlap_position", "deep_contacts_max",
                   "deep_contacts", "skin", "_forces_valid", "_resume",
                   "time_kernel", "time_rebuild", "forced_rebuilds")  # timers go on after a resume
@@ -77,6 +79,11 @@ def restore_engine(eng, state):
     missing = [k for k in ENGINE_SCALARS if k not in state]
     if missing:
         raise CorruptCheckpoint(f"its engine state lacks {', '.join(missing)}")
+    if not np.array_equal(np.sort(state["ids"]), np.arange(eng.n)):
+        raise CorruptCheckpoint(f"its engine array ids is not a numbering of the particles 0 to {eng.n - 1}")
+    # the particles into the checkpoint's numbering first: the arrays it does not hold (radii,
+    # masses) follow their particles, those it holds are overwritten below
+    eng.reorder_to(state["ids"])
     for k in ENGINE_ARRAYS:
         current = getattr(eng, k)
         if current.shape == state[k].shape:

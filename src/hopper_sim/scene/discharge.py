@@ -164,11 +164,13 @@ class _Progress:
 
 
 def _frame(rec, eng, t):
+    """A frame, by particle (``Engine.ids``: the engine renumbers its slots by place)."""
     pos = np.full((eng.n, 2), np.nan, np.float32)
     vel = np.full((eng.n, 2), np.nan, np.float32)
     om = np.full(eng.n, np.nan, np.float32)
     a = eng.alive
-    pos[a], vel[a], om[a] = eng.pos[a], eng.vel[a], eng.omega[a]
+    who = eng.ids[a]
+    pos[who], vel[who], om[who] = eng.pos[a], eng.vel[a], eng.omega[a]
     rec.frame_time.append(t)
     rec.frame_deep_contacts.append(eng.deep_contacts)
     rec.frames.append(pos=pos, vel=vel, omega=om)
@@ -177,7 +179,7 @@ def _frame(rec, eng, t):
 def _positions(eng):
     pos = np.full((eng.n, 2), np.nan, np.float32)
     a = eng.alive
-    pos[a] = eng.pos[a]
+    pos[eng.ids[a]] = eng.pos[a]
     return pos
 
 
@@ -248,7 +250,7 @@ class Discharge:
         state = self._resumable() if resume and self.workdir is not None else None
         if state is None or state.get("phase") == "fill":
             monitor = FlowMonitor(jam["window"], jam["speed"], jam["max_failed_kicks"])
-            self.rec = RunRecord(cfg, eng.radius.copy(), eng.mass.copy(), eng.dt,
+            self.rec = RunRecord(cfg, eng.by_id(eng.radius), eng.by_id(eng.mass), eng.dt,
                                  self.scene.contact.damping, self.scene.contact.yield_force, monitor)
             frames_dir = None if self.workdir is None else self.workdir / FRAMES_DIR
             self.rec.frames = FrameSpool(eng.n, frames_dir)
@@ -417,7 +419,7 @@ class Discharge:
                 gone = a[eng.pos[a, 1] < y_exit]
                 if gone.size:
                     rec.exit_time.extend([t] * gone.size)
-                    rec.exit_particle.extend(gone.tolist())
+                    rec.exit_particle.extend(eng.ids[gone].tolist())
                     eng.remove(gone)
                     monitor.exits(t)
                 a = eng.alive
@@ -460,16 +462,17 @@ class Discharge:
         eng, rec = self.eng, self.rec
         if not rec.monitor.jam_time:
             return
-        pos = eng.pos
-        arch = arches.arch_of_contacts(contact_forces(eng), pos, eng.radius, eng.walls.segments,
+        pos, radius = eng.by_id(eng.pos), eng.by_id(eng.radius)  # as the contacts name them
+        arch = arches.arch_of_contacts(contact_forces(eng), pos, radius, eng.walls.segments,
                                        eng.walls.active, self.cfg["hopper"]["opening"])
-        arches.record_census(rec, t, len(rec.monitor.jam_time) - 1, kick, arch, pos, eng.radius)
+        arches.record_census(rec, t, len(rec.monitor.jam_time) - 1, kick, arch, pos, radius)
 
     def _kick(self, t, a):
         """Release a stopped flow: a tap moves every particle, a kick those of ``jam.kick``."""
         eng, rec, monitor, jam = self.eng, self.rec, self.rec.monitor, self.cfg["jam"]
         self._jam_snapshot(t)
         self._census(t, len(monitor.kick_time))
+        a = a[np.argsort(eng.ids[a])]  # by particle: the draws go to the same particles in any numbering
         moved = a
         if self.release.kind == "kick" and jam["kick"] == "outlet":
             moved = a[near_outlet(eng.pos[a], jam["radius"])]

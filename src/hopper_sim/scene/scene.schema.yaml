@@ -193,6 +193,8 @@ properties:
              description: "neighbour-list skin of a particle at rest, fraction of the smallest diameter; only a matter of speed, never of the result. 0.15 with a horizon of 40 steps was the fastest on the thesis case (benchmarks/whole_run.py, docs/performance.md); with no horizon 0.5 was"}
       horizon: {type: integer, minimum: 0, default: 40,
                 description: "steps: each particle's half skin grows by the distance it covers in this many steps at its speed when the list is built (at most the smallest diameter), so fast particles stop forcing rebuilds and slow ones keep short rows; 0: one skin for all. Only a matter of speed, never of the result"}
+      sort_every: {type: integer, minimum: 0, default: 1000,
+                   description: "steps between renumberings of the particles by place (along a Hilbert curve through cells a largest diameter wide, as LAMMPS' atom_modify sort), so that each thread's share of the particles stays one patch of the hopper as the flow mixes them; every contact keeps its history, the output names particles by their own index. 0: never. It changes the order of the force sums, so the result's last bits (docs/performance.md#renumbering-by-place)"}
     default: {}
   overlap:
     type: object
