@@ -120,6 +120,21 @@ def test_a_checkpoint_is_plain_data_and_resumes_without_unpickling(cfg, stopped,
     assert rec.resumed == 1 and comparable(out).identical(reference)
 
 
+def test_a_checkpoint_of_renumbered_particles_resumes_across_more_renumberings(cfg, stopped, reference,
+                                                                             tmp_path):
+    """The particles are renumbered by place every neighbor.sort_every steps: the checkpoint
+    holds a numbering of its own, and the resumed run renumbers again on the way to the
+    uninterrupted file."""
+    state = checkpoint.load(stopped, cfg)["engine"]
+    ids, every = state["ids"], cfg["neighbor"]["sort_every"]
+    assert every > 0 and state["_sorted_at"] > 0 and not np.array_equal(ids, np.arange(ids.size))
+    assert state["step"] % every != 0  # stopped between two renumberings
+    out = copy_of(stopped, tmp_path)
+    rec = simulate_to_file(cfg, out, resume=True, progress=False)
+    assert rec.resumed == 1 and rec.steps > state["_sorted_at"] + 2 * every
+    assert comparable(out).identical(reference)
+
+
 def test_the_record_travels_whole_whatever_fields_it_gains(cfg, tmp_path):
     """Every field of the run record goes through a checkpoint as it was: lists of numbers and
     of int arrays, tuples, dicts, numpy scalars, NaN and infinities."""

@@ -73,7 +73,13 @@ class Walls:
 
 
 class Engine:
-    """A 2D soft-sphere DEM system: positions in the x-y plane, rotation about z."""
+    """A 2D soft-sphere DEM system: positions in the x-y plane, rotation about z.
+
+    Per-particle arrays, ``alive``, ``remove``, ``pair_row`` and ``tangential_spring`` index
+    slots; with ``sort_every`` > 0 the particles change slots every so many steps
+    (``renumber``), and ``ids[slot]`` is the particle (its index as given) in each. ``by_id``
+    and ``slots`` translate; what the engine reports (``max_overlap_particle``, the particle
+    an error names) is by particle."""
 
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
@@ -486,7 +492,7 @@ class Engine:
                               f"{safe:.3g} s or less ({times})")
 
     def remove(self, indices):
-        """Particles that leave the simulation: no work is done for them from now on.
+        """Particles (slots) that leave the simulation: no work is done for them from now on.
 
         They are dropped from ``alive`` at once and parked at rest far from everything (each
         10 m from the next), so the list entries that still name them are open contacts until
