@@ -88,13 +88,14 @@ def test_the_plastic_law_is_refused_for_disks_with_the_allowed_laws():
 
 def _rebuilt_forces(eng):
     """Per-particle force and torque summed from the force-chain output."""
-    cf = contact_forces(eng)
+    cf = contact_forces(eng)  # by particle, as the positions of by_id
+    pos = eng.by_id(eng.pos)
     f = np.zeros((eng.n, 2))
     for i, j, fn, ft, x, y in zip(cf["i"], cf["j"], cf["fn"], cf["ft"], cf["x"], cf["y"]):
         if j >= 0:
-            n = eng.pos[j] - eng.pos[i]
+            n = pos[j] - pos[i]
         else:
-            n = np.array([x, y]) - eng.pos[i]
+            n = np.array([x, y]) - pos[i]
         n /= np.linalg.norm(n)
         t = np.array([-n[1], n[0]])
         fi = -fn * n + ft * t
@@ -119,7 +120,8 @@ def test_force_chains_equal_the_kernels_forces_on_a_flowing_state(sets):
     eng.run(int(0.1 / eng.dt))  # flowing: the gate opened 0.1 s ago
     assert np.abs(eng.vel).max() > 0.05
     eng.compute_forces()
-    np.testing.assert_allclose(_rebuilt_forces(eng)[eng.alive], eng.force[eng.alive],
+    assert eng._sorted_at > 0  # renumbered by place: the contacts name particles, not slots
+    np.testing.assert_allclose(_rebuilt_forces(eng)[eng.ids[eng.alive]], eng.force[eng.alive],
                                rtol=1e-9, atol=1e-9 * np.abs(eng.force).max())
 
 

@@ -619,15 +619,18 @@ def test_user_dt_above_the_stability_limit_is_refused_before_running():
 
 
 # Renumbering by place --------------------------------------------------------------------------
-def test_hilbert_keys_visit_every_cell_once_each_next_to_the_last():
-    from hopper_sim.engine.ordering import hilbert_keys
+@pytest.mark.parametrize("curve", ["rows", "hilbert"])
+def test_both_walks_visit_every_cell_once_each_next_to_the_last(curve):
+    from hopper_sim.engine.ordering import ORDERS
     for bits in (1, 2, 5):
         side = 1 << bits
         ix, iy = (a.ravel() for a in np.meshgrid(np.arange(side), np.arange(side), indexing="ij"))
-        keys = hilbert_keys(ix, iy, bits)
+        keys = ORDERS[curve](ix, iy)
         assert sorted(keys.tolist()) == list(range(side * side))
         walk = np.argsort(keys)
         assert np.all(np.abs(np.diff(ix[walk])) + np.abs(np.diff(iy[walk])) == 1)
+    if curve == "rows":
+        assert np.all(np.diff(iy[walk]) >= 0)  # from the bottom up
 
 
 def pairs_by_particle(eng):
@@ -657,7 +660,7 @@ def wall_contacts_by_particle(eng):
     return out
 
 
-def mixed_box(sort_every=0, threads=1, skin=None, seed=13):
+def mixed_box(sort_every=0, threads=1, skin=None, seed=13, sort_order="rows"):
     """A boxed gas under gravity whose numbering says nothing of where the particles are, with
     friction, rolling resistance and the plastic law (every kind of contact history)."""
     pos, radius, vel = random_gas(n=150, seed=seed, box=0.1, speed=0.2)
@@ -665,7 +668,8 @@ def mixed_box(sort_every=0, threads=1, skin=None, seed=13):
     c = ContactModel(model="plastic", yield_force=0.02, friction=0.5, wall_friction=0.4,
                      rolling="epsd2", rolling_friction=0.1)
     eng = Engine(pos[order], radius[order], c, walls=box_walls(0.1), vel=vel[order],
-                 gravity=(0, -9.81), threads=threads, skin=skin, sort_every=sort_every)
+                 gravity=(0, -9.81), threads=threads, skin=skin, sort_every=sort_every,
+                 sort_order=sort_order)
     eng.omega[:] = np.random.default_rng(seed + 1).normal(0.0, 20.0, pos.shape[0])
     return eng
 
@@ -684,8 +688,9 @@ def chunk_crossings(eng):
     return cross / max(total, 1)
 
 
-def test_renumbering_keeps_every_contact_its_history_and_each_particles_force():
-    a, b = mixed_box(), mixed_box()
+@pytest.mark.parametrize("curve", ["rows", "hilbert"])
+def test_renumbering_keeps_every_contact_its_history_and_each_particles_force(curve):
+    a, b = mixed_box(sort_order=curve), mixed_box(sort_order=curve)
     a.run(3000)  # most of the gas down on the floor
     b.run(3000)
     before, crossing_before = pairs_by_particle(b), chunk_crossings(b)
@@ -736,6 +741,8 @@ def test_renumbering_every_so_many_steps_is_the_same_at_any_thread_count_and_ski
         mixed_box(sort_every=-1)
     with pytest.raises(ParameterError, match="neighbor.sort_every = 2.5"):
         mixed_box(sort_every=2.5)
+    with pytest.raises(ParameterError, match="neighbor.sort_order = 'morton'"):
+        mixed_box(sort_order="morton")
 
 
 def test_an_engine_restored_before_a_renumbering_goes_on_to_the_same_bits():

@@ -1,12 +1,15 @@
-"""The particles' order by place: a Hilbert curve through a grid of cells.
+"""The particles' order by place: a walk through a grid of cells, rows or a Hilbert curve.
 
 As a flow mixes the particles, the fill's numbering (row by row) stops saying who is near whom:
 a chunk of the force loop's fixed work split then holds particles all over the hopper, and its
 contacts reach into every other chunk, so the threads that own the chunks read and write each
-other's cache lines. Renumbering the particles along a space-filling curve every so often (as
-LAMMPS' ``atom_modify sort`` does, by its bins) puts neighbours in space next to each other in
-index again. The Hilbert curve, unlike Morton's Z order, never jumps: consecutive cells share
-a side, so each chunk of the order is one compact patch.
+other's cache lines. Renumbering the particles by place every so often (as LAMMPS'
+``atom_modify sort`` does, by its bins) puts neighbours in space next to each other in index
+again. Two walks through the cells: rows from the bottom (what the fill's numbering is, and
+LAMMPS' bin order), which cut a hopper taller than wide into horizontal bands, each chunk
+meeting the next along one width; and the Hilbert curve, which never jumps (consecutive cells
+share a side) and cuts a square region into compact patches. On the flowing thesis hopper with
+four chunks the bands cross less (docs/performance.md#renumbering-by-place).
 
 The order depends on the positions and the grid alone (never on the threads or the skin), and
 ties (particles in one cell) keep their current order: a stable sort.
@@ -40,9 +43,21 @@ def hilbert_keys(ix, iy, bits):
     return d
 
 
-def locality_order(pos, alive, n, cell):
-    """The slots of an engine's particles in their new order: the alive ones along the Hilbert
-    curve through cells of side ``cell`` over their bounding box, then the departed ones
+def row_keys(ix, iy):
+    """The cells (ix, iy) in rows from the bottom, each row walked the other way from the last
+    (a serpentine, so that the last cell of a row and the first of the next are neighbours)."""
+    ix, iy = np.asarray(ix, np.int64), np.asarray(iy, np.int64)
+    width = int(ix.max()) + 1 if ix.size else 1
+    return iy * width + np.where(iy % 2 == 0, ix, width - 1 - ix)
+
+
+ORDERS = {"rows": lambda ix, iy: row_keys(ix, iy),
+          "hilbert": lambda ix, iy: hilbert_keys(ix, iy, int(max(int(ix.max()), int(iy.max()), 1)).bit_length())}
+
+
+def locality_order(pos, alive, n, cell, curve="rows"):
+    """The slots of an engine's particles in their new order: the alive ones along ``curve``
+    (ORDERS) through cells of side ``cell`` over their bounding box, then the departed ones
     (everything not in ``alive``) as they stand. order[new] = old slot; a stable sort, so the
     particles of one cell keep their present order."""
     alive = np.asarray(alive, np.int64)
@@ -51,9 +66,7 @@ def locality_order(pos, alive, n, cell):
     if alive.size == 0:
         return np.flatnonzero(departed)
     p = pos[alive]
-    low = p.min(axis=0)
-    cells = np.floor((p - low) / cell).astype(np.int64)
-    bits = int(max(int(cells.max()), 1)).bit_length()
-    keys = hilbert_keys(cells[:, 0], cells[:, 1], bits)
+    cells = np.floor((p - p.min(axis=0)) / cell).astype(np.int64)
+    keys = ORDERS[curve](cells[:, 0], cells[:, 1])
     ranked = alive[np.argsort(keys, kind="stable")]
     return np.concatenate([ranked, np.flatnonzero(departed)])

@@ -17,7 +17,7 @@ from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
 from . import kernel, team
 from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists, renumbered_pair_list
-from .ordering import locality_order
+from .ordering import ORDERS, locality_order
 from .timestep import auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
@@ -85,7 +85,8 @@ class Engine:
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
                  dt=None, safety=None, impact_speed=1.0, skin=None, skin_horizon=0,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
-                 overlap_check=0.3, overlap_limit=0.9, speed_limit=None, sort_every=0):
+                 overlap_check=0.3, overlap_limit=0.9, speed_limit=None, sort_every=0,
+                 sort_order="rows"):
         contact.validate(shape)
         self.contact = contact
         self.shape, self.thickness = shape, thickness
@@ -140,6 +141,9 @@ class Engine:
             raise ParameterError(f"neighbor.sort_every = {sort_every!r} is not a whole number of "
                                  f"steps: allowed 0 (never) or a positive integer")
         self.sort_every = int(sort_every)
+        if sort_order not in ORDERS:
+            raise ParameterError(f"neighbor.sort_order = {sort_order!r}: allowed {', '.join(map(repr, ORDERS))}")
+        self.sort_order = sort_order
         self.sort_cell = 2.0 * sizes.max() if n else 1.0
         self._sorted_at = 0  # the step of the last renumbering (none at step 0)
         self.half_skin = np.full(n, 0.5 * self.skin)
@@ -403,13 +407,13 @@ class Engine:
                     "plate_xi", "_plate_k", "half_skin", "_reach", "pos_ref", "ids")
 
     def renumber(self):
-        """Renumber the particles by place (``ordering.locality_order``: the alive ones along a
-        Hilbert curve, the departed ones after them) and rebuild the lists; every contact keeps
+        """Renumber the particles by place (``ordering.locality_order``: the alive ones in
+        ``sort_order``, rows of cells or a Hilbert curve, the departed ones after them) and rebuild the lists; every contact keeps
         its history. The results per particle (``by_id``) are those of the old numbering up to
         the order of the force sums. Done every ``sort_every`` steps by ``run``."""
         if self._resume:
             raise RuntimeError("cannot renumber in the middle of a step")
-        self._permute(locality_order(self.pos, self.alive, self.n, self.sort_cell))
+        self._permute(locality_order(self.pos, self.alive, self.n, self.sort_cell, self.sort_order))
         self._sorted_at = self.step
         self.rebuild()
 

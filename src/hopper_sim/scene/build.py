@@ -118,6 +118,7 @@ def build(cfg, stop=None) -> Scene:
                  gravity=(0.0, -G), dt=t["dt"], safety=t["safety"], impact_speed=t["impact_speed"],
                  skin=cfg["neighbor"]["skin"] * 2 * radii.min(),
                  skin_horizon=cfg["neighbor"]["horizon"], sort_every=cfg["neighbor"]["sort_every"],
+                 sort_order=cfg["neighbor"]["sort_order"],
                  integrator=t["integrator"],
                  threads=cfg["threads"], chunks=cfg["chunks"], overlap_record=o["record"],
                  overlap_check=o["check"], overlap_limit=o["limit"],

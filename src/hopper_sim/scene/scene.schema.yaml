@@ -194,7 +194,9 @@ properties:
       horizon: {type: integer, minimum: 0, default: 40,
                 description: "steps: each particle's half skin grows by the distance it covers in this many steps at its speed when the list is built (at most the smallest diameter), so fast particles stop forcing rebuilds and slow ones keep short rows; 0: one skin for all. Only a matter of speed, never of the result"}
       sort_every: {type: integer, minimum: 0, default: 1000,
-                   description: "steps between renumberings of the particles by place (along a Hilbert curve through cells a largest diameter wide, as LAMMPS' atom_modify sort), so that each thread's share of the particles stays one patch of the hopper as the flow mixes them; every contact keeps its history, the output names particles by their own index. 0: never. It changes the order of the force sums, so the result's last bits (docs/performance.md#renumbering-by-place)"}
+                   description: "steps between renumberings of the particles by place (neighbor.sort_order through cells a largest diameter wide, as LAMMPS' atom_modify sort), so that each thread's share of the particles stays one patch of the hopper as the flow mixes them; every contact keeps its history, the output names particles by their own index. 0: never. It changes the order of the force sums, so the result's last bits (docs/performance.md#renumbering-by-place)"}
+      sort_order: {enum: [rows, hilbert], default: rows,
+                   description: "the walk through the cells that renumbering follows: rows from the bottom, each the other way from the last (horizontal bands: on the flowing thesis hopper the fewest list entries between the threads' chunks), or a Hilbert curve (compact patches)"}
     default: {}
   overlap:
     type: object
