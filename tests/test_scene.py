@@ -197,3 +197,47 @@ def test_cli_validate_and_run(tmp_path, capsys):
     assert "coordinates" not in read_run(out)  # frames are written only when asked for
     assert main(["validate", str(scene), "--set", "hopper.opening=0.5"]) == 2
     assert "hopper.opening" in capsys.readouterr().err
+
+
+# --- the time step: one function from the scene, resolved once a run ------------------------
+
+def test_a_run_resolves_its_time_step_once(monkeypatch):
+    """``build.time_step_report`` is the one function from a scene to its step: the config's
+    check computes it once (a user's dt is checked against that report), a run once in
+    ``build``, whose report the engine takes instead of computing its own."""
+    from hopper_sim.engine import simulation
+    from hopper_sim.scene import build
+
+    calls, real = [], build.auto_time_step
+
+    def counted(who):
+        return lambda *a, **k: calls.append(who) or real(*a, **k)
+    monkeypatch.setattr(build, "auto_time_step", counted("scene"))
+    monkeypatch.setattr(simulation, "auto_time_step", counted("engine"))
+    cfg = tiny(**{"time.dt": 4e-5, "time.max_time": 0.05, "output.frames_per_second": 0})
+    assert calls == ["scene"]
+    calls.clear()
+    rec = run_discharge(cfg, progress=False)
+    assert calls == ["scene"] and rec.dt == 4e-5
+
+
+@pytest.mark.parametrize("shape", ["sphere", "disk"])
+def test_the_thesis_scenes_time_step_is_the_engines_own_bit_for_bit(shape):
+    """The report the scene hands the engine is the one the engine computes for itself from the
+    same particles; the thesis' spheres keep their 5.02e-5 s to the last bit."""
+    from importlib import resources
+
+    import yaml
+
+    from hopper_sim.scene.build import build
+
+    raw = yaml.safe_load(resources.files("hopper_sim").joinpath("..", "..", "config", "thesis.yaml")
+                         .read_text())["scene"]
+    sets = [] if shape == "sphere" else ["particles.shape=disk", "material.model=elastic"]
+    scene = build(config.resolve(raw, sets))
+    eng, t = scene.engine, scene.cfg["time"]
+    own = Engine(eng.pos, eng.radius, scene.contact, walls=eng.walls, shape=eng.shape,
+                 thickness=eng.thickness, safety=t["safety"], impact_speed=t["impact_speed"], threads=1)
+    assert eng.dt_report == own.dt_report and eng.dt == own.dt
+    if shape == "sphere":
+        assert float(eng.dt).hex() == "0x1.a5207a015e6dcp-15"  # 5.020223398850634e-05 s

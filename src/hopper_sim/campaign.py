@@ -240,25 +240,14 @@ def check_all(cfg):
 
 
 def scene_dt(scene) -> float:
-    """The time step a run of this scene will use (its own dt, or the automatic one)."""
-    from .engine.simulation import particle_mass_inertia
-    from .contact.units import time_step_safety
-    from .engine.timestep import auto_time_step
+    """The time step a run of this scene will use (its own dt, or the automatic one that
+    ``scene.build.time_step_report`` gives the run's own fill)."""
+    from .scene.build import density_of, population, time_step_report
 
-    t, p, m, w = scene["time"], scene["particles"], scene["material"], scene["walls"]
-    if t["dt"] is not None:
-        return float(t["dt"])
-    radii = [d / 2 for d in p["diameters"]]
-    density = p["density"]
-    if density is None:  # from the total mass, with the number fractions
-        unit, _ = particle_mass_inertia(radii, 1.0, p["shape"], p["thickness"])
-        frac = [f / sum(p["fractions"]) for f in p["fractions"]]
-        density = p["total_mass"] / (p["count"] * sum(f * u for f, u in zip(frac, unit)))
-    masses, _ = particle_mass_inertia(radii, density, p["shape"], p["thickness"])
-    wall_e = math.inf if w["youngs"] is None else w["youngs"]
-    return auto_time_step(radii, masses, m["youngs"], m["poisson"], density, t["impact_speed"],
-                          time_step_safety(m["model"], p["shape"], t["safety"]), wall_e, w["poisson"],
-                          shape=p["shape"], thickness=p["thickness"]).dt
+    if scene["time"]["dt"] is not None:
+        return float(scene["time"]["dt"])
+    radii = population(scene, np.random.default_rng(scene["seed"]))
+    return time_step_report(scene, radii, density_of(scene, radii)).dt
 
 
 def expected_discharge_time(count, opening) -> float:

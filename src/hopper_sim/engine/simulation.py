@@ -17,7 +17,7 @@ from ..materials import particle_mass_inertia  # noqa: F401 (re-exported)
 from ..thesis import STANDARD_GRAVITY
 from . import kernel, team
 from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists
-from .timestep import auto_time_step, check_user_dt
+from .timestep import TimeStepReport, auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
 PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
@@ -72,11 +72,17 @@ class Walls:
 
 
 class Engine:
-    """A 2D soft-sphere DEM system: positions in the x-y plane, rotation about z."""
+    """A 2D soft-sphere DEM system: positions in the x-y plane, rotation about z.
+
+    ``time_step``: the scene's resolved TimeStepReport (``scene.build.time_step_report``), so
+    that a run computes it once; without it (an engine built directly, as the tests and
+    benchmarks do) the engine computes its own from the particles, ``safety`` and
+    ``impact_speed``. ``dt``: a user's step, checked against either."""
 
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
-                 dt=None, safety=None, impact_speed=1.0, skin=None, skin_horizon=0,
+                 dt=None, safety=None, impact_speed=1.0, time_step: TimeStepReport | None = None,
+                 skin=None, skin_horizon=0,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
                  overlap_check=0.3, overlap_limit=0.9, speed_limit=None):
         contact.validate(shape)
@@ -105,13 +111,15 @@ class Engine:
             raise ParameterError(f"integrator = {integrator!r}: allowed {', '.join(map(repr, INTEGRATORS))}")
         self.integrator = integrator
         sizes = np.unique(self.radius)
-        m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
-        check_range("impact_speed", impact_speed, 0.0, None)
-        self.dt_report = auto_time_step(sizes, m_sizes, contact.youngs, contact.poisson,
-                                        contact.density, impact_speed,
-                                        time_step_safety(contact.model, shape, safety), contact.wall_youngs,
-                                        contact.wall_poisson, with_walls=len(self.walls.names) > 0,
-                                        shape=shape, thickness=thickness)
+        if time_step is None:
+            check_range("impact_speed", impact_speed, 0.0, None)
+            m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
+            time_step = auto_time_step(sizes, m_sizes, contact.youngs, contact.poisson,
+                                       contact.density, impact_speed,
+                                       time_step_safety(contact.model, shape, safety), contact.wall_youngs,
+                                       contact.wall_poisson, with_walls=len(self.walls.names) > 0,
+                                       shape=shape, thickness=thickness)
+        self.dt_report = time_step
         if dt is None:
             self.dt = self.dt_report.dt
         else:

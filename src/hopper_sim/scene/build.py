@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..contact.units import NORMAL_LAWS, ContactModel, calibrated
+from ..contact.units import NORMAL_LAWS, ContactModel, calibrated, time_step_safety
 from ..engine.simulation import Engine
+from ..engine.timestep import TimeStepReport, auto_time_step
 from ..materials import particle_mass_inertia
 from ..errors import ParameterError
 from .fill import (FillStopped, draw_radii, fill_angle_message, fits_a_row, row_half_width,
@@ -42,6 +43,20 @@ def density_of(cfg, radii):
         return p["density"]
     unit_mass, _ = particle_mass_inertia(radii, 1.0, p["shape"], p["thickness"])
     return p["total_mass"] / float(unit_mass.sum())
+
+
+def time_step_report(cfg, radii, density) -> TimeStepReport:
+    """The scene's automatic time step (docs/model.md#time-step): ``auto_time_step`` over the
+    distinct sizes of the fill ``radii``, pair by pair and against the walls, at the normal
+    law's safety for the shape. The one function from a scene to its step: the config's check
+    and the campaign's estimates call it, and ``build`` once, handing the report to the engine."""
+    p, m, w, t = cfg["particles"], cfg["material"], cfg["walls"], cfg["time"]
+    sizes = np.unique(radii)
+    masses, _ = particle_mass_inertia(sizes, density, p["shape"], p["thickness"])
+    return auto_time_step(sizes, masses, m["youngs"], m["poisson"], density, t["impact_speed"],
+                          time_step_safety(m["model"], p["shape"], t["safety"]),
+                          math.inf if w["youngs"] is None else w["youngs"], w["poisson"],
+                          with_walls=True, shape=p["shape"], thickness=p["thickness"])
 
 
 def contact_model(cfg, density):
@@ -115,7 +130,7 @@ def build(cfg, stop=None) -> Scene:
     t = cfg["time"]
     p, o = cfg["particles"], cfg["overlap"]
     eng = Engine(pos, radii, contact, walls=walls, shape=p["shape"], thickness=p["thickness"],
-                 gravity=(0.0, -G), dt=t["dt"], safety=t["safety"], impact_speed=t["impact_speed"],
+                 gravity=(0.0, -G), dt=t["dt"], time_step=time_step_report(cfg, radii, density),
                  skin=cfg["neighbor"]["skin"] * 2 * radii.min(),
                  skin_horizon=cfg["neighbor"]["horizon"], integrator=t["integrator"],
                  threads=cfg["threads"], chunks=cfg["chunks"], overlap_record=o["record"],

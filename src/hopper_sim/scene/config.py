@@ -13,7 +13,7 @@ import jsonschema
 import numpy as np
 import yaml
 
-from ..contact.units import NORMAL_LAWS, time_step_safety
+from ..contact.units import NORMAL_LAWS
 from ..errors import ParameterError
 
 RANDOM_CLOSE_PACKING_2D = 0.82  # settled area fraction of the bidisperse fill (measured, bench bed)
@@ -271,9 +271,9 @@ def check_scene(cfg):
     if cfg["time"]["dt"] is not None and cfg["time"]["dt"] > 0.5 * cfg["time"]["check_interval"]:
         raise ParameterError(f"time.dt = {cfg['time']['dt']} is invalid; allowed: at most half of "
                              f"time.check_interval = {cfg['time']['check_interval']}")
-    check_material(cfg)
+    report = check_material(cfg)
     if cfg["time"]["dt"] is not None:
-        check_user_dt(cfg)
+        check_user_dt(cfg, report)
     # Odd but legal: a narrow outlet is how a jam is studied, so only warn.
     small, large = min(p["diameters"]), max(p["diameters"])
     if d < small:
@@ -348,16 +348,16 @@ def _default(dotted):
 
 def _material_problem(cfg, radii):
     """What among the quantities a run derives from the material is not a finite, positive
-    float of full precision (a normal one), as a phrase, or None."""
+    float of full precision (a normal one), as a phrase, or None; and the scene's time step
+    report (``build.time_step_report``), None where it was not reached."""
     from ..contact.units import ContactModel, yield_force_for_restitution
-    from ..engine.timestep import auto_time_step
     from ..materials import effective_modulus, hertz_stiffness, particle_mass_inertia
-    from .build import density_of
+    from .build import density_of, time_step_report
 
     p, m, w, t = cfg["particles"], cfg["material"], cfg["walls"], cfg["time"]
     wall_e = math.inf if w["youngs"] is None else w["youngs"]
     sizes = np.unique(radii)
-    stage = "the density"
+    stage, report = "the density", None
     try:
         with np.errstate(all="raise"):
             density = density_of(cfg, radii)
@@ -382,10 +382,7 @@ def _material_problem(cfg, radii):
                            ("the acceleration that force gives", force / float(np.min(masses)),
                             "m s-2")]
             stage = "the time step"
-            safety = time_step_safety(m["model"], p["shape"], t["safety"])
-            report = auto_time_step(sizes, masses, m["youngs"], m["poisson"], density,
-                                    t["impact_speed"], safety, wall_e, w["poisson"], with_walls=True,
-                                    shape=p["shape"], thickness=p["thickness"])
+            report = time_step_report(cfg, radii, density)
             quantities += [("the contact time", report.hertz_time, "s"),
                            ("the Rayleigh time", report.rayleigh_time, "s"),
                            ("the time step", report.dt, "s"),
@@ -401,27 +398,27 @@ def _material_problem(cfg, radii):
                 quantities.append((stage, f_y, "N"))
     except (ArithmeticError, FloatingPointError, ValueError) as exc:
         if isinstance(exc, ParameterError):
-            return f"{stage} cannot be computed"
-        return f"computing {stage} over- or underflows a float"
+            return f"{stage} cannot be computed", report
+        return f"computing {stage} over- or underflows a float", report
     for what, value, unit in quantities:
         if not (math.isfinite(value) and value >= sys.float_info.min):
-            return f"{what} is {value:.3g} {unit}, not a finite positive number of full precision"
+            return f"{what} is {value:.3g} {unit}, not a finite positive number of full precision", report
     dt = report.dt if t["dt"] is None else t["dt"]  # a user's own: check_user_dt checks it
     if dt > 0.5 * t["check_interval"]:
         return (f"the time step is {dt:.3g} s, above half of time.check_interval = "
-                f"{t['check_interval']} s")
+                f"{t['check_interval']} s"), report
     steps = (cfg["fill"]["max_time"] + t["max_time"]) / dt
     if not steps < STEP_COUNTER:
         return (f"the run would take {steps:.3g} steps of {dt:.3g} s, past the engine's "
-                f"64-bit step counter")
+                f"64-bit step counter"), report
     from .fill import SETTLE_CHECK
 
     between = max(t["check_interval"], SETTLE_CHECK) / dt
     if between > MAX_STEPS_PER_CHECK:
         return (f"the time step of {dt:.3g} s makes {between:.3g} steps between two checks "
                 f"(time.check_interval = {t['check_interval']} s, the fill's {SETTLE_CHECK} s), "
-                f"more than the {MAX_STEPS_PER_CHECK:.0e} a stop signal may wait for")
-    return None
+                f"more than the {MAX_STEPS_PER_CHECK:.0e} a stop signal may wait for"), report
+    return None, report
 
 
 _TRIAL_ERRORS = (ArithmeticError, ValueError, TypeError, IndexError)
@@ -432,13 +429,14 @@ def check_material(cfg):
     run derives from the material (``_material_problem``) must be finite, positive and of full
     precision, the time step within half a check, the run's steps countable; the error names
     the key to change (the first of MATERIAL_KEYS whose default cures it) and, where it is one
-    number, the values allowed with the others as they are."""
+    number, the values allowed with the others as they are. Returns the scene's time step
+    report, for the check of a user's dt."""
     from .build import population
 
     radii = population(cfg, np.random.default_rng(cfg["seed"]))
-    problem = _material_problem(cfg, radii)
+    problem, report = _material_problem(cfg, radii)
     if problem is None:
-        return
+        return report
     for key, unit in MATERIAL_KEYS:
         value, default = _get(cfg, key), _default(key)
         if value == default or value is None:  # None: unset (the density beside a total mass)
@@ -448,7 +446,7 @@ def check_material(cfg):
             trial = radii if key != "particles.diameters" else population(
                 _with(fixed, "particles.fractions", _default("particles.fractions")),
                 np.random.default_rng(cfg["seed"]))
-            if _material_problem(fixed, trial) is not None:
+            if _material_problem(fixed, trial)[0] is not None:
                 continue
         except _TRIAL_ERRORS:  # that default does not fit the other keys: not the one to blame
             continue
@@ -462,7 +460,7 @@ def check_material(cfg):
         elif key == "time.dt":  # unset by default: a quarter of a check has few steps per check
             good = 0.25 * cfg["time"]["check_interval"]
         if isinstance(value, (int, float)) and isinstance(good, (int, float)) and value > 0 < good:
-            edge = _edge(lambda x: _material_problem(_with(cfg, key, x), radii) is None, good, value)
+            edge = _edge(lambda x: _material_problem(_with(cfg, key, x), radii)[0] is None, good, value)
             side = "up to" if value > good else "down to"
             allowed = f"{key} {side} about {edge:.3g} {unit}".rstrip() + " with the other keys as they are"
         else:
@@ -496,26 +494,14 @@ def _caller_level() -> int:
     return level
 
 
-def check_user_dt(cfg):
+def check_user_dt(cfg, report):
     """The engine's check of a user time.dt (refused above its stability limit, warned about
     above twice the automatic step), run here before anything is built, with the engine's own
-    rule and message: the same particle sizes and density as ``build`` draws for this seed."""
-    import numpy as np
+    rule and message, against the scene's time step ``report`` (``check_material``'s)."""
+    from ..engine.timestep import check_user_dt as check_dt
 
-    from ..engine.timestep import auto_time_step, check_user_dt
-    from ..materials import particle_mass_inertia
-    from .build import density_of, population
-
-    p, m, w, t = cfg["particles"], cfg["material"], cfg["walls"], cfg["time"]
-    radii = population(cfg, np.random.default_rng(cfg["seed"]))
-    density = density_of(cfg, radii)
-    sizes = np.unique(radii)
-    masses, _ = particle_mass_inertia(sizes, density, p["shape"], p["thickness"])
-    report = auto_time_step(sizes, masses, m["youngs"], m["poisson"], density, t["impact_speed"],
-                            time_step_safety(m["model"], p["shape"], t["safety"]), math.inf if w["youngs"] is None else w["youngs"], w["poisson"],
-                            with_walls=True, shape=p["shape"], thickness=p["thickness"])
     try:
-        check_user_dt(float(t["dt"]), report, stacklevel=_caller_level())
+        check_dt(float(cfg["time"]["dt"]), report, stacklevel=_caller_level())
     except ParameterError as exc:  # the engine's message, with the key as the config spells it
         msg = str(exc)
         raise ParameterError("time." + msg if msg.startswith("dt = ") else msg) from None
