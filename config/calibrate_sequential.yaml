@@ -19,7 +19,7 @@
 # the estimate's 95 % interval, round 2 the estimate itself; a round stops the design early once
 # that interval is within a factor 10^0.2 = 1.58 of mu_p kappa (5 % in flux at the measured
 # sensitivity, d ln flux / d ln mu_p kappa = -0.15). Five points of five cases: 25 runs, about
-# 10 core-hours at the measured throughput (campaign.calibration_cost; snakemake -n prints it). One seed a point: at full size the seeds differ by 0.1-0.4 % in empty
+# 8 core-hours at the measured throughput (campaign.calibration_cost; snakemake -n prints it). One seed a point: at full size the seeds differ by 0.1-0.4 % in empty
 # time, and the 2.9 cm windows are sized to 3 % (the proposals add seeds only where a case
 # scatters more than seed_tolerance, 3 %).
 preset:

@@ -115,3 +115,16 @@ def test_the_plates_case_runs_at_dt_and_dt_over_two():
     assert a["stable"] and b["stable"] and b["dt"] == pytest.approx(a["dt"] / 2, rel=1e-12)
     for r in (a, b):
         assert r["jams"] >= 0 and r["stop_time"] >= 0.0 and r["out"] > 0
+
+
+def test_the_disks_default_step_keeps_the_damped_collisions_restitution_within_one_percent():
+    """The disks' default safety (contact/units.py) against the elastic law integrated to 1e-11,
+    the calibration's damping (e = 0.7 at 0.5 m/s), pair and wall; the next candidate, 0.15,
+    does not meet it. The contact time lengthens at first order (the damping from the half-step
+    velocity), which the discharge study shows does not move the rate or the jams."""
+    from hopper_sim.contact.units import time_step_safety
+    from hopper_sim.verification import disk_collision_study
+
+    at_default = disk_collision_study("verlet", time_step_safety("elastic", "disk"))
+    assert (at_default.err_restitution < 0.01).all()
+    assert disk_collision_study("verlet", 0.15, speeds=(1.0,)).err_restitution.max() > 0.01

@@ -84,6 +84,30 @@ def collision_study(integrator, safety, speeds=(0.1, 0.5, 2.0), diameter=D_SMALL
     return pd.DataFrame(rows)
 
 
+def disk_collision_study(integrator, safety, speeds=(0.1, 0.5, 1.0, 2.0), diameter=D_SMALL,
+                         target=0.7, at_speed=0.5, thickness=0.0032):
+    """Relative errors of one integrator/safety on the disks' damped binary collision (the
+    elastic law, β for restitution ``target`` at ``at_speed`` on the pair, as the calibration's
+    scenes have it), pair and wall, against the same law integrated to 1e-11
+    (``contact.units.head_on``): restitution, contact time and peak overlap."""
+    from .contact.units import calibrated, head_on, reference_pair
+
+    c = calibrated(ContactModel(model="elastic", friction=0.0, wall_friction=0.0), target, at_speed,
+                   diameter=diameter, shape="disk", thickness=thickness)
+    rows = []
+    for wall in (False, True):
+        m_star, r_star, r_sum, e_star = reference_pair(c, diameter, None, wall, "disk", thickness)
+        for v in speeds:
+            e, t_c, a_max = head_on("elastic", "disk", c, v, m_star, r_star, r_sum, e_star, thickness)
+            res = collide(c, diameter, speed=v, wall=wall, shape="disk", thickness=thickness,
+                          integrator=integrator, safety=safety)
+            rows.append(dict(integrator=integrator, safety=safety, wall=wall, speed=v, dt=res.dt,
+                             restitution=e, err_restitution=abs(res.restitution / e - 1),
+                             err_contact_time=abs(res.contact_time / t_c - 1),
+                             err_max_overlap=abs(res.max_overlap / a_max - 1)))
+    return pd.DataFrame(rows)
+
+
 DISCHARGE_SCENE = {
     "container": {"width": 0.12, "height": 0.3},
     "hopper": {"angle": 60.0, "opening": 0.035},

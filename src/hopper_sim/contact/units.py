@@ -54,9 +54,10 @@ class NormalLaw:
     source: str
     calibrate: object = field(default=None, compare=False, repr=False)
     # Default dt = safety x min(contact time, Rayleigh time), per shape: the cheapest of
-    # 0.2, 0.1, 0.05, 0.04 whose restitution stays within 1 % of a finely resolved collision's
-    # at 0.1-2 m/s, pair and wall (docs/model.md#time-step). A damping force that starts with a
-    # jump at first touch (the restitution law; on disks even more) converges at first order.
+    # 0.2, 0.125, 0.1, 0.05, 0.04 whose restitution stays within 1 % of a finely resolved
+    # collision's at 0.1-2 m/s, pair and wall (docs/model.md#time-step). A damping force that
+    # starts with a jump at first touch (the restitution law; on disks even more) converges at
+    # first order.
     safety: dict = field(default_factory=dict)
 
 
@@ -238,7 +239,12 @@ NORMAL_LAWS = {
     "elastic": NormalLaw(
         "elastic", laws.ELASTIC, ("sphere", "disk"), 0, (DAMPING,), "damping",
         "thesis eq. 2.5: Hertz (disks: line contact) + β α α̇", damping_for_restitution,
-        {"sphere": 0.2, "disk": 0.1}),
+        # Disks (the calibration's scenes): 0.125 is the largest whose restitution error stays
+        # below 1 % (0.96 % at most over 0.05-3 m/s, pair and wall; 0.15 reaches 1.4 %) and
+        # whose discharge rate, jams and stop time with plates differ from half the step by
+        # less than the seeds resolve (docs/model.md#disk-time-step). Velocity Verlet:
+        # verlet_predicted halves the contact-time error but doubles the restitution's.
+        {"sphere": 0.2, "disk": 0.125}),
     "plastic": NormalLaw(
         "plastic", laws.PLASTIC, ("sphere",), laws.PLASTIC_HISTORY, (YIELD,), "yield_force",
         "Thornton & Ning (1998), thesis eqs. 2.6-2.8", yield_force_for_restitution,
