@@ -18,7 +18,7 @@ from ..thesis import STANDARD_GRAVITY
 from . import kernel, team
 from .neighbors import empty_pair_list, empty_scratch_rows, rebuild_lists, renumbered_pair_list
 from .ordering import ORDERS, locality_order
-from .timestep import auto_time_step, check_user_dt
+from .timestep import TimeStepReport, auto_time_step, check_user_dt
 
 WALL_SLOTS = 6
 PARKING = (1.0e4, -1.0e4)  # m: where particles that have left are kept, out of every contact
@@ -79,11 +79,17 @@ class Engine:
     slots; with ``sort_every`` > 0 the particles change slots every so many steps
     (``renumber``), and ``ids[slot]`` is the particle (its index as given) in each. ``by_id``
     and ``slots`` translate; what the engine reports (``max_overlap_particle``, the particle
-    an error names) is by particle."""
+    an error names) is by particle.
+
+    ``time_step``: the scene's resolved TimeStepReport (``scene.build.time_step_report``), so
+    that a run computes it once; without it (an engine built directly, as the tests and
+    benchmarks do) the engine computes its own from the particles, ``safety`` and
+    ``impact_speed``. ``dt``: a user's step, checked against either."""
 
     def __init__(self, pos, radius, contact: ContactModel, walls: Walls | None = None,
                  vel=None, omega=None, shape="sphere", thickness=None, gravity=(0.0, -STANDARD_GRAVITY),
-                 dt=None, safety=None, impact_speed=1.0, skin=None, skin_horizon=0,
+                 dt=None, safety=None, impact_speed=1.0, time_step: TimeStepReport | None = None,
+                 skin=None, skin_horizon=0,
                  integrator="verlet", threads=None, chunks=4, overlap_record=0.1,
                  overlap_check=0.3, overlap_limit=0.9, speed_limit=None, sort_every=0,
                  sort_order="rows"):
@@ -116,13 +122,15 @@ class Engine:
             raise ParameterError(f"integrator = {integrator!r}: allowed {', '.join(map(repr, INTEGRATORS))}")
         self.integrator = integrator
         sizes = np.unique(self.radius)
-        m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
-        check_range("impact_speed", impact_speed, 0.0, None)
-        self.dt_report = auto_time_step(sizes, m_sizes, contact.youngs, contact.poisson,
-                                        contact.density, impact_speed,
-                                        time_step_safety(contact.model, shape, safety), contact.wall_youngs,
-                                        contact.wall_poisson, with_walls=len(self.walls.names) > 0,
-                                        shape=shape, thickness=thickness)
+        if time_step is None:
+            check_range("impact_speed", impact_speed, 0.0, None)
+            m_sizes, _ = particle_mass_inertia(sizes, contact.density, shape, thickness)
+            time_step = auto_time_step(sizes, m_sizes, contact.youngs, contact.poisson,
+                                       contact.density, impact_speed,
+                                       time_step_safety(contact.model, shape, safety), contact.wall_youngs,
+                                       contact.wall_poisson, with_walls=len(self.walls.names) > 0,
+                                       shape=shape, thickness=thickness)
+        self.dt_report = time_step
         if dt is None:
             self.dt = self.dt_report.dt
         else:
