@@ -61,7 +61,7 @@ rule jamming_survival:  # tau and <s> per D/d: time and particles to the first j
         f"{LOGS}/analyse/jamming_survival.log",
     params:
         code=ANALYSIS_CODE,
-        studies=[],
+        studies="[]",  # JSON, as the survival rule passes its studies
     script:
         "../scripts/survival.py"
 
