@@ -223,14 +223,13 @@ def _arches(args):
               f"load {load}; releases: {rel or 'none'}")
 
 
-def build_parser():
-    from . import __version__
+def _json_flag(parser, text="print one JSON object instead of key-value lines"):
+    parser.add_argument("--json", action="store_true", help=text)
+
+
+def _add_collide(sub):
     from .contact.units import NORMAL_LAWS, ROLLING_LAWS, SHAPES
     from .thesis import SMALL_DIAMETER_M
-
-    p = Parser(prog="hopper-sim", description=__doc__)
-    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts,beverloo,arches}")
 
     c = sub.add_parser("collide", help="one binary (or particle-wall) impact on the real engine",
                        description="One binary (or particle-wall) impact on the real engine; the "
@@ -272,8 +271,12 @@ def build_parser():
                         "when --damping / --yield-force is not given)")
     c.add_argument("--at-speed", type=positive("--at-speed"), default=None,
                    help="m/s, the speed of --target-restitution (default: none; required with it)")
-    c.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    _json_flag(c)
     c.set_defaults(func=_collide)
+
+
+def _add_bench(sub):
+    from .contact.units import NORMAL_LAWS
 
     b = sub.add_parser("bench", help="throughput on a settled dense bed of the thesis mixture",
                        description="Throughput (particle-steps per second) on a settled dense bed of "
@@ -288,9 +291,11 @@ def build_parser():
     b.add_argument("--model", choices=[n for n, u in NORMAL_LAWS.items() if "sphere" in u.shapes],
                    default="plastic", help="normal law")
     b.add_argument("--friction", type=finite("--friction"), default=0.5, help="mu, particles and walls")
-    b.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    _json_flag(b)
     b.set_defaults(func=_bench)
 
+
+def _add_movie(sub):
     m = sub.add_parser("movie", help="an MP4 movie of a run file (walls, particles coloured by speed or size)",
                        description="An MP4 movie (H.264) of a run file's frames: the walls it stores, the "
                                    "particles coloured by speed or size, a time stamp. Uses the ffmpeg "
@@ -317,9 +322,11 @@ def build_parser():
                         "centre under the 99th percentile of the movie's contact forces)")
     m.add_argument("--width", type=integer_at_least("--width", 64), default=480,
                    help="frame width in pixels (rounded to a multiple of 16)")
-    m.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    _json_flag(m)
     m.set_defaults(func=_movie)
 
+
+def _add_flux_ratio(sub):
     f = sub.add_parser("flux-ratio", help="a calibration's box correction from runs of one model and case",
                        description="The box correction of calibration.flux_ratio at one case: the "
                                    "full-size runs' flux over the whole discharge (their particles' "
@@ -329,9 +336,11 @@ def build_parser():
                                    "standard error from the seed scatter of each side.")
     f.add_argument("--full", nargs="+", required=True, help="emptied full-size run files")
     f.add_argument("--small", nargs="+", required=True, help="run files in the calibration's container")
-    f.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    _json_flag(f)
     f.set_defaults(func=_flux_ratio)
 
+
+def _add_flux_parts(sub):
     fp = sub.add_parser("flux-parts", help="a run's mass flux over successive parts of its discharge",
                         description="Each run's discharged mass cut at the given fractions: the mass "
                                     "flux (g/s) and the seconds of each part, from the plate's "
@@ -342,9 +351,11 @@ def build_parser():
     fp.add_argument("runs", nargs="+", help="run files")
     fp.add_argument("--at", nargs="+", type=float, default=[0.1, 0.5, 0.9],
                     help="the fractions of the discharged mass that cut the parts")
-    fp.add_argument("--json", action="store_true", help="print one JSON object per run instead of key-value lines")
+    _json_flag(fp, text="print one JSON object per run instead of key-value lines")
     fp.set_defaults(func=_flux_parts)
 
+
+def _add_beverloo(sub):
     bv = sub.add_parser("beverloo", help="the Beverloo fit of one model's runs beside the experiment's lines",
                         description="One kd and a slope per angle fitted to flux^(2/3) against the "
                                     "opening over the given runs of one model and container, each "
@@ -357,9 +368,11 @@ def build_parser():
                     help="each run's flux: its fill over its empty time, stops at jams included (the "
                          "experiment's own measure), over that time less the stops between each jam "
                          "and the tap that freed it, or its steady rate over 20-80 %% of the discharge")
-    bv.add_argument("--json", action="store_true", help="print one JSON object instead of key-value lines")
+    _json_flag(bv)
     bv.set_defaults(func=_beverloo)
 
+
+def _add_arches(sub):
     ar = sub.add_parser("arches", help="the arch that blocked the outlet at each jam of a run",
                         description="The arch census of a run file: at each jam, the chain of "
                                     "load-bearing contacts across the outlet (hopper_sim.scene.arches): "
@@ -367,12 +380,24 @@ def build_parser():
                                     "the load on its feet, and whether each release broke it. A run "
                                     "without jams has an empty census.")
     ar.add_argument("run", help="run file (netCDF)")
-    ar.add_argument("--json", action="store_true",
-                    help="print a JSON list, one object per jam (jam, time, members, x, y, radius, span, "
-                         "max_bond_angle, ...)")
+    _json_flag(ar, text="print a JSON list, one object per jam (jam, time, members, x, y, radius, span, "
+                        "max_bond_angle, ...)")
     ar.set_defaults(func=_arches)
 
-    run_command.add_parsers(sub)  # run | validate
+
+# The subcommands in the order --help lists them: each adds its parser (arguments, handler).
+SUBCOMMANDS = (_add_collide, _add_bench, _add_movie, _add_flux_ratio, _add_flux_parts, _add_beverloo,
+               _add_arches, run_command.add_parsers)  # the last: run | validate
+
+
+def build_parser():
+    from . import __version__
+
+    p = Parser(prog="hopper-sim", description=__doc__)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,validate,collide,bench,movie,flux-ratio,flux-parts,beverloo,arches}")
+    for add in SUBCOMMANDS:
+        add(sub)
     return p
 
 
