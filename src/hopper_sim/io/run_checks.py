@@ -44,6 +44,7 @@ import json
 import math
 import numbers
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -246,139 +247,221 @@ def check_run(ds, path, remake=None):
         _fail(path, f"values of the wrong kind ({type(exc).__name__}: {text[:160]})", remake)
 
 
-def _check_run(ds, path, remake):
+@dataclass
+class _RunUnderCheck:
+    """A run file under check, and what the checks so far found sound that later ones read."""
+    ds: xr.Dataset
+    path: object
+    remake: str | None
+    status: str | None = None
+    scene: dict | None = None
+    end: float | None = None
+    exits: np.ndarray | None = None
+    jams: np.ndarray | None = None
+    restarts: np.ndarray | None = None
+
+    def fail(self, problem):
+        _fail(self.path, problem, self.remake)
+
+    def times(self, name, what):
+        return _times(self.ds, name, self.end, self.path, self.remake, what)
+
+    def whole(self, name):
+        return _int_scalar(self.ds, name, self.path, self.remake)
+
+
+def _plural(names) -> str:
+    return f"{'s' if len(names) > 1 else ''} {', '.join(names)}"
+
+
+def _has_attributes_and_variables(run):
+    ds = run.ds
     missing = [a for a in ATTRS if a not in ds.attrs]
     if missing:
-        _fail(path, f"missing attribute{'s' if len(missing) > 1 else ''} {', '.join(missing)}", remake)
+        run.fail(f"missing attribute{_plural(missing)}")
     missing = [v for v in VARIABLES if v not in ds.variables]
     if missing:
-        _fail(path, f"missing variable{'s' if len(missing) > 1 else ''} {', '.join(missing)}", remake)
+        run.fail(f"missing variable{_plural(missing)}")
     for name, dims in VARIABLES.items():
         if tuple(ds[name].dims) != dims:
-            _fail(path, f"{name} has dimensions {tuple(ds[name].dims)}, expected {dims}", remake)
+            run.fail(f"{name} has dimensions {tuple(ds[name].dims)}, expected {dims}")
 
-    status = ds.attrs["status"]
+
+def _known_status(run):
+    status = run.ds.attrs["status"]
     if not isinstance(status, str) or status not in STATUSES:
-        _fail(path, f"status {status!r} is not one of {', '.join(STATUSES)}", remake)
+        run.fail(f"status {status!r} is not one of {', '.join(STATUSES)}")
+    run.status = status
+
+
+def _readable_scene(run):
     try:
-        scene = yaml.safe_load(ds.attrs["scene"])
+        scene = yaml.safe_load(run.ds.attrs["scene"])
     except (yaml.YAMLError, TypeError, AttributeError):
         scene = None
     if not isinstance(scene, dict):
-        _fail(path, "the scene attribute is not a YAML mapping", remake)
-    _check_scene_keys(scene, path, remake)
+        run.fail("the scene attribute is not a YAML mapping")
+    _check_scene_keys(scene, run.path, run.remake)
+    run.scene = scene
+
+
+def _step_attributes(run):
+    """dt > 0 and steps >= 0."""
     for attr in ("dt", "steps"):
         try:
-            val = float(ds.attrs[attr])
+            val = float(run.ds.attrs[attr])
         except (TypeError, ValueError):
             val = float("nan")
         if not (np.isfinite(val) and (val > 0 if attr == "dt" else val >= 0)):
-            _fail(path, f"attribute {attr} is {ds.attrs[attr]!r}, expected a "
-                        f"{'positive' if attr == 'dt' else 'non-negative'} number", remake)
+            run.fail(f"attribute {attr} is {run.ds.attrs[attr]!r}, expected a "
+                     f"{'positive' if attr == 'dt' else 'non-negative'} number")
 
-    n = ds.sizes["atom"]
-    if n == 0:
-        _fail(path, "the run has no particles (atom dimension of size 0)", remake)
+
+def _particles(run):
+    """At least one particle, each of positive radius and mass."""
+    if run.ds.sizes["atom"] == 0:
+        run.fail("the run has no particles (atom dimension of size 0)")
     for name in ("radius", "mass"):
-        a = np.asarray(ds[name].values, float)
+        a = np.asarray(run.ds[name].values, float)
         if not np.all(np.isfinite(a) & (a > 0)):
             k = int(np.flatnonzero(~(np.isfinite(a) & (a > 0)))[0])
-            _fail(path, f"{name}[{k}] is {a[k]}, not a positive number", remake)
+            run.fail(f"{name}[{k}] is {a[k]}, not a positive number")
 
-    end = float(ds.end_time)
+
+def _end_time(run):
+    end = float(run.ds.end_time)
     if not (np.isfinite(end) and end >= 0):
-        _fail(path, f"end_time is {end} s, not a finite non-negative time", remake)
+        run.fail(f"end_time is {end} s, not a finite non-negative time")
+    run.end = end
 
-    # Exits: times, particles, counts.
-    exits = _times(ds, "exit_time", end, path, remake, "exit")
-    who = np.asarray(ds.exit_particle.values)
+
+def _exits(run):
+    """Exit times within the run, each of a particle of the run that leaves once."""
+    n = run.ds.sizes["atom"]
+    run.exits = run.times("exit_time", "exit")
+    who = np.asarray(run.ds.exit_particle.values)
     if who.dtype.kind not in "iu":
-        _fail(path, f"exit_particle has type {who.dtype}, expected integer particle indices", remake)
+        run.fail(f"exit_particle has type {who.dtype}, expected integer particle indices")
     if who.size and (who.min() < 0 or who.max() >= n):
         k = int(np.flatnonzero((who < 0) | (who >= n))[0])
-        _fail(path, f"exit_particle[{k}] is {int(who[k])}, outside the particles 0..{n - 1}", remake)
+        run.fail(f"exit_particle[{k}] is {int(who[k])}, outside the particles 0..{n - 1}")
     uniq, counts = np.unique(who, return_counts=True)
     if np.any(counts > 1):
         p = int(uniq[counts > 1][0])
-        _fail(path, f"particle {p} leaves {int(counts[uniq == p][0])} times in exit_particle", remake)
-    discharged = _int_scalar(ds, "discharged_particles", path, remake)
-    residual = _int_scalar(ds, "residual_particles", path, remake)
-    if discharged != exits.size:
-        _fail(path, f"discharged_particles is {discharged} but {exits.size} exits are recorded", remake)
-    if residual < 0 or residual + discharged != n:
-        _fail(path, f"residual_particles {residual} + discharged_particles {discharged} = "
-                    f"{residual + discharged}, not the {n} particles of the run", remake)
+        run.fail(f"particle {p} leaves {int(counts[uniq == p][0])} times in exit_particle")
 
-    # Jams, restarts, kicks.
-    n_jams = _int_scalar(ds, "n_jams", path, remake)
-    n_kicks = _int_scalar(ds, "n_kicks", path, remake)
+
+def _particle_counts(run):
+    """The discharged particles are the exits; with the residual ones, every particle."""
+    n = run.ds.sizes["atom"]
+    discharged, residual = run.whole("discharged_particles"), run.whole("residual_particles")
+    if discharged != run.exits.size:
+        run.fail(f"discharged_particles is {discharged} but {run.exits.size} exits are recorded")
+    if residual < 0 or residual + discharged != n:
+        run.fail(f"residual_particles {residual} + discharged_particles {discharged} = "
+                 f"{residual + discharged}, not the {n} particles of the run")
+
+
+def _event_times(run):
+    """The jam and kick counts match their times; jam, restart and kick times within the run."""
+    ds = run.ds
+    n_jams, n_kicks = run.whole("n_jams"), run.whole("n_kicks")
     if n_jams != ds.sizes["jam"]:
-        _fail(path, f"n_jams is {n_jams} but {ds.sizes['jam']} jam times are recorded", remake)
+        run.fail(f"n_jams is {n_jams} but {ds.sizes['jam']} jam times are recorded")
     if n_kicks != ds.sizes["kick"]:
-        _fail(path, f"n_kicks is {n_kicks} but {ds.sizes['kick']} kick times are recorded", remake)
-    jams = _times(ds, "jam_time", end, path, remake, "jam")
-    restarts = _times(ds, "restart_time", end, path, remake, "restart")
-    _times(ds, "kick_time", end, path, remake, "kick")
+        run.fail(f"n_kicks is {n_kicks} but {ds.sizes['kick']} kick times are recorded")
+    run.jams = run.times("jam_time", "jam")
+    run.restarts = run.times("restart_time", "restart")
+    run.times("kick_time", "kick")
     released = np.asarray(ds.kick_released.values)
     if released.size and not np.all(np.isin(released, (0, 1))):
-        _fail(path, f"kick_released holds {sorted(set(released.tolist()) - {0, 1})}, expected 0 or 1",
-              remake)
-    detected = np.asarray(ds.jam_detected.values, float)
+        run.fail(f"kick_released holds {sorted(set(released.tolist()) - {0, 1})}, expected 0 or 1")
+
+
+def _jam_detection(run):
+    """Each jam detected after it happened and before the run's end."""
+    detected = np.asarray(run.ds.jam_detected.values, float)
     if not np.all(np.isfinite(detected)):
         k = int(np.flatnonzero(~np.isfinite(detected))[0])
-        _fail(path, f"jam_detected[{k}] is {detected[k]}, not a finite time", remake)
-    early = np.flatnonzero(detected < jams)
+        run.fail(f"jam_detected[{k}] is {detected[k]}, not a finite time")
+    early = np.flatnonzero(detected < run.jams)
     if early.size:
         k = int(early[0])
-        x, y = _fmt(detected[k], jams[k])
-        _fail(path, f"jam {k} is detected at {x} s, before it happened at {y} s", remake)
-    late = np.flatnonzero(detected > end)
+        x, y = _fmt(detected[k], run.jams[k])
+        run.fail(f"jam {k} is detected at {x} s, before it happened at {y} s")
+    late = np.flatnonzero(detected > run.end)
     if late.size:
         k = int(late[0])
-        x, y = _fmt(detected[k], end)
-        _fail(path, f"jam {k} is detected at {x} s, after the end of the run at {y} s", remake)
+        x, y = _fmt(detected[k], run.end)
+        run.fail(f"jam {k} is detected at {x} s, after the end of the run at {y} s")
+
+
+def _flow_intervals(run):
+    """Restarts and jams alternate from a restart at t = 0 (the module's docstring)."""
+    jams, restarts = run.jams, run.restarts
     if restarts.size == 0 or restarts[0] != 0.0:
         first = "none" if restarts.size == 0 else f"{_fmt(restarts[0])[0]} s"
-        _fail(path, f"the first flow interval must start at t = 0, restart_time[0] is {first}", remake)
+        run.fail(f"the first flow interval must start at t = 0, restart_time[0] is {first}")
     if restarts.size not in (jams.size, jams.size + 1):
-        _fail(path, f"{restarts.size} restarts for {jams.size} jams: each flow interval starts at "
-                    f"a restart and all but the last end in a jam", remake)
+        run.fail(f"{restarts.size} restarts for {jams.size} jams: each flow interval starts at "
+                 f"a restart and all but the last end in a jam")
     for k in range(jams.size):
         if jams[k] < restarts[k]:
             x, y = _fmt(jams[k], restarts[k])
-            _fail(path, f"jam {k} at {x} s is before the restart of its flow interval at {y} s", remake)
+            run.fail(f"jam {k} at {x} s is before the restart of its flow interval at {y} s")
         if k + 1 < restarts.size and restarts[k + 1] < jams[k]:
             x, y = _fmt(restarts[k + 1], jams[k])
-            _fail(path, f"restart {k + 1} at {x} s is before the jam {k} it follows at {y} s", remake)
+            run.fail(f"restart {k + 1} at {x} s is before the jam {k} it follows at {y} s")
 
-    # Outcome.
-    emptied = _int_scalar(ds, "emptied", path, remake)
+
+def _outcome(run):
+    """The emptied flag agrees with the status; an emptied run's empty time lies after its last
+    jam and restart and fits its exits, any other run's is NaN."""
+    emptied = run.whole("emptied")
+    status = run.status
     if emptied not in (0, 1):
-        _fail(path, f"emptied is {emptied}, expected 0 or 1", remake)
+        run.fail(f"emptied is {emptied}, expected 0 or 1")
     if bool(emptied) != (status == "emptied"):
-        _fail(path, f"emptied is {emptied} but the status is {status!r}", remake)
-    empty = float(ds.empty_time)
-    if status == "emptied":
-        if not np.isfinite(empty):
-            _fail(path, f"an emptied run has empty_time {empty}", remake)
-        if empty < 0 or empty > end:
-            x, y = _fmt(empty, end)
-            _fail(path, f"empty_time {x} s is outside the run, [0, {y}] s", remake)
-        if jams.size and empty < jams[-1]:
-            x, y = _fmt(empty, jams[-1])
-            _fail(path, f"empty_time {x} s is before the last jam at {y} s", remake)
-        if empty < restarts[-1]:
-            x, y = _fmt(empty, restarts[-1])
-            _fail(path, f"empty_time {x} s is before the last restart at {y} s", remake)
-        _check_empty_time(ds, scene, exits, empty, path, remake)
-    elif not np.isnan(empty):
-        _fail(path, f"a run with status {status!r} has empty_time {_fmt(empty)[0]} s, expected NaN "
-                    f"(not emptied)", remake)
+        run.fail(f"emptied is {emptied} but the status is {status!r}")
+    empty = float(run.ds.empty_time)
+    if status != "emptied":
+        if not np.isnan(empty):
+            run.fail(f"a run with status {status!r} has empty_time {_fmt(empty)[0]} s, expected NaN "
+                     f"(not emptied)")
+        return
+    if not np.isfinite(empty):
+        run.fail(f"an emptied run has empty_time {empty}")
+    if empty < 0 or empty > run.end:
+        x, y = _fmt(empty, run.end)
+        run.fail(f"empty_time {x} s is outside the run, [0, {y}] s")
+    if run.jams.size and empty < run.jams[-1]:
+        x, y = _fmt(empty, run.jams[-1])
+        run.fail(f"empty_time {x} s is before the last jam at {y} s")
+    if empty < run.restarts[-1]:
+        x, y = _fmt(empty, run.restarts[-1])
+        run.fail(f"empty_time {x} s is before the last restart at {y} s")
+    _check_empty_time(run.ds, run.scene, run.exits, empty, run.path, run.remake)
 
-    if "time" in ds.variables:
-        _times(ds, "time", end, path, remake, "frame")
-    if "frame" in ds.dims:
-        _check_trajectory(ds, path, remake)
+
+def _frames(run):
+    """Frame times within the run; with frames, the AMBER layout."""
+    if "time" in run.ds.variables:
+        run.times("time", "frame")
+    if "frame" in run.ds.dims:
+        _check_trajectory(run.ds, run.path, run.remake)
+
+
+# check_run's checks, in order: each refuses with one line, and may record on the run what it
+# found sound for the checks after it (the status, the scene, the end time, the event times).
+RUN_CHECKS = (_has_attributes_and_variables, _known_status, _readable_scene, _step_attributes,
+              _particles, _end_time, _exits, _particle_counts, _event_times, _jam_detection,
+              _flow_intervals, _outcome, _frames)
+
+
+def _check_run(ds, path, remake):
+    run = _RunUnderCheck(ds, path, remake)
+    for check in RUN_CHECKS:
+        check(run)
 
 
 def _check_scene_keys(scene, path, remake):
@@ -433,7 +516,7 @@ def _check_trajectory(ds, path, remake):
                     f"(a run file of an older layout?)", remake)
     missing = [v for v in FRAME_VARIABLES if v not in ds.variables]
     if missing:
-        _fail(path, f"missing variable{'s' if len(missing) > 1 else ''} {', '.join(missing)}", remake)
+        _fail(path, f"missing variable{_plural(missing)}", remake)
     if "time" not in ds.coords:
         _fail(path, "time is not a coordinate of the frames", remake)
     present = {k: d for k, d in TRAJECTORY.items() if k in ds.variables}
