@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -462,86 +463,132 @@ def _optional(value):
     return paths[0] if paths else None
 
 
-def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, avalanche_tail=None,
-                 jam_probability=None, jamming_tau=None, jamming_laws=None, release_study=None,
-                 calibration=None, movie=None, thesis_cost=None, full_size=None, release_runs=None,
-                 arches=None, arch_releases=None, jamming_arches=None, jamming_arch_walk=None,
-                 **_redraw_when_changed):
-    """report.md from the preset's tables (paths); the optional ones are None or an empty list
-    when the preset has no such part. Further inputs (the figures, the intervals) are accepted
-    only so that the report is remade when they change."""
-    runs = pd.read_csv(runs)
-    bev = pd.read_csv(beverloo)
-    tau = pd.read_csv(tau)
-    law = pd.read_csv(law)
-    preset = config.get("preset", {})
-    lines = [f"# hopper_sim campaign report: {preset.get('name', 'preset')}\n",
-             preset.get("description", "").strip() + "\n"]
-    if preset.get("quick", False):
+# Inputs of write_report that only some presets have: a path, or None or an empty list.
+OPTIONAL_INPUTS = ("laws", "avalanche_tail", "jam_probability", "jamming_tau", "jamming_laws",
+                   "release_study", "calibration", "movie", "thesis_cost", "full_size", "release_runs",
+                   "arches", "arch_releases", "jamming_arches", "jamming_arch_walk")
+
+
+@dataclass
+class ReportInputs:
+    """What the report's sections read: the config, the tables every preset has, the optional
+    inputs by name, and the two things several sections share (the grid's scene, the
+    full-size runs)."""
+    config: dict
+    runs: pd.DataFrame
+    beverloo: pd.DataFrame
+    tau: pd.DataFrame
+    law: pd.DataFrame
+    inputs: dict
+    scene: dict = field(init=False)
+    full: pd.DataFrame | None = field(init=False)
+
+    def __post_init__(self):
+        self.scene = campaign.scene_for(self.config, **campaign.runs(self.config)[0])
+        self.full = self.table("full_size")
+
+    @property
+    def preset(self) -> dict:
+        return self.config.get("preset", {})
+
+    def path(self, name):
+        """The path of optional input ``name``, or None where the preset has no such part."""
+        if name not in OPTIONAL_INPUTS:
+            raise KeyError(f"{name} is not one of the report's optional inputs")
+        return _optional(self.inputs.get(name))
+
+    def table(self, name) -> pd.DataFrame | None:
+        path = self.path(name)
+        return pd.read_csv(path) if path else None
+
+
+def _header(r: ReportInputs) -> list[str]:
+    """Title, the preset's description and the scene the grid runs."""
+    lines = [f"# hopper_sim campaign report: {r.preset.get('name', 'preset')}\n",
+             r.preset.get("description", "").strip() + "\n"]
+    if r.preset.get("quick", False):
         lines.append(
             "> **This is the quick preset**: a scaled-down hopper with the thesis' particles and contact "
             "laws. The full study is `snakemake -j2 --configfile config/thesis.yaml` (docs/workflow.md#presets).\n")
-    scene = campaign.scene_for(config, **campaign.runs(config)[0])
+    scene = r.scene
     c, p = scene["container"], scene["particles"]
     lines.append(f"Scene: container {100 * c['width']:g} cm wide, {p['count']} particles "
                  f"(d = {', '.join(f'{100 * d:g}' for d in p['diameters'])} cm, number fractions "
                  f"{', '.join(map(str, p['fractions']))}), E = {scene['material']['youngs']:g} Pa, "
                  f"ν = {scene['material']['poisson']}, μ = {scene['friction']['particle']} (particle), "
                  f"{scene['friction']['wall']} (wall); β or F_y from e = {scene['material']['restitution']['target']} "
-                 f"at {scene['material']['restitution']['at_speed']} m/s. {len(runs)} runs.\n")
+                 f"at {scene['material']['restitution']['at_speed']} m/s. {len(r.runs)} runs.\n")
+    return lines
 
-    lines.append("## Empty time and jams\n")
-    lines.append("Empty times are for this preset's fill; the figure scales them by 8750/N to the thesis' fill.\n")
-    summ = runs.groupby(["model", "angle", "opening"]).agg(
-        runs=("seed", "size"), emptied=("emptied", "sum"), empty_time=("empty_time", "mean"),
-        jams=("n_jams", "mean"), steady_rate_g_s=("steady_mass_rate", lambda s: 1e3 * s.mean()),
-        thesis_flux_g_s=("thesis_flux", "mean")).reset_index()
-    summ["opening"] = 100 * summ["opening"]
-    lines.append(_md(summ.rename(columns={"opening": "D (cm)", "angle": "θ (deg)", "empty_time": "empty time (s)"})))
-    full_table = _optional(full_size)
-    full = pd.read_csv(full_table) if full_table else None
-    ref_rows = []
+
+def _quoted_empty_times(r: ReportInputs) -> pd.DataFrame:
+    """The thesis' quoted cases: experiment, thesis DEM and ours (scaled to 8750 particles, and
+    at full size where the preset ran them)."""
+    def at_case(table, q):
+        return table[np.isclose(table.angle, q["angle_deg"]) & np.isclose(100 * table.opening, q["opening"])]
+
+    rows = []
     for q in empty_time_reference():
-        def at_case(table):
-            return table[np.isclose(table.angle, q["angle_deg"]) & np.isclose(100 * table.opening, q["opening"])]
-        g = at_case(runs)
+        g = at_case(r.runs, q)
         for model in ("plastic", "elastic"):
             ours = g[g.model == model]
             val = (ours.empty_time * THESIS_PARTICLES / ours.particles).mean() if len(ours) else np.nan
             row = {"θ (deg)": q["angle_deg"], "D (cm)": q["opening"], "model": model,
                    "experiment (s)": q["experiment"], "thesis DEM (s)": q[model],
                    "ours, scaled to 8750 (s)": f"{val:.2f}" if np.isfinite(val) else "not in this preset"}
-            if full is not None:
-                big = at_case(full)
+            if r.full is not None:
+                big = at_case(r.full, q)
                 big = big[(big.model == model) & big.emptied.astype(bool)]
                 row["ours at full size (s)"] = f"{big.empty_time.mean():.2f}" if len(big) else "not run"
-            ref_rows.append(row)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _empty_times(r: ReportInputs) -> list[str]:
+    """Empty time and jams per case, then the quoted cases beside the thesis' numbers."""
+    lines = ["## Empty time and jams\n",
+             "Empty times are for this preset's fill; the figure scales them by 8750/N to the thesis' fill.\n"]
+    summ = r.runs.groupby(["model", "angle", "opening"]).agg(
+        runs=("seed", "size"), emptied=("emptied", "sum"), empty_time=("empty_time", "mean"),
+        jams=("n_jams", "mean"), steady_rate_g_s=("steady_mass_rate", lambda s: 1e3 * s.mean()),
+        thesis_flux_g_s=("thesis_flux", "mean")).reset_index()
+    summ["opening"] = 100 * summ["opening"]
+    lines.append(_md(summ.rename(columns={"opening": "D (cm)", "angle": "θ (deg)", "empty_time": "empty time (s)"})))
     lines.append("Quoted empty times (docs/model.md#thesis-numbers) beside ours. Scaling a smaller fill's empty time by 8750/N "
                  "overstates it somewhat (the final emptying of the funnel weighs more in a small fill)"
-                 + ("; the full-size study's runs need no scaling (section below).\n" if full is not None
+                 + ("; the full-size study's runs need no scaling (section below).\n" if r.full is not None
                     else "; `config/thesis.yaml` runs these cases at full size.\n"))
-    lines.append(_md(pd.DataFrame(ref_rows)))
-    if full is not None:
-        lines.extend(full_size_section(full))
+    lines.append(_md(_quoted_empty_times(r)))
+    if r.full is not None:
+        lines.extend(full_size_section(r.full))
     lines.append("![empty time](figures/empty_time.png)\n")
+    return lines
 
-    lines.append("## Beverloo fits\n")
-    lines.append("One kd shared by all angles, one slope per angle, 95 % intervals. `thesis_flux` is the "
-                 f"thesis' definition (its {TOTAL_MASS_G:g} g over the empty time, per particle discharged), fitted "
-                 "against D in cm so that kd and the slopes sit beside the published numbers; `area_rate` is "
-                 "the measured steady 2D volumetric rate V (m²/s) against D (m), with C = s^(3/2)/g^(1/2).\n")
+
+def _beverloo(r: ReportInputs) -> list[str]:
+    """The Beverloo fits, ours and the published ones, with their intervals."""
+    lines = ["## Beverloo fits\n",
+             "One kd shared by all angles, one slope per angle, 95 % intervals. `thesis_flux` is the "
+             f"thesis' definition (its {TOTAL_MASS_G:g} g over the empty time, per particle discharged), fitted "
+             "against D in cm so that kd and the slopes sit beside the published numbers; `area_rate` is "
+             "the measured steady 2D volumetric rate V (m²/s) against D (m), with C = s^(3/2)/g^(1/2).\n"]
     rows = []
-    for _, r in bev.iterrows():
-        rows.append({"source": r.source, "model": r.model if isinstance(r.model, str) else "",
-                     "quantity": r.quantity, "θ (deg)": r.angle,
-                     "kd": _ci(r.kd, r.get("kd_lo", np.nan), r.get("kd_hi", np.nan)),
-                     "slope": _ci(r.slope, r.get("slope_lo", np.nan), r.get("slope_hi", np.nan)),
-                     "C": _ci(r.get("C", np.nan), r.get("C_lo", np.nan), r.get("C_hi", np.nan)),
-                     "note": r.note if isinstance(r.note, str) else ""})
+    for _, f in r.beverloo.iterrows():
+        rows.append({"source": f.source, "model": f.model if isinstance(f.model, str) else "",
+                     "quantity": f.quantity, "θ (deg)": f.angle,
+                     "kd": _ci(f.kd, f.get("kd_lo", np.nan), f.get("kd_hi", np.nan)),
+                     "slope": _ci(f.slope, f.get("slope_lo", np.nan), f.get("slope_hi", np.nan)),
+                     "C": _ci(f.get("C", np.nan), f.get("C_lo", np.nan), f.get("C_hi", np.nan)),
+                     "note": f.note if isinstance(f.note, str) else ""})
     lines.append(_md(pd.DataFrame(rows)))
     lines.append("![Beverloo](figures/beverloo.png)\n")
+    return lines
 
-    lines.append("## Jamming: survival of flow intervals\n")
+
+def _survival(r: ReportInputs) -> list[str]:
+    """τ of the survival studies beside the thesis', then τ per grid case and its eq. 4.5 law."""
+    tau = r.tau
+    lines = ["## Jamming: survival of flow intervals\n"]
     st = tau[tau.study.notna() & (tau.study != "")]
     lines.append(_md(pd.DataFrame({
         "study": st.study, "runs": st.runs, "jams": st.jams, "flow time (s)": st.flow_time,
@@ -557,76 +604,126 @@ def write_report(out, config: dict, *, runs, beverloo, tau, law, laws=None, aval
     lines.append(_md(pd.DataFrame({
         "model": grid.model, "θ (deg)": grid.angle, "D (cm)": 100 * grid.opening, "jams": grid.jams,
         "τ (s) [95 %]": [_ci(a, b, c) for a, b, c in zip(grid.tau, grid.tau_lo, grid.tau_hi)]})))
-    lines.append(_md(law))
+    lines.append(_md(r.law))
     lines.append("![tau](figures/tau.png)\n")
-    if _optional(laws):
-        lines.extend(flow_law_section(pd.read_csv(_optional(laws)), tau))
-    if _optional(avalanche_tail):
-        lines.extend(avalanche_section(pd.read_csv(_optional(avalanche_tail))))
-    jam_table, jam_tau, jam_laws = (_optional(k) for k in (jam_probability, jamming_tau, jamming_laws))
-    if jam_table:
-        lines.extend(jam_probability_section(pd.read_csv(jam_table), config))
-    if jam_tau and jam_laws:
-        lines.extend(jamming_law_section(pd.read_csv(jam_laws), pd.read_csv(jam_tau)))
-    release_table = _optional(release_study)
-    if release_table:
-        lines.extend(release_study_section(pd.read_csv(release_table), config))
-    if _optional(arches) and _optional(arch_releases):
-        from .report_arches import arch_section
+    return lines
 
-        lines.extend(arch_section(_optional(arches), _optional(arch_releases), _optional(jamming_arches),
-                                  _optional(jamming_arch_walk)))
 
-    lines.extend(fidelity_section(calibration))
+def _flow_laws(r: ReportInputs) -> list[str]:
+    laws = r.table("laws")
+    return flow_law_section(laws, r.tau) if laws is not None else []
 
-    lines.append("## Pictures\n")
-    lines.append("![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
-                 "![velocity field](figures/velocity_field.png)\n")
-    movie = _optional(movie)
+
+def _avalanches(r: ReportInputs) -> list[str]:
+    tail = r.table("avalanche_tail")
+    return avalanche_section(tail) if tail is not None else []
+
+
+def _jam_probability(r: ReportInputs) -> list[str]:
+    table = r.table("jam_probability")
+    return jam_probability_section(table, r.config) if table is not None else []
+
+
+def _jamming_laws(r: ReportInputs) -> list[str]:
+    if not (r.path("jamming_tau") and r.path("jamming_laws")):
+        return []
+    return jamming_law_section(r.table("jamming_laws"), r.table("jamming_tau"))
+
+
+def _release_study(r: ReportInputs) -> list[str]:
+    table = r.table("release_study")
+    return release_study_section(table, r.config) if table is not None else []
+
+
+def _arches(r: ReportInputs) -> list[str]:
+    if not (r.path("arches") and r.path("arch_releases")):
+        return []
+    from .report_arches import arch_section
+
+    return arch_section(r.path("arches"), r.path("arch_releases"), r.path("jamming_arches"),
+                        r.path("jamming_arch_walk"))
+
+
+def _fidelity(r: ReportInputs) -> list[str]:
+    return fidelity_section(r.inputs.get("calibration"))
+
+
+def _pictures(r: ReportInputs) -> list[str]:
+    """The snapshot run's figures, and its movie where the workflow made one."""
+    lines = ["## Pictures\n",
+             "![snapshot](figures/snapshot.png) ![force chains](figures/force_chains.png) "
+             "![velocity field](figures/velocity_field.png)\n"]
+    movie = r.path("movie")
     if movie:
         lines.append(f"[Movie of the snapshot run](figures/{Path(movie).name}) (MP4, real time, particles "
                      f"coloured by speed; `hopper-sim movie RUN.nc --out run.mp4` makes one of any run "
                      f"with frames).\n")
+    return lines
 
-    lines.extend(deep_overlap_section(runs, scene))
 
-    lines.append("## Run costs\n")
+def _deep_overlaps(r: ReportInputs) -> list[str]:
+    return deep_overlap_section(r.runs, r.scene)
+
+
+def _thesis_cost_text(r: ReportInputs) -> str:
+    """What the full thesis preset costs at the throughput measured here: the expected
+    core-hours where the runs give a measured fraction of the scheduled steps, else the bound."""
+    per_core, basis = cost_basis(r.runs, r.full)
+    fraction = scheduled_fraction(r.runs, r.full, r.table("release_runs"))
+    est = full_study_cost(r.table("thesis_cost"), per_core, fraction)
+    text = (f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "
+            f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release studies) ")
+    if "expected_core_hours" not in est:
+        return text + (f"is bounded by about {est['particle_steps']:.3g} particle-steps, "
+                       f"**{est['core_hours']:.0f} core-hours** at the throughput measured on {basis}: the "
+                       "scheduling estimate from the thesis' Beverloo line, doubled for jams (see "
+                       "`hopper_sim.campaign`).\n")
+    return text + (f"is expected to cost about {est['expected_particle_steps']:.3g} particle-steps, "
+                   f"**{est['expected_core_hours']:.0f} core-hours** at the throughput measured on {basis}. "
+                   "Each run's steps come from the scheduling estimate (the thesis' Beverloo line, every "
+                   "particle for twice the discharge: the job's time limit, "
+                   f"{est['particle_steps']:.3g} particle-steps or {est['core_hours']:.0f} core-hours in all), "
+                   "times the fraction of it that this preset's runs took at the nearest angle: "
+                   + ", ".join(f"{f.fraction:.2f} at {f.angle:g}° ({f.runs} runs, one run at most "
+                               f"{f.largest:.2f})" for f in fraction.itertuples()) + ".\n")
+
+
+def _run_costs(r: ReportInputs) -> list[str]:
+    """Each run's cost, their throughput, the full study's cost and where the checks are."""
+    runs = r.runs
+    lines = ["## Run costs\n"]
     cost = runs[["model", "angle", "opening", "seed", "particles", "dt", "steps", "threads", "wall_time",
                  "particle_steps_per_second", "max_overlap_ratio"]].copy()
     cost["opening"] = 100 * cost["opening"]
     lines.append(_md(cost))
-    per_core = per_core_throughput(runs)
     lines.append(f"Total wall time of the runs: {runs.wall_time.sum() / 60:.1f} min (job time, summed); "
-                 f"median throughput {per_core / 1e6:.2f} million particle-steps per second per core.\n")
-    per_core, basis = cost_basis(runs, full)
-    thesis_cost = _optional(thesis_cost)
-    if thesis_cost:
-        release_table = _optional(release_runs)
-        fraction = scheduled_fraction(runs, full, pd.read_csv(release_table) if release_table else None)
-        est = full_study_cost(pd.read_csv(thesis_cost), per_core, fraction)
-        text = (f"**The full thesis preset** (`config/thesis.yaml`: {est['grid_runs']} grid runs of "
-                f"{THESIS_PARTICLES} particles, {est['runs']} runs with its jamming and release studies) ")
-        if "expected_core_hours" in est:
-            text += (f"is expected to cost about {est['expected_particle_steps']:.3g} particle-steps, "
-                     f"**{est['expected_core_hours']:.0f} core-hours** at the throughput measured on {basis}. "
-                     "Each run's steps come from the scheduling estimate (the thesis' Beverloo line, every "
-                     "particle for twice the discharge: the job's time limit, "
-                     f"{est['particle_steps']:.3g} particle-steps or {est['core_hours']:.0f} core-hours in all), "
-                     "times the fraction of it that this preset's runs took at the nearest angle: "
-                     + ", ".join(f"{r.fraction:.2f} at {r.angle:g}° ({r.runs} runs, one run at most "
-                                 f"{r.largest:.2f})" for r in fraction.itertuples()) + ".\n")
-        else:
-            text += (f"is bounded by about {est['particle_steps']:.3g} particle-steps, "
-                     f"**{est['core_hours']:.0f} core-hours** at the throughput measured on {basis}: the "
-                     "scheduling estimate from the thesis' Beverloo line, doubled for jams (see "
-                     "`hopper_sim.campaign`).\n")
-        lines.append(text)
+                 f"median throughput {per_core_throughput(runs) / 1e6:.2f} million particle-steps per second per core.\n")
+    if r.path("thesis_cost"):
+        lines.append(_thesis_cost_text(r))
     lines.append("The numerical checks (error against run time for each integrator and time step, and the "
-                 f"stability matrix) are a target of their own: `{_make(config, 'verify')}` writes them to "
-                 f"`{campaign.results_root(config)}/verification.md`.\n")
-    lines.append("## What this preset leaves out\n")
-    lines.append(preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n")
-    Path(out).write_text("\n".join(lines))
+                 f"stability matrix) are a target of their own: `{_make(r.config, 'verify')}` writes them to "
+                 f"`{campaign.results_root(r.config)}/verification.md`.\n")
+    return lines
+
+
+def _left_out(r: ReportInputs) -> list[str]:
+    return ["## What this preset leaves out\n",
+            r.preset.get("leaves_out", "Nothing: this is the full study.").strip() + "\n"]
+
+
+# The report's sections in order; each gives its lines, none where the preset has no such part.
+SECTIONS = (_header, _empty_times, _beverloo, _survival, _flow_laws, _avalanches, _jam_probability,
+            _jamming_laws, _release_study, _arches, _fidelity, _pictures, _deep_overlaps, _run_costs,
+            _left_out)
+
+
+def write_report(out, config: dict, *, runs, beverloo, tau, law, **inputs):
+    """report.md from the preset's tables (paths); the optional ones (``OPTIONAL_INPUTS``) are
+    None or an empty list when the preset has no such part. Further inputs (the figures, the
+    intervals) are accepted only so that the report is remade when they change."""
+    report = ReportInputs(config, pd.read_csv(runs), pd.read_csv(beverloo), pd.read_csv(tau),
+                          pd.read_csv(law), inputs)
+    Path(out).write_text("\n".join(line for section in SECTIONS for line in section(report)))
 
 
 def write_verification(collisions: pd.DataFrame, discharge: pd.DataFrame, stability: pd.DataFrame, out,
