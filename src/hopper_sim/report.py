@@ -376,9 +376,18 @@ def fidelity_section(paths) -> list[str]:
     from .analysis.calibration import SOURCES
 
     par, pts, fid = (pd.read_csv(named[k]) for k in ("calibration", "calibration_points", "calibration_fidelity"))
-    lines = ["## Fidelity: calibrated against the experiment\n"]
+    lines = ["## Fidelity: calibrated against the experiment\n", _calibration_method(pts)]
+    lines.extend(_calibrated_parameters(par, pts))
+    lines.append(_fidelity_table(fid, SOURCES))
+    lines.extend(_residuals(pts))
+    lines.append("![calibration](figures/calibration.png)\n")
+    return lines
+
+
+def _calibration_method(pts) -> str:
+    """How the calibration was fitted: a sequential design, or a surrogate over a design."""
     if "discrepancy" in pts:  # a sequential design (docs/calibration.md)
-        lines.append(
+        return (
             "`snakemake -j2 calibrate` (docs/calibration.md): one parameter on a log scale, fitted at full "
             "size in rounds of fit, propose and run; per case, log flux against the parameter by maximum "
             "likelihood, runs that jammed for good or ran out of time entering as upper bounds (censored); "
@@ -386,22 +395,26 @@ def fidelity_section(paths) -> list[str]:
             f"{float(pts.discrepancy.iloc[0]):g} together. Fluxes are the experiment's definition: the fill "
             "over the empty time less the stops a tap ended at 4.5 cm, the flowing-time flux over a window of "
             "exits at 2.9 cm. The calibrated preset is `calibrated.yaml` beside this report.\n")
-    else:
-        lines.append(
-             "`snakemake -j2 calibrate` (docs/analyses.md#calibration): designed runs over the free parameters, "
-             "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
-             "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
-             "are the experiment's definition (its fill over the empty time), from the steady rate of the "
-             "calibration's small container times its box correction (`calibration.flux_ratio`, the "
-             "full-size flux over the small container's steady rate, measured by `hopper-sim flux-ratio`)"
-             f"{_ratio_text(pts)}; empty times are {TOTAL_MASS_G:g} g over that flux. The calibrated preset "
-             "is `calibrated.yaml` beside this report.\n")
-    lines.append(_md(pd.DataFrame({
+    return (
+        "`snakemake -j2 calibrate` (docs/analyses.md#calibration): designed runs over the free parameters, "
+        "a Gaussian-process surrogate of the steady flux at each case, the parameters minimising the "
+        "residuals weighted by the seed-to-seed scatter, 95 % bootstrap intervals over seeds. Fluxes "
+        "are the experiment's definition (its fill over the empty time), from the steady rate of the "
+        "calibration's small container times its box correction (`calibration.flux_ratio`, the "
+        "full-size flux over the small container's steady rate, measured by `hopper-sim flux-ratio`)"
+        f"{_ratio_text(pts)}; empty times are {TOTAL_MASS_G:g} g over that flux. The calibrated preset "
+        "is `calibrated.yaml` beside this report.\n")
+
+
+def _calibrated_parameters(par, pts) -> list[str]:
+    """The parameters with their intervals, those at the edge of their range, and the fits that
+    no value brings within the scatter."""
+    lines = [_md(pd.DataFrame({
         "fit": par.fit, "parameter": par.parameter,
         "estimate [95 %]": [_ci(v, a, b, "{:.3g}") for v, a, b in zip(par.estimate, par.lo, par.hi)],
         "range": [f"{a:g}–{b:g}" for a, b in zip(par.low_bound, par.high_bound)],
         "χ²": par.chi2.round(2), "fitted cases": par.fitted_cases,
-        "χ²/dof": (par.chi2 / par.dof).round(2) if "dof" in par else np.nan})))
+        "χ²/dof": (par.chi2 / par.dof).round(2) if "dof" in par else np.nan}))]
     edge = par[np.isclose(par.estimate, par.low_bound) | np.isclose(par.estimate, par.high_bound)]
     if len(edge):
         lines.append("At the edge of its range (widen it in `calibration.parameters`): "
@@ -416,7 +429,11 @@ def fidelity_section(paths) -> list[str]:
                      f"by the Birge ratio √(χ²/dof)); the point that resists most is θ = {worst.angle:g}°, "
                      f"D = {100 * worst.opening:g} cm (z = {worst.z:.1f}, the model "
                      f"{'too slow' if worst.residual > 0 else 'too fast'}).\n")
+    return lines
 
+
+def _fidelity_table(fid, sources) -> str:
+    """Experiment, thesis DEM, ours with the thesis' model and ours calibrated, per number."""
     def label(r):
         if r.quantity == "kd":
             return "kd (cm)"
@@ -430,12 +447,16 @@ def fidelity_section(paths) -> list[str]:
     rank = fid.quantity.map({"kd": 0, "slope": 1, "empty_time": 2, "flux": 3})
     order = list(dict.fromkeys(fid.assign(rank=rank).sort_values(["rank", "angle", "opening"]).number))
     table = fid.pivot_table(index="number", columns="source", values="text", aggfunc="first").reindex(order)
-    table = table[[s for s in SOURCES if s in table.columns]].rename(columns=SOURCES).fillna("—")
-    lines.append(_md(table.reset_index().rename(columns={"number": ""})))
+    table = table[[s for s in sources if s in table.columns]].rename(columns=sources).fillna("—")
+    return _md(table.reset_index().rename(columns={"number": ""}))
+
+
+def _residuals(pts) -> list[str]:
+    """The residual of every data point, and how well the hold-out fit predicts the rest."""
     weight = ("the run scatter and the discrepancy term together, in log flux" if "discrepancy" in pts
               else "one run's seed scatter")
-    lines.append(f"Residual of every data point (experiment − calibrated prediction; z: over {weight}; "
-                 "fitted: used by that fit, else predicted):\n")
+    lines = [f"Residual of every data point (experiment − calibrated prediction; z: over {weight}; "
+             "fitted: used by that fit, else predicted):\n"]
     lines.append(_md(pd.DataFrame({
         "fit": pts.fit, "θ (deg)": pts.angle, "D (cm)": 100 * pts.opening, "fitted": pts.fitted,
         "experiment (g/s)": pts.target.round(2), "prediction [95 %]": [_ci(v, a, b) for v, a, b in
@@ -446,7 +467,6 @@ def fidelity_section(paths) -> list[str]:
         lines.append(f"Hold-out: calibrated on the {', '.join(f'{a:g}°' for a in sorted(pts[(pts.fit == 'holdout') & pts.fitted.astype(bool)].angle.unique()))} "
                      f"line alone, the model predicts the other cases with |z| up to {ho.z.abs().max():.1f} "
                      f"(rms {np.sqrt(np.mean(ho.z ** 2)):.1f}).\n")
-    lines.append("![calibration](figures/calibration.png)\n")
     return lines
 
 
