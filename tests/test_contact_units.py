@@ -13,11 +13,12 @@ from scipy.special import lambertw
 from hopper_sim import materials as mat
 from hopper_sim.cli import build_parser
 from hopper_sim.collide import calibrated, collide
-from hopper_sim.contact.laws import (LINE_L_FIRST, LINE_L_PER_UNIT, LINE_LOG_STARTS,
-                                     line_contact_compression, line_contact_force)
+from hopper_sim.contact.laws import (line_contact_compression, line_contact_force,
+                                     line_contact_solve, line_table_error_bound)
 from hopper_sim.contact.units import (NORMAL_LAWS, ROLLING_LAWS, TANGENTIAL_LAWS, ContactModel,
                                       head_on, reference_pair)
-from hopper_sim.engine.contacts import contact_forces
+from hopper_sim.engine.contacts import (ARM_I, ARM_J, FN, FT, NX, NY, ROLL, contact_forces,
+                                         contact_rows)
 from hopper_sim.engine.simulation import Engine, ParameterError, Walls
 from hopper_sim.scene import config
 from hopper_sim.scene.build import build
@@ -87,40 +88,84 @@ def test_the_plastic_law_is_refused_for_disks_with_the_allowed_laws():
 
 
 def _rebuilt_forces(eng):
-    """Per-particle force and torque summed from the force-chain output."""
-    cf = contact_forces(eng)
-    f = np.zeros((eng.n, 2))
-    for i, j, fn, ft, x, y in zip(cf["i"], cf["j"], cf["fn"], cf["ft"], cf["x"], cf["y"]):
-        if j >= 0:
-            n = eng.pos[j] - eng.pos[i]
-        else:
-            n = np.array([x, y]) - eng.pos[i]
-        n /= np.linalg.norm(n)
-        t = np.array([-n[1], n[0]])
-        fi = -fn * n + ft * t
-        f[i] += fi
-        if j >= 0:
-            f[j] -= fi
-    return f
+    """Per-particle force and torque summed from the force-chain rows (``contact_rows``) in the
+    step's own order and arithmetic (``kernel._chunk_forces``: each chunk's buffer, then the
+    buffers in order), so that equal per-contact forces give equal bits."""
+    i_all, j_all, rows = contact_rows(eng)
+    mu_pp, mu_pw = eng.contact.friction, eng.contact.wall_friction
+    rolling = eng.units[1] is not None
+    chunk_of = np.zeros(eng.n, np.int64)
+    for c in range(eng.chunks):
+        chunk_of[eng.alive[c * eng.alive.size // eng.chunks:(c + 1) * eng.alive.size // eng.chunks]] = c
+    buf = np.zeros((eng.chunks, eng.n, 3))
+    by_particle = {}
+    for m, i in enumerate(i_all):
+        by_particle.setdefault(int(i), []).append(m)
+    for i in eng.alive:
+        b = buf[chunk_of[i]]
+        fxi = fyi = ti = 0.0
+        for m in by_particle.get(int(i), []):
+            j = int(j_all[m])
+            fn, ft, nx, ny = rows[m, FN], rows[m, FT], rows[m, NX], rows[m, NY]
+            li, lj, m_r = rows[m, ARM_I], rows[m, ARM_J], rows[m, ROLL]
+            if j >= 0:
+                fx, fy = -fn * nx, -fn * ny
+                if mu_pp > 0.0:
+                    fx -= ft * ny
+                    fy += ft * nx
+                    ti += li * ft
+                    b[j, 2] += lj * ft
+                if rolling:
+                    ti += m_r
+                    b[j, 2] -= m_r
+                fxi += fx
+                fyi += fy
+                b[j, 0] -= fx
+                b[j, 1] -= fy
+            else:
+                fxi -= fn * nx
+                fyi -= fn * ny
+                if mu_pw > 0.0:
+                    fxi -= ft * ny
+                    fyi += ft * nx
+                    ti += li * ft
+                if rolling:
+                    ti += m_r
+        b[i, 0] += fxi
+        b[i, 1] += fyi
+        b[i, 2] += ti
+    total = np.zeros((eng.n, 3))
+    for c in range(eng.chunks):
+        total += buf[c]
+    return total
 
 
-@pytest.mark.parametrize("sets", [[], ["material.model=restitution"],
+@pytest.mark.parametrize("sets", [[], ["material.model=restitution"], ["material.model=plastic"],
                                   ["material.model=elastic", "particles.shape=disk"],
+                                  ["material.model=restitution", "particles.shape=disk"],
                                   ["rolling.model=epsd2", "rolling.friction=0.2"]])
-def test_force_chains_equal_the_kernels_forces_on_a_flowing_state(sets):
+def test_force_chains_equal_the_kernels_forces_to_the_bit(sets):
+    # The pictures' per-contact forces are the step's (``engine.pair``): summed as the step sums
+    # them, on a settled bed and then flowing, they give its forces and torques bit for bit.
     cfg = config.resolve({"container": {"width": 0.10, "height": 0.20},
                           "hopper": {"angle": 60.0, "opening": 0.04}, "particles": {"count": 150}},
                          sets + ["threads=1"])
     scene = build(cfg)
     eng = scene.engine
     settle(eng, 0.5, 1e-7)
-    eng.walls.active[scene.wall_ids["plate"]] = False
-    eng.invalidate()
-    eng.run(int(0.1 / eng.dt))  # flowing: the gate opened 0.1 s ago
-    assert np.abs(eng.vel).max() > 0.05
-    eng.compute_forces()
-    np.testing.assert_allclose(_rebuilt_forces(eng)[eng.alive], eng.force[eng.alive],
-                               rtol=1e-9, atol=1e-9 * np.abs(eng.force).max())
+    for flowing in (False, True):
+        if flowing:
+            eng.walls.active[scene.wall_ids["plate"]] = False
+            eng.invalidate()
+            eng.run(int(0.1 / eng.dt))  # flowing: the gate opened 0.1 s ago
+            assert np.abs(eng.vel).max() > 0.05
+        # (pictures first: a pass that caps a sliding spring writes it back, and the spring
+        # read back gives the cap again only to within an ulp)
+        rebuilt = _rebuilt_forces(eng)[eng.alive]
+        eng.compute_forces()
+        assert np.array_equal(rebuilt[:, :2], eng.force[eng.alive])
+        assert np.array_equal(rebuilt[:, 2], eng.torque[eng.alive])
+    assert np.array_equal(contact_forces(eng)["fn"], contact_rows(eng)[2][:, FN])
 
 
 # Constant restitution ---------------------------------------------------------------------
@@ -180,30 +225,55 @@ def _line_compression_40_digits(alpha, r_sum):
     return (-t).exp(), t
 
 
-def test_line_contact_force_and_stiffness_to_round_off_over_every_overlap():
-    # below, inside and above the table of starting points (L = 3 ... 36), to the fold
+def _in_line_table(alpha, r_sum):
+    """Whether ``line_contact_force`` reads its table at alpha: s = alpha / (4 r_sum) in
+    [2^-64, 2^-4)."""
+    return 2.0**-64 <= alpha / (4 * r_sum) < 2.0**-4
+
+
+def test_line_contact_force_and_stiffness_over_every_overlap():
+    # from first touch through the table to the fold: within the table's proven bound of the
+    # 40-digit solve inside it, to round-off outside it
     e_star, thickness = 3.2e6, 0.0032
     scale = math.pi * e_star * thickness
+    bound_f, bound_k = line_table_error_bound()
     for r_sum in (0.003, 0.0077):
-        for alpha in np.geomspace(1e-20, 0.54, 700) * r_sum:
+        edges = 4.0 * 2.0 ** -np.array([4.0, 64.0])  # the table's ends, alpha / r_sum
+        for alpha in np.concatenate([np.geomspace(1e-40, 0.54, 900), edges,
+                                     np.nextafter(edges, 0)]) * r_sum:
             u, t = _line_compression_40_digits(alpha, r_sum)
             f, k = line_contact_force(alpha, e_star, thickness, r_sum)
-            assert f == pytest.approx(scale * 4 * r_sum * float(u), rel=2e-15, abs=0)
+            table = _in_line_table(alpha, r_sum)
             # k = scale / (t - 2) amplifies t's round-off by t / (t - 2) towards the fold
-            assert k == pytest.approx(scale / float(t - 2), rel=2e-15 * float(t / (t - 2)), abs=0)
+            round_off = 2e-15 * float(t / (t - 2))
+            assert f == pytest.approx(scale * 4 * r_sum * float(u),
+                                      rel=bound_f + 1e-14 if table else 2e-15, abs=0)
+            assert k == pytest.approx(scale / float(t - 2),
+                                      rel=bound_k + 1e-14 if table else round_off, abs=0)
+    assert line_contact_force(0.0, e_star, thickness, 0.006) == (0.0, 0.0)
 
 
-def test_line_contact_table_starts_within_reach_of_one_halley_step():
-    # Halley's step leaves about the cube of the start's error: 3e-6 leaves under 1e-16
-    starts, first, per_unit = LINE_LOG_STARTS, LINE_L_FIRST, LINE_L_PER_UNIT
-    big_l = np.linspace(first, first + (starts.size - 1) / per_unit, 20 * starts.size)[:-1]
-    x = (big_l - first) * per_unit
-    k = x.astype(int)
-    start = starts[k] + (x - k) * (starts[k + 1] - starts[k])
-    for bl, t0 in zip(big_l[::37], start[::37]):
-        alpha = 4.0 * 0.006 * math.exp(-bl)
-        t = float(_line_compression_40_digits(alpha, 0.006)[1])
-        assert abs(t0 - t) < 3e-6 and abs(t0 - t) ** 3 < 1e-16 * t
+def test_line_contact_table_error_bound_holds_densely():
+    # The cubics' proven bound (h^4 / 384 max|f''''|, laws.line_table_error_bound) is within
+    # the 1e-11 class, and the error against the round-off solve stays inside it everywhere:
+    # densely over the table, and on both sides of every seam between binades.
+    bound_f, bound_k = line_table_error_bound()
+    assert bound_f < 5e-12 and bound_k < 5e-12
+    e_star, thickness, r_sum = 3.2e6, 0.0032, 0.006
+    scale = math.pi * e_star * thickness
+    seams = 2.0 ** -np.arange(4.0, 65.0)
+    s_all = np.concatenate([np.geomspace(2.0**-64, 2.0**-4, 200001), seams,
+                            np.nextafter(seams, 0), np.nextafter(seams, 1)])
+    err_f = err_k = 0.0
+    for s in s_all:
+        alpha = 4 * r_sum * s
+        if not _in_line_table(alpha, r_sum):
+            continue
+        f, k = line_contact_force(alpha, e_star, thickness, r_sum)
+        t, q = line_contact_solve(alpha, r_sum)
+        err_f = max(err_f, abs(f / (scale * q) - 1))
+        err_k = max(err_k, abs(k * (t - 2) / scale - 1))
+    assert err_f <= bound_f + 1e-14 and err_k <= bound_k + 1e-14
 
 
 @pytest.mark.parametrize("wall", [False, True])

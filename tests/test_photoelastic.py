@@ -116,3 +116,14 @@ def test_a_frame_s_picture_from_its_overlaps():
     lone = img[:, 144:176]
     assert np.nanmax(left) > 0.5 and np.nanmax(lone) == 0.0
     assert np.isnan(img[0, -1])  # no disk there
+
+
+def test_a_frame_s_disk_forces_are_the_step_s_line_contact():
+    from hopper_sim.contact.laws import line_contact_force
+
+    pos = np.array([[0.0, R + 1e-3], [0.0, 3 * R + 1e-3 - 1e-4]])
+    c = pe.hertz_forces(pos, np.full(2, R), np.zeros((0, 4)), 4.8e6, 0.5, shape="disk",
+                        thickness=T)
+    e_star = 4.8e6 / (2 * 0.75)
+    alpha = 2 * R - (pos[1, 1] - pos[0, 1])
+    assert c["fn"][0] == line_contact_force(alpha, e_star, T, 2 * R)[0]

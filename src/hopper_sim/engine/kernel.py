@@ -31,12 +31,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..contact.dispatch import normal_force, rolling_stiffness, tangential_stiffness
-from ..contact.laws import (
-    DISK, ELASTIC, PL_ALPHA_MAX, PLASTIC, RESTITUTION, SPHERE, TANGENTIAL_CONSTANT,
-    TANGENTIAL_MINDLIN,
-    cundall_strack_force, plate_spring_force, rolling_torque)
+from ..contact.laws import PL_ALPHA_MAX, plate_spring_force
 from . import team
+from .pair import pair_contact, scene_laws, unit_normal
 from .neighbors import segment_contact
 
 # Float parameters, prm[...]
@@ -44,10 +41,10 @@ DT, GX, GY, ESTAR_PP, ESTAR_PW, BETA, FYIELD, MU_PP, MU_PW, KT_RATIO, KT_REF, \
     OVERLAP_RECORD, OVERLAP_CHECK, OVERLAP_LIMIT, OVERLAP_RATE, V_LIMIT, DRAG, GAMMA, THICKNESS, \
     MU_ROLL, PLATE_ACCEL, PLATE_WEDGE = range(22)
 N_FLOAT_PARAMS = 22
-# Integer parameters, iprm[...]: the normal law, the tangential stiffness rule, the integrator,
-# the contact geometry (sphere or disk), and the history column of the rolling torque (-1: off)
-NORMAL_MODEL, TANGENTIAL_MODEL, INTEGRATOR, SHAPE, ROLL_COLUMN = range(5)
-N_INT_PARAMS = 5
+# Integer parameters, iprm[...]: the integrator and the history column of the rolling torque
+# (-1: off). The laws themselves are the sub-model arguments (``pair.scene_laws``).
+INTEGRATOR, ROLL_COLUMN = range(2)
+N_INT_PARAMS = 2
 # The plates' parameters, plates[0][...] (see ``_plate_force``): the load per unit of mass
 # (plates.load times g), the load per unit of normal contact force (plates.wedge), mu_p, and
 # twice the face dashpot's damping ratio
@@ -160,31 +157,17 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
     The normal and tangential laws are known when this is compiled (``plastic``,
     ``restitution``, ``constant_kt``: see ``Engine``), so the contact loop holds only the
     scene's own branches: the values it carries then stay in registers (the static bed 6-9 %
-    faster than with the laws read from ``iprm`` at run time)."""
+    faster than with the laws read at run time). Each contact's forces are
+    ``pair.pair_contact``'s, which the force-chain pictures call too."""
     nchunk = fbuf.shape[0]
     n = alive.size
     dt = prm[DT]
-    beta, gamma, f_yield = prm[BETA], 0.0, math.inf
-    if plastic is not None:
-        law, f_yield = PLASTIC, plastic[0]
-    elif restitution is not None:
-        law, gamma = RESTITUTION, restitution[0]
-    else:
-        law = ELASTIC
-    if constant_kt is not None:
-        tmodel, kt_ref = TANGENTIAL_CONSTANT, constant_kt[0]
-    else:
-        tmodel, kt_ref = TANGENTIAL_MINDLIN, 0.0
-    if disks is not None:
-        shape, thick = DISK, disks[0]
-    else:
-        shape, thick = SPHERE, 0.0
-    uses_mass = law == RESTITUTION
-    roll = iprm[ROLL_COLUMN]
+    laws = scene_laws(prm[BETA], prm[KT_RATIO], iprm[ROLL_COLUMN], disks, rolling, plastic,
+                      restitution, constant_kt)
+    uses_mass = restitution is not None
     n_hist = np.uint64(nb_pl.shape[1])  # (unsigned, as the indices below)
     e_pp, e_pw = prm[ESTAR_PP], prm[ESTAR_PW]
     mu_pp, mu_pw = prm[MU_PP], prm[MU_PW]
-    kt_ratio = prm[KT_RATIO]
     kn_pp0 = 4.0 / 3.0 * e_pp
     kn_pw0 = 4.0 / 3.0 * e_pw
     rec_thr, check_thr, limit_thr, rate = prm[OVERLAP_RECORD], prm[OVERLAP_CHECK], \
@@ -235,47 +218,36 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
                 continue
             d = math.sqrt(d2)
             alpha = rsum - d
-            # one division for the normal: divisions and square roots are the slowest of the
-            # contact's operations and share one unit, so the pair's fixed geometry (the
-            # radii's ratio, sqrt R*) is read from its list entry rather than worked out
-            inv_d = 1.0 / d
-            nx, ny = dx * inv_d, dy * inv_d
-            dvx, dvy = vxi - vel[j, 0], vyi - vel[j, 1]
+            nx, ny = unit_normal(dx, dy, d)
             t_lo, t_hi = min(t_lo, js), max(t_hi, js)
+            # The pair's fixed geometry (the radii's ratio, sqrt R*) is read from its list
+            # entry: divisions and square roots are the slowest of the contact's operations.
             share_i = nb_geo[e, 0]  # particle i's share of the centre distance, r_i / r_sum
             r_star = rj * share_i
             kn = kn_pp0 * nb_geo[e, 1]  # nb_geo[e, 1] = sqrt(r_star)
+            # Lever arms to the contact point split the centre distance in the ratio of the
+            # radii, so that they add up to d: angular momentum is then conserved exactly.
+            li = d * share_i
+            lj = d - li
             # the partner's mass only where the law reads it: one memory load less per contact
-            fn, k_el = normal_force(law, shape, alpha, dvx * nx + dvy * ny, kn, e_pp, thick,
-                                    rsum, mi, mass[j] if uses_mass else 1.0, beta, gamma,
-                                    f_yield, nb_pl, e)
+            closing, fn, ft, m_r, xi = pair_contact(
+                laws, rolling, alpha, nx, ny, vxi - vel[j, 0], vyi - vel[j, 1], wi, li, omega[j],
+                lj, kn, e_pp, rsum, r_star, mi, mass[j] if uses_mass else 1.0, mu_pp, dt,
+                nb_xi[e], nb_pl, e)
             deepest, n_deep, bad, bad_kind = _record_overlap(
-                alpha, min(ri, rj), dvx * nx + dvy * ny, i_s, xi_, yi_, deepest, n_deep, bad,
+                alpha, min(ri, rj), closing, i_s, xi_, yi_, deepest, n_deep, bad,
                 bad_kind, rec_thr, check_thr, limit_thr, rate)
             fx, fy = -fn * nx, -fn * ny
             if wedge:
                 fni += fn
                 buf[j, 3] += fn
             if mu_pp > 0.0:
-                # t = z x n. Lever arms to the contact point split the centre distance in
-                # the ratio of the radii, so that they add up to d: angular momentum is
-                # then conserved exactly.
-                li = d * share_i
-                lj = d - li
-                vt = -dvx * ny + dvy * nx + wi * li + omega[j] * lj
-                kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * r_star,
-                                          e_pp, thick, rsum, k_el)
-                ft, nb_xi[e] = cundall_strack_force(nb_xi[e], vt, dt, kt, mu_pp * fn)
+                nb_xi[e] = xi
                 fx -= ft * ny
                 fy += ft * nx
                 ti += li * ft
                 buf[j, 2] += lj * ft
             if rolling is not None:
-                mu_roll = rolling[0]
-                kr = rolling_stiffness(shape, mu_roll, r_star, kn, alpha, e_pp, thick, rsum)
-                m_r = rolling_torque(nb_pl[e, roll], wi - omega[j], dt, kr,
-                                     mu_roll * r_star * fn)
-                nb_pl[e, roll] = m_r
                 ti += m_r
                 buf[j, 2] -= m_r
             fxi += fx
@@ -297,31 +269,25 @@ def _chunk_forces(c, pos, vel, omega, radius, mass, alive, nb_start, nb_j, nb_xi
                         wn_pl[i, s, h] = 0.0
                     continue
                 alpha = ri - d
-                inv_d = 1.0 / d
-                nx, ny = (qx - xi_) * inv_d, (qy - yi_) * inv_d
+                nx, ny = unit_normal(qx - xi_, qy - yi_, d)
                 kn = kn_pw0 * math.sqrt(ri)
-                fn, k_el = normal_force(law, shape, alpha, vxi * nx + vyi * ny, kn, e_pw, thick,
-                                        ri, mi, 0.0, beta, gamma, f_yield, wn_pl[i], s)
+                # the contact point is on the wall, d from the centre
+                closing, fn, ft, m_r, xi = pair_contact(
+                    laws, rolling, alpha, nx, ny, vxi, vyi, wi, d, 0.0, 0.0, kn, e_pw, ri, ri,
+                    mi, 0.0, mu_pw, dt, wn_xi[i, s], wn_pl[i], s)
                 deepest, n_deep, bad, bad_kind = _record_overlap(
-                    alpha, ri, vxi * nx + vyi * ny, i_s, xi_, yi_, deepest, n_deep, bad,
+                    alpha, ri, closing, i_s, xi_, yi_, deepest, n_deep, bad,
                     bad_kind, rec_thr, check_thr, limit_thr, rate)
                 fxi -= fn * nx
                 fyi -= fn * ny
                 if wedge:
                     fni += fn
                 if mu_pw > 0.0:
-                    vt = -vxi * ny + vyi * nx + wi * d  # contact point on the wall
-                    kt = tangential_stiffness(tmodel, shape, kt_ratio, kn, kt_ref * ri,
-                                              e_pw, thick, ri, k_el)
-                    ft, wn_xi[i, s] = cundall_strack_force(wn_xi[i, s], vt, dt, kt, mu_pw * fn)
+                    wn_xi[i, s] = xi
                     fxi -= ft * ny
                     fyi += ft * nx
                     ti += d * ft
                 if rolling is not None:
-                    mu_roll = rolling[0]
-                    kr = rolling_stiffness(shape, mu_roll, ri, kn, alpha, e_pw, thick, ri)
-                    m_r = rolling_torque(wn_pl[i, s, roll], wi, dt, kr, mu_roll * ri * fn)
-                    wn_pl[i, s, roll] = m_r
                     ti += m_r
         buf[i, 0] += fxi
         buf[i, 1] += fyi

@@ -196,10 +196,7 @@ class Engine:
         prm[kernel.OVERLAP_RATE] = 0.1 / self.dt_report.hertz_time
         prm[kernel.V_LIMIT] = self.speed_limit
         iprm = np.zeros(kernel.N_INT_PARAMS, np.int64)
-        iprm[kernel.NORMAL_MODEL] = NORMAL_LAWS[c.model].code
-        iprm[kernel.TANGENTIAL_MODEL] = TANGENTIAL_LAWS[c.tangential].code
         iprm[kernel.INTEGRATOR] = INTEGRATORS[self.integrator]
-        iprm[kernel.SHAPE] = SHAPES[self.shape]
         iprm[kernel.ROLL_COLUMN] = c.rolling_column
         self.prm, self.iprm = prm, iprm
         # The sub-models the scene uses, as the kernel's optional arguments (None: not compiled

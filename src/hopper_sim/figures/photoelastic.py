@@ -25,8 +25,8 @@ one scale for a whole movie, as the speed colours of ``figures.movie``; give ``f
 for a physical one.
 
 Frames carry no contact forces: a movie takes each overlap's elastic Hertz force (sphere:
-(4/3) E* sqrt(R*) alpha^(3/2); disk: (pi/4) E* t alpha), the quasi-static force of an elastic
-contact; for the plastic law it overstates contacts that yielded. Force snapshots (the stills)
+(4/3) E* sqrt(R*) alpha^(3/2); disk: the line contact, ``contact.laws.line_contact_force`` as
+the step takes it), the quasi-static force of an elastic contact; for the plastic law it overstates contacts that yielded. Force snapshots (the stills)
 carry the engine's own forces. Written with numpy by hand: no library renders photoelasticity.
 """
 
@@ -35,6 +35,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..contact.laws import line_contact_forces
 
 DEFAULT_FRINGES = 2.0      # fringes at the centre of a disk loaded by the reference force
 REFERENCE_PERCENTILE = 99  # the reference force: this percentile of the picture's contact forces
@@ -175,13 +177,14 @@ def hertz_forces(pos, radius, segments, youngs, poisson, wall_youngs=None, wall_
     e_pp = youngs / (2 * (1 - poisson ** 2))
     e_pw = 1.0 / ((1 - poisson ** 2) / youngs + (0.0 if wall_youngs is None else (1 - wall_poisson ** 2) / wall_youngs))
 
-    def law(e_star, r_star, overlap):
+    def law(e_star, r_star, r_sum, overlap):
         if shape == "disk":
-            return math.pi / 4 * e_star * thickness * overlap
+            return line_contact_forces(overlap, e_star, thickness, r_sum)
         return 4.0 / 3.0 * e_star * np.sqrt(r_star) * overlap ** 1.5
 
     point = p[a] + (p[b] - p[a]) * ((r[a] - alpha / 2) / d)[:, None]  # mid-overlap
-    out = {"i": [alive[a]], "j": [alive[b]], "fn": [law(e_pp, r[a] * r[b] / (r[a] + r[b]), alpha)],
+    out = {"i": [alive[a]], "j": [alive[b]],
+           "fn": [law(e_pp, r[a] * r[b] / (r[a] + r[b]), r[a] + r[b], alpha)],
            "x": [point[:, 0]], "y": [point[:, 1]]}
     for w, (sx0, sy0, sx1, sy1) in enumerate(np.asarray(segments, float)):
         ux, uy = sx1 - sx0, sy1 - sy0
@@ -191,7 +194,7 @@ def hertz_forces(pos, radius, segments, youngs, poisson, wall_youngs=None, wall_
         hit = np.flatnonzero(dist < r)
         out["i"].append(alive[hit])
         out["j"].append(np.full(hit.size, -1 - w))
-        out["fn"].append(law(e_pw, r[hit], r[hit] - dist[hit]))
+        out["fn"].append(law(e_pw, r[hit], r[hit], r[hit] - dist[hit]))
         out["x"].append(qx[hit])
         out["y"].append(qy[hit])
     return {k: np.concatenate(v) for k, v in out.items()}
