@@ -4,8 +4,9 @@
 
 The settled bench bed (``hopper_sim.bench.bed``: the thesis mixture in a closed box, elastic law,
 mu = 0.5, dt = 2e-5 s) is given to two engines that differ only in the contact geometry: Hertz
-spheres, and disks of the thesis' 0.32 cm thickness (Hertz's line contact, solved by Halley's
-method per contact). Each runs ``--steps`` untimed steps, then the best of ``--blocks`` timed blocks of
+spheres, and disks of the thesis' 0.32 cm thickness (Hertz's line contact, read from its table:
+docs/model.md#disks). The bed is settled as spheres: on it the disks still move (about nine times
+the spheres' list rebuilds over the timed steps), which is part of what the ratio measures. Each runs ``--steps`` untimed steps, then the best of ``--blocks`` timed blocks of
 ``--steps``. Prints one JSON line: particle-steps per second of each and their ratio.
 """
 

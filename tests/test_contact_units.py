@@ -95,8 +95,9 @@ def _rebuilt_forces(eng):
     mu_pp, mu_pw = eng.contact.friction, eng.contact.wall_friction
     rolling = eng.units[1] is not None
     chunk_of = np.zeros(eng.n, np.int64)
+    n_alive = eng.alive.size
     for c in range(eng.chunks):
-        chunk_of[eng.alive[c * eng.alive.size // eng.chunks:(c + 1) * eng.alive.size // eng.chunks]] = c
+        chunk_of[eng.alive[c * n_alive // eng.chunks:(c + 1) * n_alive // eng.chunks]] = c
     buf = np.zeros((eng.chunks, eng.n, 3))
     by_particle = {}
     for m, i in enumerate(i_all):
