@@ -233,17 +233,25 @@ MODEL_STUDY = dict(scene=dict(container=dict(width=0.10, height=0.20), particles
                    variants=[{}, {"name": "rolling", "scene": {"rolling": {"model": "epsd2", "friction": 0.2}}}])
 
 
-def test_the_model_study_target_runs_its_variants_and_writes_the_angle_ratio(tmp_path):
+def test_the_model_study_target_runs_its_variants_and_writes_the_angle_ratio(micro, tmp_path):
+    import shutil
+
+    work = tmp_path / "work"  # a copy of the micro campaign: its report gains the study's section
+    shutil.copytree(micro, work, symlinks=True)
     cfg, preset = with_study(tmp_path, "model_study", MODEL_STUDY)
-    counts = job_counts(snakemake(tmp_path, "-n", "model_study", "--configfile", str(preset)).stdout)
+    counts = job_counts(snakemake(work, "-n", "model_study", "--configfile", str(preset)).stdout)
     assert counts["simulate"] == 4 and counts["model_study_summary"] == 1 and counts["figure_model_study"] == 1
-    snakemake(tmp_path, "-j2", "model_study", "--configfile", str(preset))
-    root = tmp_path / "results" / "micro"
+    snakemake(work, "-j2", "model_study", "--configfile", str(preset))
+    root = work / "results" / "micro"
     t = pd.read_csv(root / "tables" / "model_study.csv")
     assert t.variant.tolist() == ["reference", "rolling"] and (t.angle_low == 15).all() and (t.angle_high == 60).all()
     assert np.isfinite(t.experiment_ratio).all() and (t.runs_low == 1).all()
     assert (root / "figures" / "model_study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    res = snakemake(tmp_path, "-n", "model_study", "--configfile", str(MICRO), check=False)
+    counts = job_counts(snakemake(work, "-n", "--configfile", str(preset)).stdout)
+    assert "simulate" not in counts and counts["report"] == 1  # the grid's runs are the campaign's
+    snakemake(work, "-j2", "--configfile", str(preset))
+    assert "## Which sub-model moves the angle dependence" in (root / "report.md").read_text()
+    res = snakemake(work, "-n", "model_study", "--configfile", str(MICRO), check=False)
     assert res.returncode != 0 and "no model_study: key" in res.stdout + res.stderr
 
 

@@ -697,7 +697,10 @@ def sequential_listing(cfg, proposals=(), checks=False) -> list[dict]:
 
 
 # What a full-size calibration run costs on a 2-core workstation, from measured runs: one thread
-# computes 4.67 M particle-steps/s of disks (the
+# computes 4.67 M particle-steps/s of disks (a conservative figure now: measured before the line
+# contact's table, which made a disk step 1.37 times cheaper over the fill and the first 2 s of
+# config/calibrated.yaml, benchmarks/disk_vs_sphere.py; the calibration's own runs.csv gives the
+# new whole-run figure; the
 # 60 deg / 4.5 cm run: 676 s, emptying in 16.43 s) and about 20 M of the thesis' spheres;
 # at 2.9 cm the stops between a jam and the tap that freed it took 58 % of the
 # simulated time (15 deg, mu_p kappa = 0.0125), so a run there simulates 1 / (1 - 0.58) = 2.4

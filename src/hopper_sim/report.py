@@ -486,7 +486,7 @@ def _optional(value):
 # Inputs of write_report that only some presets have: a path, or None or an empty list.
 OPTIONAL_INPUTS = ("laws", "avalanche_tail", "jam_probability", "jamming_tau", "jamming_laws",
                    "release_study", "calibration", "movie", "thesis_cost", "full_size", "release_runs",
-                   "arches", "arch_releases", "jamming_arches", "jamming_arch_walk")
+                   "arches", "arch_releases", "jamming_arches", "jamming_arch_walk", "model_study")
 
 
 @dataclass
@@ -664,6 +664,14 @@ def _arches(r: ReportInputs) -> list[str]:
                         r.path("jamming_arch_walk"))
 
 
+def _model_study(r: ReportInputs) -> list[str]:
+    if not (r.path("model_study") and "model_study" in r.config):
+        return []
+    from .report_model_study import model_study_section
+
+    return model_study_section(r.path("model_study"), r.config)
+
+
 def _fidelity(r: ReportInputs) -> list[str]:
     return fidelity_section(r.inputs.get("calibration"))
 
@@ -733,7 +741,7 @@ def _left_out(r: ReportInputs) -> list[str]:
 
 # The report's sections in order; each gives its lines, none where the preset has no such part.
 SECTIONS = (_header, _empty_times, _beverloo, _survival, _flow_laws, _avalanches, _jam_probability,
-            _jamming_laws, _release_study, _arches, _fidelity, _pictures, _deep_overlaps, _run_costs,
+            _jamming_laws, _release_study, _model_study, _arches, _fidelity, _pictures, _deep_overlaps, _run_costs,
             _left_out)
 
 

@@ -39,6 +39,7 @@ rule report:
         movie=f"{ROOT}/figures/snapshot.mp4",
         thesis_cost=f"{ROOT}/tables/thesis_cost.csv",
         calibration=lambda wc: calibration_report_inputs(wc),  # [] until snakemake calibrate made them
+        model_study=lambda wc: model_study_report_inputs(wc),  # [] until snakemake model_study made it
     output:
         report(f"{ROOT}/report.md", caption="../report/tables/report_md.rst", category="Report"),
     log:
