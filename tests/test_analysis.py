@@ -245,3 +245,23 @@ def test_the_whole_discharge_flux_with_and_without_the_stops_at_jams():
     assert whole_discharge_area_flux(ds, jams=True) == pytest.approx(area / 10.0)
     assert whole_discharge_area_flux(ds) == pytest.approx(area / 8.5)
     assert np.isnan(whole_discharge_area_flux(ds.assign(emptied=0)))
+
+
+def test_the_full_size_section_sets_the_grids_container_beside_the_full_hopper():
+    import pandas as pd
+
+    from hopper_sim.report import box_against_full_size, full_size_section
+
+    base = dict(angle=60.0, opening=0.045, model="plastic", particles=8750, status="emptied", n_jams=0,
+                wall_time=1.0, threads=1, particle_steps_per_second=1e7)
+    full = pd.DataFrame([dict(base, seed=0, emptied=True, mass_discharged=1.0, empty_time=10.0, steady_mass_rate=0.09)])
+    grid = pd.DataFrame([dict(base, seed=s, emptied=e, mass_discharged=0.2, empty_time=3.0, steady_mass_rate=r)
+                         for s, e, r in ((0, True, 0.08), (1, True, 0.06), (2, False, 0.5))])
+    both = box_against_full_size(full, grid)
+    assert len(both) == 1 and both.runs_grid[0] == 2  # the run that did not empty is left out
+    assert both.whole_full[0] == pytest.approx(100.0) and both.steady_full[0] == pytest.approx(90.0)
+    assert both.steady_grid[0] == pytest.approx(70.0) and both.ratio[0] == pytest.approx(100 / 70)
+    text = "\n".join(full_size_section(full, grid))
+    assert "full whole / grid steady" in text and "1.429" in text
+    # a case the grid does not run has no row
+    assert box_against_full_size(full, grid.assign(angle=30.0)).empty

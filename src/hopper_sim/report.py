@@ -295,9 +295,27 @@ def jam_probability_section(table: pd.DataFrame, config: dict) -> list[str]:
     return lines
 
 
-def full_size_section(runs: pd.DataFrame) -> list[str]:
+def box_against_full_size(full: pd.DataFrame, grid: pd.DataFrame) -> pd.DataFrame:
+    """Per case and model of the full-size study that the grid also runs: the full-size runs'
+    whole-discharge flux (fill over empty time, what the experiment measures) and steady rate,
+    the grid's steady rate in the preset's own container, and the full-size whole-discharge flux
+    over the grid's steady rate (1 where the preset's container keeps the full hopper's rate);
+    means over the emptied runs, in g/s."""
+    def rates(runs):
+        done = runs[runs.emptied.astype(bool)].assign(
+            whole=lambda d: 1e3 * d.mass_discharged / d.empty_time, steady=lambda d: 1e3 * d.steady_mass_rate)
+        return done.groupby(["angle", "opening", "model"]).agg(
+            runs=("seed", "size"), whole=("whole", "mean"), steady=("steady", "mean"))
+
+    both = rates(full).join(rates(grid), lsuffix="_full", rsuffix="_grid", how="inner").reset_index()
+    both["ratio"] = both.whole_full / both.steady_grid
+    return both
+
+
+def full_size_section(runs: pd.DataFrame, grid: pd.DataFrame | None = None) -> list[str]:
     """The thesis' quoted cases run at the thesis' own size (``full_size:``), beside the
-    experiment's and the thesis DEM's empty times, unscaled."""
+    experiment's and the thesis DEM's empty times, unscaled; and, where the grid runs the same
+    case in the preset's container, the two rates side by side (``box_against_full_size``)."""
     lines = ["## The quoted cases at full size\n",
              f"The thesis' own container (43 cm) and fill ({THESIS_PARTICLES} particles), so that the empty "
              "time needs no scaling; one run per model and seed. The steady rate is the 20–80 % steady "
@@ -315,6 +333,16 @@ def full_size_section(runs: pd.DataFrame) -> list[str]:
                      "wall time (s)": r.wall_time, "threads": r.threads,
                      "M particle-steps/s": r.particle_steps_per_second / 1e6})
     lines.append(_md(pd.DataFrame(rows)))
+    both = box_against_full_size(runs, grid) if grid is not None else pd.DataFrame()
+    if len(both):
+        lines.append("The same cases in this preset's grid, in its own container: the full hopper's "
+                     "whole-discharge flux (fill over empty time) over the grid's steady rate is 1 where the "
+                     "container keeps the full hopper's rate (docs/findings.md#box).\n")
+        lines.append(_md(pd.DataFrame({
+            "θ (deg)": both.angle, "D (cm)": 100 * both.opening, "model": both.model,
+            "full size: whole (g/s)": both.whole_full, "full size: steady (g/s)": both.steady_full,
+            "grid: steady (g/s)": both.steady_grid, "grid runs": both.runs_grid,
+            "full whole / grid steady": both.ratio})))
     return lines
 
 
@@ -580,7 +608,7 @@ def _empty_times(r: ReportInputs) -> list[str]:
                     else "; `config/thesis.yaml` runs these cases at full size.\n"))
     lines.append(_md(_quoted_empty_times(r)))
     if r.full is not None:
-        lines.extend(full_size_section(r.full))
+        lines.extend(full_size_section(r.full, r.runs))
     lines.append("![empty time](figures/empty_time.png)\n")
     return lines
 
