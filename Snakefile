@@ -79,6 +79,7 @@ localrules:
     release_study_tables,
     release_study_summary,
     figure_release_study,
+    figure_model_study,
     full_size,
     full_size_tables,
     calibrate,

@@ -456,7 +456,9 @@ def test_the_sequential_calibration_runs_its_rounds_and_resumes(tmp_path):
     root = tmp_path / "results" / "micro"
     r0 = yaml.safe_load((root / "calibration" / "round~0.yaml").read_text())
     r1 = yaml.safe_load((root / "calibration" / "round~1.yaml").read_text())
-    assert not r0["done"] and len(r0["points"]) == 1 and r1["done"] and "2 rounds run" in r1["reason"]
+    # round 1 is the last of 2: done, the rounds spent (or, first, no new point left to propose)
+    assert not r0["done"] and len(r0["points"]) == 1 and r1["done"]
+    assert "2 rounds run" in r1["reason"] or "run already" in r1["reason"]
     # one seed where a case's runs scatter less than the seed tolerance, more where they do not
     # (a window of 27 exits: about 19 %)
     assert r0["seeds"]["60/0.045"] == 1 and r0["seeds"]["60/0.025"] == 3
