@@ -24,6 +24,7 @@ SMOKE = {
     "job_overhead": ([], ["compile_or_load_s", "import_s", "warm_s", "run_s", "process_s"]),
     "disk_vs_sphere": ([], ["wall_s", "fill_wall_s", "discharge_wall_s", "particle_steps_per_s",
                             "disk_over_sphere_wall"]),
+    "locality": ([], ["alive"]),
     "shapes": ([], ["sphere_particle_steps_per_s", "disk_particle_steps_per_s", "sphere_over_disk"]),
     "plate_friction": ([], ["no_plates_particle_steps_per_cpu_s", "plates_particle_steps_per_cpu_s",
                             "no_plates_over_plates_cpu"]),
