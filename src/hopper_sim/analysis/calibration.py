@@ -325,6 +325,27 @@ def case_table(obs: pd.DataFrame) -> pd.DataFrame:
     return cases.reset_index(drop=True)
 
 
+def _interval_and_cases(names, boot, boot_pred, cases, target, ratio, sigma, fitted, pred, z):
+    """What every fit reports from its bootstrap replicates (rows of ``boot``: the parameters'
+    optima, of ``boot_pred``: the cases' predictions): each parameter's ``LEVEL`` interval (NaN
+    without replicates), and the cases' table with target, box correction, sigma, fitted,
+    prediction and its band, residual and z."""
+    q = [50 * (1 - LEVEL), 50 * (1 + LEVEL)]
+    some = len(boot) > 0
+    interval = {n: tuple(np.percentile(boot[:, j], q)) if some else (np.nan, np.nan) for j, n in enumerate(names)}
+    lo, hi = np.percentile(boot_pred, q, axis=0) if some else (np.full(len(cases), np.nan),) * 2
+    table = cases.copy()
+    table["target"] = target
+    table["flux_ratio"] = ratio
+    table["sigma"] = sigma
+    table["fitted"] = fitted
+    table["prediction"] = pred
+    table["lo"], table["hi"] = lo, hi
+    table["residual"] = target - pred
+    table["z"] = z
+    return interval, table
+
+
 def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, ratio=1.0,
               n_boot=200, rng=0, cases=None) -> Calibration:
     """Fit the parameters ``names`` (within ``bounds``, [(lo, hi)]) to the targets.
@@ -382,19 +403,8 @@ def calibrate(obs: pd.DataFrame, names, bounds, targets=None, fit_angles=None, r
     boot = _from_unit(np.array(boot).reshape(-1, len(names)), bounds)
     boot_pred = np.array(boot_pred).reshape(-1, len(cases))
     est = dict(zip(names, _from_unit(u_hat, bounds).tolist()))
-    q = [50 * (1 - LEVEL), 50 * (1 + LEVEL)]
-    interval = {n: tuple(np.percentile(boot[:, j], q)) if n_boot else (np.nan, np.nan)
-                for j, n in enumerate(names)}
-    lo, hi = (np.percentile(boot_pred, q, axis=0) if n_boot else (np.full(len(cases), np.nan),) * 2)
-    table = cases.copy()
-    table["target"] = t
-    table["flux_ratio"] = ratio
-    table["sigma"] = sig
-    table["fitted"] = fitted
-    table["prediction"] = pred
-    table["lo"], table["hi"] = lo, hi
-    table["residual"] = t - pred
-    table["z"] = (t - pred) / sig
+    interval, table = _interval_and_cases(names, boot, boot_pred, cases, t, ratio, sig, fitted, pred,
+                                          (t - pred) / sig)
     return Calibration(list(names), [tuple(b) for b in bounds], est, interval, chi2, table, boot,
                        boot_pred, surrogates, ratio, birge)
 
@@ -1008,21 +1018,12 @@ def fit_sequential(obs: pd.DataFrame, name, bounds, cases=None, discrepancy=DISC
         boot_pred.append(np.exp(pg[j]))
     boot = 10 ** np.array(boot).reshape(-1, 1)
     boot_pred = np.array(boot_pred).reshape(-1, len(cases))
-    q = [50 * (1 - LEVEL), 50 * (1 + LEVEL)]
-    interval = {name: tuple(np.percentile(boot[:, 0], q)) if n_draws else (np.nan, np.nan)}
-    plo, phi = (np.percentile(boot_pred, q, axis=0) if n_draws else (np.full(len(cases), np.nan),) * 2)
     pred = np.exp(pred_grid[best])
-    table = cases.copy()
-    table["target"] = t
-    table["flux_ratio"] = 1.0
-    table["sigma"] = np.sqrt(var) * pred  # g/s, the weight of each residual
-    table["scatter"] = scat
-    table["discrepancy"] = discrepancy
-    table["fitted"] = fitted
-    table["prediction"] = pred
-    table["lo"], table["hi"] = plo, phi
-    table["residual"] = t - pred
-    table["z"] = (logt - np.log(pred)) / np.sqrt(var)
+    # sigma in g/s: the weight of each residual
+    interval, table = _interval_and_cases([name], boot, boot_pred, cases, t, 1.0, np.sqrt(var) * pred, fitted,
+                                          pred, (logt - np.log(pred)) / np.sqrt(var))
+    table.insert(table.columns.get_loc("fitted"), "scatter", scat)
+    table.insert(table.columns.get_loc("fitted"), "discrepancy", discrepancy)
     table["runs"] = [int((np.isclose(obs.angle, a) & np.isclose(obs.opening, d)).sum())
                      for a, d in zip(cases.angle, cases.opening)]
     table["censored_runs"] = [int((np.isclose(obs.angle, a) & np.isclose(obs.opening, d) & obs.censored).sum())
