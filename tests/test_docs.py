@@ -103,8 +103,7 @@ def test_reference_results_keep_the_report_whole_and_the_page_links_into_them(tm
     (root / "tables" / "runs.csv").write_text("x\n1\n")
     (root / "report.md").write_text("# Report\n\n![a](figures/a.png)\n\n[Movie](figures/m.mp4) (MP4)\n")
     out = tmp_path / "docs" / "reference" / "p"
-    meta = keep_reference(root / "report.md", out, "p", "snakemake -j2 reference --configfile p.yaml", "f1", "f2",
-                          repo=tmp_path)
+    meta = keep_reference(root / "report.md", out, "p", "snakemake -j2 reference --configfile p.yaml", "f1", "f2")
     assert meta["figures"] == ["figures/a.png"] and meta["tables"] == ["runs.csv"]
     assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == [
         "figures/a.png", "reference.yaml", "report.md", "tables/runs.csv"]
@@ -117,6 +116,6 @@ def test_reference_results_keep_the_report_whole_and_the_page_links_into_them(tm
     # a report that links a figure that is not there is refused, and the kept folder stays as it was
     (root / "report.md").write_text("![b](figures/b.png)\n")
     with pytest.raises(FileNotFoundError, match="figures/b.png"):
-        keep_reference(root / "report.md", out, "p", "c", "f1", "f2", repo=tmp_path)
+        keep_reference(root / "report.md", out, "p", "c", "f1", "f2")
     assert "![a](figures/a.png)" in (out / "report.md").read_text()
     assert "No reference results" in reference_page(tmp_path / "none")

@@ -5,14 +5,13 @@ shows them (docs/hooks/generated.py).
 What is kept: report.md, every table (CSV) and every figure the report shows as PNG, and
 ``reference.yaml``: the preset, the command that remade them, the commit and the code
 fingerprints. Not kept: the run files and the movie (too large for a repository; the report's
-link to the movie becomes the command that makes it).
+link to the movie names its path under results/ instead).
 """
 
 from __future__ import annotations
 
 import re
 import shutil
-import subprocess
 from pathlib import Path
 
 import yaml
@@ -21,18 +20,7 @@ FIGURE_LINK = re.compile(r"\]\((figures/[^)\s]+)\)")  # a link or an image into 
 KEPT_FIGURE = (".png",)
 
 
-def _commit(repo) -> str:
-    """The commit the results were made at, with '+changes' where the tree had uncommitted ones."""
-    def git(*args):
-        return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True).stdout.strip()
-
-    head = git("rev-parse", "--short=12", "HEAD")
-    if not head:
-        return "unknown (not a git checkout)"
-    return head + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
-
-
-def keep_reference(report, out, preset, command, physics_code, analysis_code, repo=".") -> dict:
+def keep_reference(report, out, preset, command, physics_code, analysis_code) -> dict:
     """Copy the report at ``report`` (results/<preset>/report.md) with its tables and PNG
     figures into the folder ``out``, written whole or not at all (a sibling folder renamed into
     place), with ``reference.yaml``. Returns that metadata."""
@@ -56,7 +44,9 @@ def keep_reference(report, out, preset, command, physics_code, analysis_code, re
     for table in sorted((root / "tables").glob("*.csv")):
         shutil.copy2(table, part / "tables" / table.name)
     (part / "report.md").write_text(text)
-    meta = dict(preset=preset, command=command, commit=_commit(repo), physics_code=physics_code,
+    from .io.netcdf import LOADED_COMMIT  # the commit a run file records, +dirty with local edits
+
+    meta = dict(preset=preset, command=command, commit=LOADED_COMMIT, physics_code=physics_code,
                 analysis_code=analysis_code, figures=[f for f in figures if f.endswith(KEPT_FIGURE)],
                 tables=sorted(p.name for p in (part / "tables").glob("*.csv")))
     (part / "reference.yaml").write_text(

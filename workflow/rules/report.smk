@@ -67,6 +67,5 @@ rule reference:
         + "".join(f" --configfile {os.path.relpath(str(p))}" for p in (workflow.overwrite_configfiles or [])),
         physics=PHYSICS_CODE,
         analysis=ANALYSIS_CODE,
-        repo=workflow.basedir,
     script:
         "../scripts/reference.py"

@@ -7,6 +7,5 @@ with logged(snakemake):
     from hopper_sim.reference_results import keep_reference
 
     meta = keep_reference(snakemake.input.report, snakemake.output[0], snakemake.params.preset,
-                          snakemake.params.command, snakemake.params.physics, snakemake.params.analysis,
-                          repo=snakemake.params.repo)
+                          snakemake.params.command, snakemake.params.physics, snakemake.params.analysis)
     print(f"kept {len(meta['figures'])} figures and {len(meta['tables'])} tables in {snakemake.output[0]}")
