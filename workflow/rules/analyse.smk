@@ -8,10 +8,7 @@ rule tables:
         f"{LOGS}/analyse/tables.log",
     params:
         code=ANALYSIS_CODE,
-        # What each run must have been made with, checked against the file: the scenes as they
-        # decide the result (a checkpoint interval or thread count changes no table) and as sorted
-        # JSON, so that the order of keys in a config file does not count as a change.
-        scenes=json.dumps({p: campaign.result_scene(s) for p, s in RUN_SCENES.items()}, sort_keys=True),
+        scenes=expected_scenes(RUN_SCENES),
     script:
         "../scripts/tables.py"
 

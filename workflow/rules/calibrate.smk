@@ -123,7 +123,7 @@ rule calibration_tables:
         f"{LOGS}/analyse/calibration_tables.log",
     params:
         code=ANALYSIS_CODE,
-        scenes=json.dumps(CALIB_SCENES, sort_keys=True),
+        scenes=expected_scenes(CALIB_SCENES),
     script:
         "../scripts/tables.py"
 

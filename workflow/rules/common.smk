@@ -64,6 +64,13 @@ wildcard_constraints:
     scene_hash=r"[0-9a-f]{12}",
 
 
+def expected_scenes(scenes):
+    """A tables rule's params: what each run must have been made with, checked against its file:
+    the scenes as they decide the result (a checkpoint interval or thread count changes no table)
+    and as sorted JSON, so that the order of keys in a config file does not count as a change."""
+    return json.dumps({p: campaign.result_scene(s) for p, s in scenes.items()}, sort_keys=True)
+
+
 def study_target(key, target, files, outputs):
     """The input function of a study's own target (snakemake -j2 TARGET): the study's outputs, or,
     where the preset has no such key, an error that names the key and where it is documented."""

@@ -10,7 +10,7 @@ rule full_size_tables:
         f"{LOGS}/analyse/full_size_tables.log",
     params:
         code=ANALYSIS_CODE,
-        scenes=json.dumps(FULL_SIZE_SCENES, sort_keys=True),
+        scenes=expected_scenes(FULL_SIZE_SCENES),
     script:
         "../scripts/tables.py"
 

@@ -17,7 +17,7 @@ rule jamming_tables:
         f"{LOGS}/analyse/jamming_tables.log",
     params:
         code=ANALYSIS_CODE,
-        scenes=json.dumps(JAM_SCENES, sort_keys=True),
+        scenes=expected_scenes(JAM_SCENES),
     script:
         "../scripts/tables.py"
 

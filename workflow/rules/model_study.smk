@@ -32,7 +32,7 @@ rule model_study_tables:
         f"{LOGS}/analyse/model_study_tables.log",
     params:
         code=ANALYSIS_CODE,
-        scenes=json.dumps({p: campaign.result_scene(s) for p, s in MODEL_SCENES.items()}, sort_keys=True),
+        scenes=expected_scenes(MODEL_SCENES),
     script:
         "../scripts/tables.py"
 

@@ -17,7 +17,7 @@ rule release_study_tables:
         f"{LOGS}/analyse/release_study_tables.log",
     params:
         code=ANALYSIS_CODE,
-        scenes=json.dumps(RELEASE_SCENES, sort_keys=True),
+        scenes=expected_scenes(RELEASE_SCENES),
     script:
         "../scripts/tables.py"
 
